@@ -1,0 +1,1 @@
+"""Estimators: the sliding-window VIO (`vinkit.estimation.vio`) and the EKFs (`vinkit.estimation.ekf`)."""
