@@ -22,7 +22,7 @@ from vinkit.geometry.quaternion import (
     rot_to_jpl,
     rot_to_quat,
 )
-from vinkit.geometry.se3 import compose, interpolate_poses, make_T, slerp, T_inv, transform_points
+from vinkit.geometry.se3 import T_inv, compose, interpolate_poses, make_T, slerp, transform_points
 from vinkit.geometry.so3 import (
     Exp,
     Jl,

@@ -1,0 +1,44 @@
+"""TUM trajectory files (``timestamp tx ty tz qx qy qz qw``), as evo reads and writes them.
+
+Timestamps are absolute seconds; the quaternion is Hamilton, stored x y z w, giving ``R_WB``.
+Extra columns after the eighth (e.g. covariances in some published files) are ignored.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from vinkit.datasets.table import read_numeric_table
+from vinkit.datasets.types import GroundTruth, PoseTrajectory
+from vinkit.errors import VinkitError
+from vinkit.geometry.quaternion import quat_to_rot, rot_to_quat
+
+_WHAT = "timestamp [s], tx ty tz [m], qx qy qz qw"
+
+
+def read_tum(path: str | Path, min_poses: int = 1) -> PoseTrajectory:
+    """Read a TUM trajectory; errors name the file and line (see :func:`read_numeric_table`)."""
+    table = read_numeric_table(path, (8, 64), _WHAT, delimiter=None)
+    table.check_increasing("timestamp")
+    if len(table.first) < min_poses:
+        raise VinkitError(f"{len(table.first)} poses, expected at least {min_poses}", source=path)
+    q_xyzw = table.values[:, 3:7]
+    R = np.stack([quat_to_rot(q[[3, 0, 1, 2]]) for q in q_xyzw])
+    return PoseTrajectory(table.first.astype(float), table.values[:, 0:3].copy(), R)
+
+
+def write_tum(path: str | Path, traj: PoseTrajectory) -> None:
+    """Write ``traj`` in TUM format (absolute seconds, 9 decimals; quaternion x y z w)."""
+    with Path(path).open("w") as fh:
+        fh.write("# timestamp tx ty tz qx qy qz qw\n")
+        for t, p, R in zip(traj.t, traj.p, traj.R, strict=True):
+            w, x, y, z = rot_to_quat(R)
+            fh.write(f"{t:.9f} {p[0]:.9f} {p[1]:.9f} {p[2]:.9f} {x:.9f} {y:.9f} {z:.9f} {w:.9f}\n")
+
+
+def groundtruth_to_tum(gt: GroundTruth) -> PoseTrajectory:
+    """EuRoC ground truth as a TUM trajectory with absolute-second timestamps."""
+    t_abs = gt.t_origin_ns * 1e-9 + gt.t
+    return PoseTrajectory(t_abs, gt.p.copy(), gt.R.copy())
