@@ -54,13 +54,14 @@ def read_numeric_table(
 
     Args:
         path: the file.
-        n_cols: exact column count, or ``(min, max)`` inclusive (extra columns are dropped to ``min``).
+        n_cols: exact column count, or ``(min, max)`` inclusive; every row must have as many
+            columns as the first data row.
         what: what the columns are, used in error messages (e.g. ``"timestamp [ns] + 6 IMU values"``).
         delimiter: ``","`` for CSV, ``None`` for whitespace.
         int_first_column: parse column 0 as an exact int64 (nanosecond timestamps).
 
     Returns:
-        a :class:`Table`: column 0 (int64 or float), the other ``min - 1`` columns as float (N, k),
+        a :class:`Table`: column 0 (int64 or float), the other columns as float (N, k),
         and the file line number of each row.
 
     Raises:
@@ -81,19 +82,21 @@ def read_numeric_table(
             if not line or line.startswith("#") or line.startswith("%"):
                 continue
             fields = _split(line, delimiter)
-            if not lo <= len(fields) <= hi:
+            if not lo <= len(fields) <= hi or (rows and len(fields) != len(rows[0]) + 1):
+                if rows:
+                    expected = f"{len(rows[0]) + 1} (as on line {lines[0]})"
                 raise VinkitError(
                     f"expected {expected} columns ({what}), found {len(fields)}", path, lineno
                 )
             head = _parse(fields[0], int_first_column, what, path, lineno)
-            values = [_parse(f, False, what, path, lineno) for f in fields[1:lo]]
+            values = [_parse(f, False, what, path, lineno) for f in fields[1:]]
             first.append(head)
             rows.append(values)
             lines.append(lineno)
     if not rows:
         raise VinkitError(f"no data rows (expected {what})", source=path)
     dtype = np.int64 if int_first_column else float
-    values_arr = np.asarray(rows, dtype=float).reshape(len(rows), lo - 1)
+    values_arr = np.asarray(rows, dtype=float)
     finite = np.isfinite(values_arr).all(axis=1) & np.isfinite(np.asarray(first, dtype=float))
     if not finite.all():
         lineno = lines[int(np.argmin(finite))]

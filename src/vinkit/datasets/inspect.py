@@ -1,0 +1,172 @@
+"""What a user checks first about a recording: rates, gaps, overlap, rest intervals, warnings."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vinkit.datasets.euroc import EurocDataset
+from vinkit.datasets.types import ImuData
+
+
+@dataclass
+class StreamStats:
+    """Timing statistics of one sensor stream (times in seconds)."""
+
+    count: int
+    t_first: float
+    t_last: float
+    rate_hz: float
+    median_gap_s: float
+    max_gap_s: float
+    n_large_gaps: int
+
+    @property
+    def duration_s(self) -> float:
+        return self.t_last - self.t_first
+
+
+def stream_stats(t: np.ndarray, gap_factor: float = 3.0) -> StreamStats:
+    """Rate from the median period; gaps larger than ``gap_factor`` periods are counted."""
+    t = np.asarray(t, dtype=float)
+    if len(t) < 2:
+        return StreamStats(len(t), float(t[0]) if len(t) else np.nan, float(t[-1]) if len(t) else np.nan,
+                           np.nan, np.nan, np.nan, 0)
+    d = np.diff(t)
+    med = float(np.median(d))
+    return StreamStats(len(t), float(t[0]), float(t[-1]), 1.0 / med, med, float(d.max()),
+                       int(np.sum(d > gap_factor * med)))
+
+
+def detect_static_intervals(
+    imu: ImuData,
+    window_s: float = 0.5,
+    block_s: float = 0.1,
+    gyro_std_max: float = 0.01,
+    accel_std_max: float = 0.15,
+    min_duration_s: float = 1.0,
+) -> list[tuple[float, float]]:
+    """Intervals ``[(t0, t1), ...]`` [s] where the IMU is at rest.
+
+    The signals are first averaged over blocks of ``block_s`` so that motor and frame vibration
+    (tens of Hz, up to 1 m/s^2 on a MAV standing on the ground) averages out; a window of
+    ``window_s`` is static when the per-axis standard deviation of the block means stays below
+    ``gyro_std_max`` [rad/s] and ``accel_std_max`` [m/s^2]. Deviations, not means, are tested, so
+    constant biases and gravity do not matter. Static windows are merged; intervals shorter than
+    ``min_duration_s`` are dropped.
+    """
+    t = imu.t
+    if len(t) < 3:
+        return []
+    dt = float(np.median(np.diff(t)))
+    per_block = max(1, int(round(block_s / dt)))
+    n_blocks = len(t) // per_block
+    blocks_per_window = max(2, int(round(window_s / (per_block * dt))))
+    if n_blocks < blocks_per_window:
+        return []
+    cut = n_blocks * per_block
+    g = imu.gyro[:cut].reshape(n_blocks, per_block, 3).mean(axis=1)
+    a = imu.accel[:cut].reshape(n_blocks, per_block, 3).mean(axis=1)
+    win = np.lib.stride_tricks.sliding_window_view
+    g_std = win(g, blocks_per_window, axis=0).std(axis=-1).max(axis=1)
+    a_std = win(a, blocks_per_window, axis=0).std(axis=-1).max(axis=1)
+    static = (g_std < gyro_std_max) & (a_std < accel_std_max)
+    # Window w covers blocks [w, w + blocks_per_window); merge runs of static windows.
+    intervals: list[tuple[float, float]] = []
+    padded = np.concatenate([[False], static, [False]])
+    starts = np.flatnonzero(~padded[:-1] & padded[1:])
+    ends = np.flatnonzero(padded[:-1] & ~padded[1:])
+    for w0, w1 in zip(starts, ends, strict=True):
+        t0 = float(t[w0 * per_block])
+        t1 = float(t[min(cut, (w1 - 1 + blocks_per_window) * per_block) - 1])
+        if t1 - t0 >= min_duration_s:
+            intervals.append((t0, t1))
+    return intervals
+
+
+@dataclass
+class DatasetReport:
+    """Summary of a recording, as ``vinkit info`` prints it."""
+
+    root: str
+    duration_s: float
+    imu: StreamStats
+    cameras: dict[str, StreamStats]
+    ground_truth: StreamStats | None
+    static_intervals: list[tuple[float, float]]
+    overlap_s: float
+    warnings: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        """JSON-ready dictionary with the keys documented for ``vinkit info --json``."""
+        def s(st: StreamStats) -> dict:
+            return {"count": st.count, "rate_hz": st.rate_hz, "t_first_s": st.t_first,
+                    "t_last_s": st.t_last, "duration_s": st.duration_s,
+                    "median_gap_s": st.median_gap_s, "max_gap_s": st.max_gap_s,
+                    "n_large_gaps": st.n_large_gaps}
+
+        return {
+            "dataset": self.root,
+            "duration_s": self.duration_s,
+            "imu": s(self.imu),
+            "cameras": [{"name": k, **s(v)} for k, v in self.cameras.items()],
+            "ground_truth": {"present": self.ground_truth is not None,
+                             **(s(self.ground_truth) if self.ground_truth else {})},
+            "imu_camera_overlap_s": self.overlap_s,
+            "static_intervals": [{"t0_s": a, "t1_s": b} for a, b in self.static_intervals],
+            "moving": _moving(self.static_intervals, self.imu),
+            "warnings": self.warnings,
+        }
+
+
+def _moving(static: list[tuple[float, float]], imu: StreamStats) -> list[dict]:
+    edges = [imu.t_first] + [x for iv in static for x in iv] + [imu.t_last]
+    out = []
+    for a, b in zip(edges[0::2], edges[1::2], strict=False):
+        if b - a > 1e-6:
+            out.append({"t0_s": a, "t1_s": b})
+    return out
+
+
+def inspect_dataset(ds: EurocDataset) -> DatasetReport:
+    """Rates, gaps, overlap, rest intervals and warnings of a loaded EuRoC-layout dataset."""
+    warnings = list(ds.warnings)
+    imu = stream_stats(ds.imu.t)
+    if imu.n_large_gaps:
+        warnings.append(f"imu0: {imu.n_large_gaps} gaps longer than 3x the nominal period "
+                        f"(largest {imu.max_gap_s * 1e3:.1f} ms)")
+    if ds.imu_rate_hz and abs(imu.rate_hz - ds.imu_rate_hz) > 0.05 * ds.imu_rate_hz:
+        warnings.append(f"imu0: measured rate {imu.rate_hz:.1f} Hz differs from sensor.yaml "
+                        f"rate_hz {ds.imu_rate_hz:g}")
+    cams = {}
+    t0s, t1s = [imu.t_first], [imu.t_last]
+    for cam in ds.cameras:
+        st = stream_stats(cam.t)
+        cams[cam.name] = st
+        t0s.append(st.t_first)
+        t1s.append(st.t_last)
+        if st.n_large_gaps:
+            warnings.append(f"{cam.name}: {st.n_large_gaps} dropped frames (gaps > 3x the period, "
+                            f"largest {st.max_gap_s * 1e3:.1f} ms)")
+        if st.t_first < imu.t_first or st.t_last > imu.t_last:
+            warnings.append(f"{cam.name}: frames outside the IMU time range")
+    if len(ds.cameras) > 1:
+        ref = ds.cameras[0]
+        for cam in ds.cameras[1:]:
+            n = min(len(ref), len(cam))
+            offset = np.median((cam.t_ns[:n] - ref.t_ns[:n]).astype(float)) * 1e-9
+            if abs(offset) > 1e-4:
+                warnings.append(f"{cam.name}: clock offset of {offset * 1e3:.3f} ms to {ref.name}")
+            if len(cam) != len(ref):
+                warnings.append(f"{cam.name} has {len(cam)} frames, {ref.name} has {len(ref)}")
+    gt = stream_stats(ds.ground_truth.t) if ds.ground_truth is not None else None
+    overlap = imu.duration_s
+    if cams:
+        overlap = max(0.0, min(imu.t_last, *(c.t_last for c in cams.values()))
+                      - max(imu.t_first, *(c.t_first for c in cams.values())))
+    return DatasetReport(
+        root=str(ds.root), duration_s=max(t1s) - min(t0s), imu=imu, cameras=cams,
+        ground_truth=gt, static_intervals=detect_static_intervals(ds.imu),
+        overlap_s=overlap, warnings=warnings,
+    )
