@@ -261,7 +261,9 @@ def load_euroc(
     imu = read_imu_csv(mav0 / "imu0" / "data.csv")
     origin = imu.t_origin_ns
     imu_yaml = mav0 / "imu0" / "sensor.yaml"
-    noise, rate = read_imu_yaml(imu_yaml) if imu_yaml.is_file() else (None, None)
+    if not imu_yaml.is_file():
+        raise VinkitError("file not found (needed for the IMU noise model and rate)", imu_yaml)
+    noise, rate = read_imu_yaml(imu_yaml)
     cameras = []
     warnings: list[str] = []
     for cam_dir in sorted(mav0.glob("cam[0-9]")):
@@ -272,8 +274,6 @@ def load_euroc(
     gt = read_groundtruth_csv(gt_csv, origin) if gt_csv.is_file() else None
     feat_csv = mav0 / "features.csv"
     features = read_features_csv(feat_csv) if load_features and feat_csv.is_file() else None
-    if noise is None:
-        raise VinkitError("imu0/sensor.yaml not found (needed for the IMU noise model)", imu_yaml)
     return EurocDataset(mav0, imu, noise, rate, cameras, gt, features, origin, warnings)
 
 

@@ -83,7 +83,7 @@ def read_numeric_table(
                 continue
             fields = _split(line, delimiter)
             if not lo <= len(fields) <= hi or (rows and len(fields) != len(rows[0]) + 1):
-                if rows:
+                if rows and lo != hi:
                     expected = f"{len(rows[0]) + 1} (as on line {lines[0]})"
                 raise VinkitError(
                     f"expected {expected} columns ({what}), found {len(fields)}", path, lineno

@@ -1,0 +1,129 @@
+"""Trajectory error metrics: absolute trajectory error after alignment, relative error on segments.
+
+Estimated and reference trajectories are associated by timestamp with evo's nearest-time
+association; the relative (odometric) error uses evo's RPE over travelled-distance segments, as in
+the CPI paper's Table 3 (7, 14, 21, 28, 35 m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vinkit.datasets.types import PoseTrajectory
+from vinkit.errors import VinkitError
+from vinkit.eval.align import align
+from vinkit.geometry.quaternion import rot_to_quat
+from vinkit.geometry.so3 import Log
+
+SEGMENTS_M = (7.0, 14.0, 21.0, 28.0, 35.0)
+
+
+def _to_evo(traj: PoseTrajectory):
+    from evo.core.trajectory import PoseTrajectory3D
+
+    q = np.stack([rot_to_quat(R) for R in traj.R])
+    return PoseTrajectory3D(positions_xyz=traj.p, orientations_quat_wxyz=q, timestamps=traj.t)
+
+
+def _from_evo(traj) -> PoseTrajectory:
+    se3 = np.stack(traj.poses_se3)
+    return PoseTrajectory(np.asarray(traj.timestamps, dtype=float), se3[:, :3, 3], se3[:, :3, :3])
+
+
+def associate(est: PoseTrajectory, gt: PoseTrajectory, max_diff: float = 0.01
+              ) -> tuple[PoseTrajectory, PoseTrajectory]:
+    """Pairs of poses with timestamps closer than ``max_diff`` [s] (evo nearest-time association)."""
+    from evo.core.sync import SyncException, associate_trajectories
+
+    if len(est) == 0 or len(gt) == 0:
+        raise VinkitError("cannot associate an empty trajectory")
+    try:
+        ref, es = associate_trajectories(_to_evo(gt), _to_evo(est), max_diff=max_diff)
+        n_matched = ref.num_poses
+    except SyncException:
+        n_matched = 0
+    if n_matched < 2:
+        raise VinkitError(
+            f"fewer than 2 poses matched within {max_diff} s: estimate covers "
+            f"[{est.t[0]:.3f}, {est.t[-1]:.3f}] s, reference [{gt.t[0]:.3f}, {gt.t[-1]:.3f}] s "
+            "(timestamps must be absolute seconds in both)"
+        )
+    return _from_evo(es), _from_evo(ref)
+
+
+def path_length(traj: PoseTrajectory) -> float:
+    """Travelled distance [m]: sum of the distances between consecutive positions."""
+    return float(np.linalg.norm(np.diff(traj.p, axis=0), axis=1).sum())
+
+
+@dataclass
+class AteResult:
+    """Absolute trajectory error after alignment (positions [m], orientations [deg])."""
+
+    alignment: str
+    n: int
+    rmse_m: float
+    mean_m: float
+    median_m: float
+    max_m: float
+    rot_rmse_deg: float
+    scale: float
+    R: np.ndarray
+    t: np.ndarray
+    errors_m: np.ndarray
+
+    def to_dict(self) -> dict:
+        return {"alignment": self.alignment, "n": self.n, "rmse_m": self.rmse_m,
+                "mean_m": self.mean_m, "median_m": self.median_m, "max_m": self.max_m,
+                "rot_rmse_deg": self.rot_rmse_deg, "scale": self.scale,
+                "scale_error_pct": abs(self.scale - 1.0) * 100.0}
+
+
+def ate(est: PoseTrajectory, gt: PoseTrajectory, alignment: str = "posyaw",
+        scale_from_sim3: bool = True) -> AteResult:
+    """ATE of ``est`` against ``gt`` (already associated, same length) after ``alignment``.
+
+    ``scale`` is the Sim(3) scale that best maps the estimate onto the reference (reported for
+    every alignment when ``scale_from_sim3``, since scale error is what a monocular user asks).
+    """
+    R, t, s = align(est.p, gt.p, alignment)
+    p_aligned = s * est.p @ R.T + t
+    err = np.linalg.norm(p_aligned - gt.p, axis=1)
+    rot_err = np.array([np.linalg.norm(Log(Rg.T @ (R @ Re))) for Re, Rg in zip(est.R, gt.R, strict=True)])
+    scale = align(est.p, gt.p, "sim3")[2] if scale_from_sim3 and len(est) >= 3 else s
+    return AteResult(alignment, len(err), float(np.sqrt(np.mean(err**2))), float(err.mean()),
+                     float(np.median(err)), float(err.max()),
+                     float(np.degrees(np.sqrt(np.mean(rot_err**2)))), float(scale), R, t, err)
+
+
+def rpe_segments(est: PoseTrajectory, gt: PoseTrajectory, lengths=SEGMENTS_M) -> dict[str, dict]:
+    """Relative error over segments of travelled distance (evo RPE, all pairs, 10 % tolerance).
+
+    Returns ``{"7": {"trans_mean_m", "trans_rmse_m", "rot_mean_deg", "n"}, ...}``; segments longer
+    than the path are reported with ``n = 0``.
+    """
+    from evo.core import metrics
+    from evo.core.filters import FilterException
+    from evo.core.units import Unit
+
+    out: dict[str, dict] = {}
+    pair = (_to_evo(gt), _to_evo(est))
+    for length in lengths:
+        entry = {"trans_mean_m": float("nan"), "trans_rmse_m": float("nan"),
+                 "rot_mean_deg": float("nan"), "n": 0}
+        for relation, keys in ((metrics.PoseRelation.translation_part, ("trans_mean_m", "trans_rmse_m")),
+                               (metrics.PoseRelation.rotation_angle_deg, ("rot_mean_deg", None))):
+            rpe = metrics.RPE(relation, delta=length, delta_unit=Unit.meters, all_pairs=True)
+            try:
+                rpe.process_data(pair)
+            except (metrics.MetricsException, FilterException):
+                break
+            stats = rpe.get_all_statistics()
+            entry[keys[0]] = float(stats["mean"])
+            if keys[1]:
+                entry[keys[1]] = float(stats["rmse"])
+            entry["n"] = int(len(rpe.error))
+        out[f"{length:g}"] = entry
+    return out

@@ -1,0 +1,52 @@
+"""``vinkit info`` on the real EuRoC start and on bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from vinkit.datasets import ImuData
+from vinkit.datasets.inspect import detect_static_intervals
+
+
+def _vinkit(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "vinkit.cli.main", *args], capture_output=True, text=True)
+
+
+def test_info_real_data(euroc_start: Path):
+    out = _vinkit("info", str(euroc_start), "--json")
+    assert out.returncode == 0, out.stderr
+    r = json.loads(out.stdout)
+    assert r["imu"]["count"] == 29120 and abs(r["imu"]["rate_hz"] - 200.0) < 0.5
+    assert abs(r["duration_s"] - 145.6) < 0.5
+    assert [c["count"] for c in r["cameras"]] == [95, 95]
+    assert all(abs(c["rate_hz"] - 20.0) < 0.1 for c in r["cameras"])
+    assert r["ground_truth"]["present"] is True
+    first = r["static_intervals"][0]
+    # Ground truth says the rig starts moving at about 5 s.
+    assert first["t0_s"] < 0.1 and 4.5 < first["t1_s"] < 5.6
+    assert any("cam1" in w for w in r["warnings"])
+    text = _vinkit("info", str(euroc_start))
+    assert "static       0.00" in text.stdout
+
+
+def test_info_bad_input(tmp_path: Path):
+    out = _vinkit("info", str(tmp_path / "missing"))
+    assert out.returncode == 2 and "dataset folder not found" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_static_detection_synthetic():
+    rng = np.random.default_rng(0)
+    t = np.arange(0, 10, 0.005)
+    gyro = 0.002 * rng.normal(size=(len(t), 3)) + 0.01
+    accel = np.array([0, 0, 9.81]) + 0.3 * rng.normal(size=(len(t), 3))  # white vibration as on a MAV at rest
+    moving = (t > 4) & (t < 7)
+    gyro[moving] += 0.5 * np.sin(2 * np.pi * 0.7 * t[moving])[:, None]
+    accel[moving] += 2.0 * np.sin(2 * np.pi * 0.5 * t[moving])[:, None]
+    iv = detect_static_intervals(ImuData(t, gyro, accel))
+    assert len(iv) == 2
+    assert iv[0][0] == 0.0 and 3.4 < iv[0][1] <= 4.1 and 6.9 <= iv[1][0] < 7.6
