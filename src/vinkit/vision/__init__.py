@@ -6,5 +6,30 @@
 """
 
 from vinkit.vision.camera import CameraModel, epipolar_distance, essential_matrix, relative_pose
+from vinkit.vision.ransac import (
+    RansacResult,
+    camera_rotation,
+    ransac_1pt,
+    ransac_2pt,
+    ransac_5pt,
+    ransac_8pt,
+    required_iterations,
+)
+from vinkit.vision.tracker import FrameStats, StereoTracker, TrackerConfig
 
-__all__ = ["CameraModel", "epipolar_distance", "essential_matrix", "relative_pose"]
+__all__ = [
+    "CameraModel",
+    "FrameStats",
+    "RansacResult",
+    "StereoTracker",
+    "TrackerConfig",
+    "camera_rotation",
+    "epipolar_distance",
+    "essential_matrix",
+    "ransac_1pt",
+    "ransac_2pt",
+    "ransac_5pt",
+    "ransac_8pt",
+    "relative_pose",
+    "required_iterations",
+]

@@ -127,7 +127,11 @@ class CameraModel:
         xy = xy_d.copy()
         for _ in range(_UNDISTORT_MAX_ITER):
             f, J = _radtan(xy, self.distortion)
-            step = np.linalg.solve(J, (xy_d - f)[:, :, None])[:, :, 0]
+            r = xy_d - f
+            det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+            # Explicit 2x2 solve: several times faster than a batched np.linalg.solve.
+            step = np.column_stack([J[:, 1, 1] * r[:, 0] - J[:, 0, 1] * r[:, 1],
+                                    J[:, 0, 0] * r[:, 1] - J[:, 1, 0] * r[:, 0]]) / det[:, None]
             xy += step
             if not np.any(np.abs(step) > _UNDISTORT_TOL):
                 break

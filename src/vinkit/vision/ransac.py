@@ -302,3 +302,14 @@ def ransac_8pt(x1: ArrayLike, x2: ArrayLike, threshold: float, confidence: float
     F = F[:3]
     iters = min(max_iterations, required_iterations(inliers.mean(), 8, confidence))
     return RansacResult(inliers, F, np.linalg.svd(F)[0][:, 2], "8pt", iters)
+
+
+def camera_rotation(dR: ArrayLike, T_BC: ArrayLike) -> Array:
+    """Camera rotation ``R_{C_{k+1} C_k}`` (view k to view k+1) from a body rotation.
+
+    ``dR = R_{B_k B_{k+1}}`` is the preintegrated gyroscope rotation of CPI eq. 53 (what
+    ``vinkit.imu.preintegrate(...).dR`` returns); ``T_BC`` is the camera pose in the body frame.
+    Returns ``R_BC^T dR^T R_BC``, the ``R_21`` that :func:`ransac_2pt` expects.
+    """
+    R_BC = np.asarray(T_BC, dtype=float)[:3, :3]
+    return R_BC.T @ np.asarray(dR, dtype=float).T @ R_BC
