@@ -1,0 +1,66 @@
+"""Settings of the sliding-window VIO (defaults: the CPI paper's EuRoC setup, Sec. 7.1.1)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from vinkit.errors import VinkitError
+
+MODELS = ("cpi1", "cpi2", "discrete")
+
+
+@dataclass
+class VioConfig:
+    """Sliding-window VIO parameters.
+
+    Attributes:
+        model: preintegration model, ``cpi1`` / ``cpi2`` (CPI Model 1 / 2) or ``discrete``.
+        inertial_window: number of newest frames with full 15-DoF states (paper: 6).
+        pose_window: number of older pose-only clones (paper: 8).
+        sigma_px: feature measurement noise [px] (converted with the focal length).
+        cauchy_k: Cauchy loss scale in units of ``sigma_px`` (``None``: quadratic).
+        max_iterations: Levenberg–Marquardt iterations per window.
+        min_track_frames: distinct frames a monocular track needs before it enters the window
+            (a stereo-matched track needs 2).
+        max_reproj_px: observations of an optimized landmark beyond this error [px] remove it.
+        min_depth, max_depth: accepted landmark depth in its anchor camera [m].
+        rho_prior_sigma: std [1/m] of a weak prior on each new landmark's inverse depth (keeps
+            zero-parallax landmarks, e.g. while the rig is at rest, well posed).
+        imu_noise_scale: factor on the IMU noise densities (unmodelled vibration, timing).
+        init_sigma_tilt, init_sigma_yaw: std [rad] of the initial orientation prior (roll/pitch
+            from gravity; yaw fixes the gauge).
+        init_sigma_p, init_sigma_v: std [m], [m/s] of the initial position/velocity prior.
+        init_sigma_bg, init_sigma_ba: std [rad/s], [m/s^2] of the initial bias prior.
+        gravity: gravity magnitude [m/s^2].
+    """
+
+    model: str = "cpi2"
+    inertial_window: int = 6
+    pose_window: int = 8
+    sigma_px: float = 1.0
+    cauchy_k: float | None = 2.0
+    max_iterations: int = 6
+    min_track_frames: int = 3
+    max_reproj_px: float = 10.0
+    min_depth: float = 0.1
+    max_depth: float = 80.0
+    rho_prior_sigma: float = 5.0
+    imu_noise_scale: float = 1.0
+    init_sigma_tilt: float = 0.02
+    init_sigma_yaw: float = 1e-4
+    init_sigma_p: float = 1e-4
+    init_sigma_v: float = 0.02
+    init_sigma_bg: float = 2e-3
+    init_sigma_ba: float = 0.1
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        if self.model not in MODELS:
+            raise VinkitError(f"--model must be one of {', '.join(MODELS)}, got {self.model!r}")
+        if self.inertial_window < 2 or self.pose_window < 0:
+            raise VinkitError(
+                f"inertial_window must be >= 2 and pose_window >= 0, got {self.inertial_window}, "
+                f"{self.pose_window}"
+            )
+        if self.sigma_px <= 0 or (self.cauchy_k is not None and self.cauchy_k <= 0):
+            raise VinkitError(f"sigma_px and cauchy_k must be > 0, got {self.sigma_px}, {self.cauchy_k}")
