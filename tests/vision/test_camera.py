@@ -9,7 +9,13 @@ import pytest
 from vinkit.errors import VinkitError
 from vinkit.geometry import make_T
 from vinkit.sensors import CameraCalibration
-from vinkit.vision.camera import CameraModel, epipolar_distance, essential_matrix, relative_pose
+from vinkit.vision.camera import (
+    CameraModel,
+    epipolar_distance,
+    essential_matrix,
+    inverse_depth,
+    relative_pose,
+)
 
 # EuRoC V1_01 cam0/cam1 (sensor.yaml) and TUM-VI cam0 (512x512 equidistant).
 EUROC_CAM0 = CameraCalibration((458.654, 457.296, 367.215, 248.375), "radial-tangential",
@@ -160,6 +166,19 @@ def test_stereo_extrinsics_and_epipolar_geometry():
     # lines of this rig) gives a distance close to 1.
     shifted = P1[:, :2] / P1[:, 2:] + [0.0, 1.0]
     assert np.all(np.abs(epipolar_distance(E, P0[:, :2] / P0[:, 2:], shifted) - 1.0) < 0.05)
+
+
+def test_inverse_depth_of_stereo_matches():
+    rng = np.random.default_rng(7)
+    T_10 = make_T(cv2.Rodrigues(np.array([0.01, 0.02, -0.01]))[0], [-0.11, 0.001, 0.002])
+    P0 = _points(rng, 100, np.deg2rad(30))
+    P1 = P0 @ T_10[:3, :3].T + T_10[:3, 3]
+    rho = inverse_depth(T_10, P0[:, :2] / P0[:, 2:], P1[:, :2] / P1[:, 2:])
+    np.testing.assert_allclose(rho, 1.0 / P0[:, 2], rtol=1e-9)
+    # The match of the point -P0 (same left ray, negative depth) lies beyond the infinity point.
+    Pb = -P0[:1] @ T_10[:3, :3].T + T_10[:3, 3]
+    rho_b = inverse_depth(T_10, P0[:1, :2] / P0[:1, 2:], Pb[:, :2] / Pb[:, 2:])
+    np.testing.assert_allclose(rho_b, -1.0 / P0[0, 2], rtol=1e-9)
 
 
 def test_bad_input_raises():

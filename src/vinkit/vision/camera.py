@@ -229,6 +229,21 @@ def epipolar_distance(E: ArrayLike, xy_a: ArrayLike, xy_b: ArrayLike) -> Array:
     return np.abs(np.sum(lines * b, axis=1)) / np.hypot(lines[:, 0], lines[:, 1])
 
 
+def inverse_depth(T_ba: ArrayLike, xy_a: ArrayLike, xy_b: ArrayLike) -> Array:
+    """Inverse depth ``1/Z_a`` [1/m] in camera a of matched normalized points, least squares.
+
+    From ``P_b = Z_a (R m_a + rho t)`` with ``m_a = [xy_a; 1]``: ``m_b x (R m_a + rho t) = 0``,
+    so ``rho = -((m_b x t) . (m_b x R m_a)) / |m_b x t|^2``. Negative values mean the match lies
+    beyond the infinity point on its epipolar line (impossible for a real point).
+    """
+    T = np.asarray(T_ba, dtype=float)
+    a, b = _as_points(xy_a, 2, "xy_a"), _as_points(xy_b, 2, "xy_b")
+    mb = np.hstack([b, np.ones((len(b), 1))])
+    Rma = np.hstack([a, np.ones((len(a), 1))]) @ T[:3, :3].T
+    bt = np.cross(mb, T[:3, 3])
+    return -np.sum(bt * np.cross(mb, Rma), axis=1) / np.sum(bt * bt, axis=1)
+
+
 # --------------------------------------------------------------------------------- distortion maps
 def _radtan(xy: Array, k: tuple[float, ...]) -> tuple[Array, Array]:
     """Radial-tangential distortion and its Jacobian (N, 2, 2)."""

@@ -8,8 +8,9 @@ Per stereo frame:
    (FnT eq. 4.5-4.6) with the given rotation, OpenCV 8-point RANSAC (as in CPI Sec. 7.1) without;
 3. re-detection when fewer than ``redetect_ratio * n_features`` tracks survive: FAST corners on a
    uniform grid, at least ``min_distance`` px from each other and from the live tracks, new ids;
-4. left-to-right KLT of all tracks (started from last frame's right position when there is one),
-   forward-backward check and the calibrated epipolar check.
+4. left-to-right KLT, forward-backward and calibrated epipolar checks: tracks matched in the last
+   frame start from their right position moved with the left one; new features try a few depth
+   hypotheses (CPI Sec. 7.1: stereo matches are made when features are initialized, then kept).
 
 Observations come out as :class:`vinkit.datasets.FeatureTracks` rows: cam 0 for every live track,
 cam 1 (same ``feature_id``) for its stereo matches; ids are never reused.
@@ -26,7 +27,13 @@ import numpy as np
 from vinkit.datasets import FeatureTracks
 from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.geometry.so3 import Array
-from vinkit.vision.camera import CameraModel, epipolar_distance, essential_matrix, relative_pose
+from vinkit.vision.camera import (
+    CameraModel,
+    epipolar_distance,
+    essential_matrix,
+    inverse_depth,
+    relative_pose,
+)
 from vinkit.vision.ransac import RansacResult, ransac_2pt, ransac_8pt
 
 
@@ -41,9 +48,15 @@ class TrackerConfig:
         min_distance: minimum distance between features [px].
         fast_threshold: FAST intensity threshold.
         win_size: KLT window side [px].
-        pyramid_levels: KLT pyramid levels above the full image.
+        pyramid_levels: temporal KLT pyramid levels above the full image.
+        stereo_levels: left-to-right KLT pyramid levels. Kept low: coarse levels average near and
+            far structure with different disparities and pull converged matches away.
+        stereo_depths: depth hypotheses [m] that seed the left-to-right KLT of new features
+            (``inf`` = the rotation-only guess); tried in order on the still unmatched ones.
         fb_threshold: forward-backward KLT error limit [px].
         epipolar_threshold: stereo point-to-epipolar-line limit [px, undistorted].
+        disparity_tolerance: a stereo match may lie at most this far [px, approximately] beyond
+            the infinity point of its epipolar line (negative depth) before it is rejected.
         ransac_threshold: temporal RANSAC Sampson-distance limit [px].
         border: keep features this far from the image edge [px].
         equalize: apply CLAHE before detection and tracking.
@@ -57,8 +70,11 @@ class TrackerConfig:
     fast_threshold: int = 15
     win_size: int = 21
     pyramid_levels: int = 3
+    stereo_levels: int = 1
+    stereo_depths: tuple[float, ...] = (np.inf, 3.0, 1.5, 0.9, 0.6)
     fb_threshold: float = 0.5
     epipolar_threshold: float = 2.0
+    disparity_tolerance: float = 1.0
     ransac_threshold: float = 1.5
     border: int = 8
     equalize: bool = False
@@ -104,11 +120,14 @@ class StereoTracker:
         c = self.config
         self._fast = cv2.FastFeatureDetector_create(c.fast_threshold, nonmaxSuppression=True)
         self._clahe = cv2.createCLAHE(clipLimit=2.0, tileGridSize=(8, 8)) if c.equalize else None
-        self._lk = {"winSize": (c.win_size, c.win_size), "maxLevel": c.pyramid_levels,
+        self._lk = {"winSize": (c.win_size, c.win_size),
                     "criteria": (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.03)}
         if cam1 is not None:
             self.T_10 = relative_pose(cam0, cam1)
             self.E_10 = essential_matrix(self.T_10)
+            # Disparity tolerance as inverse depth: d [px] ~ f b rho.
+            baseline = float(np.linalg.norm(self.T_10[:3, 3]))
+            self._min_rho = c.disparity_tolerance / (cam1.focal * max(baseline, 1e-12))
         self._next_id = 0
         self._ids = np.zeros(0, np.int64)
         self._uv0 = np.zeros((0, 2), np.float32)
@@ -151,7 +170,7 @@ class StereoTracker:
         n_lost = n_before - len(self._ids)
         n_new = self._detect(img0)
         if self.cam1 is not None:
-            self._match_stereo(img0, img1)
+            self._match_stereo(img0, img1, n_new)
         self._prev0 = img0
         self._record(timestamp_ns)
         ms = 1e3 * (time.perf_counter() - start)
@@ -181,18 +200,20 @@ class StereoTracker:
         return img0, img1
 
     def _forward(self, img_a: np.ndarray, img_b: np.ndarray, pts: np.ndarray,
-                 guess: np.ndarray | None, cam: CameraModel) -> tuple[np.ndarray, np.ndarray]:
+                 guess: np.ndarray | None, cam: CameraModel,
+                 levels: int) -> tuple[np.ndarray, np.ndarray]:
         """Pyramidal KLT of ``pts`` from image a to b; returns (points in b, ok mask).
 
         OpenCV's Python binding cannot take prebuilt pyramids, so each call builds its own.
         """
         flags = cv2.OPTFLOW_USE_INITIAL_FLOW if guess is not None else 0
         nxt = None if guess is None else guess.astype(np.float32)
-        fwd, st, _ = cv2.calcOpticalFlowPyrLK(img_a, img_b, pts, nxt, flags=flags, **self._lk)
+        fwd, st, _ = cv2.calcOpticalFlowPyrLK(img_a, img_b, pts, nxt, flags=flags,
+                                              maxLevel=levels, **self._lk)
         return fwd, (st.ravel() == 1) & cam.in_image(fwd, self.config.border)
 
     def _backward_check(self, img_a: np.ndarray, img_b: np.ndarray, pts: np.ndarray,
-                        fwd: np.ndarray, ok: np.ndarray) -> np.ndarray:
+                        fwd: np.ndarray, ok: np.ndarray, levels: int) -> np.ndarray:
         """``ok`` restricted to points that KLT back from b lands within ``fb_threshold`` px.
 
         Only the points still ``ok`` are tracked back (the check is the costliest step).
@@ -201,7 +222,8 @@ class StereoTracker:
         if not len(idx):
             return ok
         back, st, _ = cv2.calcOpticalFlowPyrLK(img_b, img_a, fwd[idx], pts[idx].copy(),
-                                               flags=cv2.OPTFLOW_USE_INITIAL_FLOW, **self._lk)
+                                               flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
+                                               maxLevel=levels, **self._lk)
         good = (st.ravel() == 1) & (np.linalg.norm(back - pts[idx], axis=1) < self.config.fb_threshold)
         out = ok.copy()
         out[idx[~good]] = False
@@ -214,16 +236,18 @@ class StereoTracker:
             rays = np.hstack([self._xy0, np.ones((len(prev), 1))])
             guess = self.cam0.project(rays @ np.asarray(R_cur_prev, dtype=float).T)
             guess = np.where(np.isfinite(guess), guess, prev)
-        cur, ok = self._forward(self._prev0, img0, prev, guess, self.cam0)
-        ok = self._backward_check(self._prev0, img0, prev, cur, ok)
+        levels = self.config.pyramid_levels
+        cur, ok = self._forward(self._prev0, img0, prev, guess, self.cam0, levels)
+        ok = self._backward_check(self._prev0, img0, prev, cur, ok, levels)
         idx = np.flatnonzero(ok)
         xy_cur = self.cam0.undistort(cur[idx])
         res = self._ransac(self._xy0[idx], xy_cur, R_cur_prev) if len(idx) >= 8 else None
         if res is not None:
             idx, xy_cur = idx[res.inliers], xy_cur[res.inliers]
         self._ids, self._age = self._ids[idx], self._age[idx] + 1
-        self._uv0, self._xy0 = cur[idx], xy_cur
-        self._uv1, self._xy1 = self._uv1[idx], self._xy1[idx]
+        # The right point is predicted to move with the left one (small baseline).
+        self._uv1 = self._uv1[idx] + (cur[idx] - prev[idx])
+        self._uv0, self._xy0, self._xy1 = cur[idx], xy_cur, self._xy1[idx]
         return res
 
     def _ransac(self, x_prev: Array, x_cur: Array, R_cur_prev: Array | None) -> RansacResult | None:
@@ -255,23 +279,43 @@ class StereoTracker:
         self._xy1 = np.vstack([self._xy1, np.full((n, 2), np.nan)])
         return n
 
-    def _match_stereo(self, img0: np.ndarray, img1: np.ndarray) -> None:
-        if not len(self._ids):
+    def _match_stereo(self, img0: np.ndarray, img1: np.ndarray, n_new: int) -> None:
+        """Right-image matches of the tracks matched last frame and of the ``n_new`` new ones."""
+        n = len(self._ids)
+        uv1 = np.full((n, 2), np.nan, np.float32)
+        known = np.flatnonzero(np.isfinite(self._uv1[:, 0]))
+        self._stereo_klt(img0, img1, known, self._uv1[known], uv1)
+        rays = np.hstack([self._xy0, np.ones((n, 1))])
+        pending = np.arange(n - n_new, n)
+        for depth in self.config.stereo_depths:
+            if not len(pending):
+                break
+            P = rays[pending] if np.isinf(depth) else depth * rays[pending]
+            shift = 0.0 if np.isinf(depth) else self.T_10[:3, 3]
+            guess = self.cam1.project(P @ self.T_10[:3, :3].T + shift)
+            ok = np.isfinite(guess[:, 0])
+            self._stereo_klt(img0, img1, pending[ok], guess[ok], uv1)
+            pending = pending[~np.isfinite(uv1[pending, 0])]
+        self._uv1 = uv1
+        self._xy1 = np.full((n, 2), np.nan)
+        matched = np.isfinite(uv1[:, 0])
+        self._xy1[matched] = self.cam1.undistort(uv1[matched])
+
+    def _stereo_klt(self, img0: np.ndarray, img1: np.ndarray, idx: np.ndarray, guess: np.ndarray,
+                    out: np.ndarray) -> None:
+        """KLT left points ``idx`` into the right image from ``guess``; write passing ones to out."""
+        if not len(idx):
             return
-        # Start from last frame's right position, else from the left point seen at infinity.
-        rays = np.hstack([self._xy0, np.ones((len(self._xy0), 1))])
-        at_infinity = self.cam1.project(rays @ self.T_10[:3, :3].T)
-        guess = np.where(np.isfinite(self._uv1), self._uv1, at_infinity)
-        guess = np.where(np.isfinite(guess), guess, self._uv0)
-        uv1, ok = self._forward(img0, img1, self._uv0, guess, self.cam1)
-        idx = np.flatnonzero(ok)
-        xy1 = np.full((len(uv1), 2), np.nan)
-        xy1[idx] = self.cam1.undistort(uv1[idx])
-        d = epipolar_distance(self.E_10, self._xy0[idx], xy1[idx]) * self.cam1.focal
-        ok[idx[d >= self.config.epipolar_threshold]] = False
-        ok = self._backward_check(img0, img1, self._uv0, uv1, ok)
-        self._uv1 = np.where(ok[:, None], uv1, np.nan).astype(np.float32)
-        self._xy1 = np.where(ok[:, None], xy1, np.nan)
+        levels = self.config.stereo_levels
+        pts = self._uv0[idx]
+        uv1, ok = self._forward(img0, img1, pts, guess, self.cam1, levels)
+        good = np.flatnonzero(ok)
+        xy0, xy1 = self._xy0[idx[good]], self.cam1.undistort(uv1[good])
+        d = epipolar_distance(self.E_10, xy0, xy1) * self.cam1.focal
+        ok[good[d >= self.config.epipolar_threshold]] = False
+        ok[good[inverse_depth(self.T_10, xy0, xy1) < -self._min_rho]] = False
+        ok = self._backward_check(img0, img1, pts, uv1, ok, levels)
+        out[idx[ok]] = uv1[ok]
 
     def _record(self, timestamp_ns: int) -> None:
         rows = [(0, self._ids, self._uv0, self._xy0)]
