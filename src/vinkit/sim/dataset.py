@@ -1,0 +1,254 @@
+"""Whole simulated recordings: one :class:`SimConfig` -> trajectory, IMU, ground truth, feature tracks.
+
+Written in the EuRoC ASL layout that :func:`vinkit.datasets.load_euroc` reads::
+
+    DIR/mav0/imu0/data.csv, imu0/sensor.yaml        IMU samples and the (nominal) noise densities
+    DIR/mav0/state_groundtruth_estimate0/data.csv   true pose, velocity and biases at every IMU sample
+    DIR/mav0/cam0|cam1/sensor.yaml, data.csv        nominal calibration; frame times (no image files)
+    DIR/mav0/features.csv                           timestamp_ns,cam_id,feature_id,u,v,x_norm,y_norm
+    DIR/mav0/landmarks.csv                          feature_id,x,y,z: true world point of each track [m]
+    DIR/sim.yaml                                    every SimConfig field (seed included) + what was made
+
+``SimConfig.from_yaml(DIR / "sim.yaml")`` reproduces a run bit for bit. Random streams for the
+trajectory, the IMU and the features are independent children of ``seed`` (``numpy.random.SeedSequence``),
+so changing e.g. the pixel noise leaves the IMU samples unchanged.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from vinkit.datasets import (
+    FeatureTracks,
+    GroundTruth,
+    ImuData,
+    s_to_ns,
+    write_camera_yaml,
+    write_features_csv,
+    write_groundtruth_csv,
+    write_imu_csv,
+    write_imu_yaml,
+)
+from vinkit.errors import VinkitError
+from vinkit.geometry.so3 import Array
+from vinkit.sensors import ZERO_IMU_NOISE, CameraCalibration
+from vinkit.sim import analytic
+from vinkit.sim.camera import simulate_features
+from vinkit.sim.imu import simulate_imu
+from vinkit.sim.landmarks import LANDMARK_GENERATORS
+from vinkit.sim.presets import (
+    EUROC_CAM0,
+    EUROC_CAM1,
+    FNT_EXTRINSIC_ERROR,
+    XSENS_MTX_BA,
+    XSENS_MTX_BG,
+    imu_noise_preset,
+)
+from vinkit.sim.random_motion import RandomMotionTrajectory
+from vinkit.sim.trajectory import SplineTrajectory, Trajectory, check_positive
+
+TRAJECTORY_NAMES = ("random-icra", "random-fnt", "circle", "figure-eight", "constant-velocity",
+                    "constant-acceleration")
+
+
+@dataclass
+class SimConfig:
+    """Every parameter of a simulated recording (units: s, Hz, m, px, deg as named).
+
+    Attributes:
+        trajectory: a TUM-like file path or one of :data:`TRAJECTORY_NAMES`.
+        duration: simulated time [s]; ``t_offset`` [s] skips the start of a trajectory file;
+            ``knot_dt`` [s] is the spline knot spacing for files.
+        imu_rate, cam_rate: sample rates [Hz].
+        noise: IMU noise preset ``euroc`` | ``xsens`` | ``none``; ``random_walk`` evolves the biases.
+        bg0, ba0: initial biases [rad/s], [m/s^2]; None: the preset's (FnT's constant biases for
+            ``xsens``, zero otherwise).
+        gravity: ``|g|`` [m/s^2].
+        stereo: EuRoC cam0 + cam1 (else cam0 only).
+        n_features: features per frame (None: all visible); ``max_track_length`` [frames].
+        pixel_noise [px] or ``angular_noise_deg`` [deg]; ``outlier_rate`` in [0, 1].
+        landmarks: ``walls`` | ``box`` | ``frustum``; ``n_landmarks``, ``landmark_margin`` [m];
+            ``spawn_depth`` [m]: spawn points in view when too few are visible (None: never).
+        min_depth, max_depth: visibility limits [m].
+        extrinsic_error: simulate the cameras at ``T_BS @ FNT_EXTRINSIC_ERROR`` (FnT Sec. 3.3.2)
+            while the written ``sensor.yaml`` keeps the nominal ``T_BS``.
+        seed: root seed of every random draw.
+    """
+
+    trajectory: str = "figure-eight"
+    duration: float = 20.0
+    t_offset: float = 0.0
+    knot_dt: float = 0.1
+    imu_rate: float = 200.0
+    cam_rate: float = 20.0
+    noise: str = "euroc"
+    random_walk: bool = True
+    bg0: tuple[float, float, float] | None = None
+    ba0: tuple[float, float, float] | None = None
+    gravity: float = 9.81
+    stereo: bool = True
+    n_features: int | None = 100
+    max_track_length: int | None = None
+    pixel_noise: float | None = 1.0
+    angular_noise_deg: float | None = None
+    outlier_rate: float = 0.0
+    landmarks: str = "walls"
+    n_landmarks: int = 3000
+    landmark_margin: float = 3.0
+    spawn_depth: tuple[float, float] | None = (1.0, 8.0)
+    min_depth: float = 0.2
+    max_depth: float = 40.0
+    extrinsic_error: bool = False
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("duration", "imu_rate", "cam_rate", "knot_dt", "gravity"):
+            check_positive(getattr(self, name), name)
+        imu_noise_preset(self.noise)
+        if self.landmarks not in LANDMARK_GENERATORS:
+            raise VinkitError(f"unknown landmark layout {self.landmarks!r}; expected one of "
+                              f"{sorted(LANDMARK_GENERATORS)}", source="landmarks")
+        if int(self.seed) != self.seed:
+            raise VinkitError(f"expected an integer seed, got {self.seed!r}", source="seed")
+
+    def to_dict(self) -> dict:
+        """Plain-Python dict of every field (tuples as lists), as written to ``sim.yaml``."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str | Path | None = None) -> SimConfig:
+        """Config from a dict (e.g. ``sim.yaml``'s ``config``); unknown keys raise :class:`VinkitError`."""
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise VinkitError(f"unknown SimConfig fields {unknown}; expected some of {sorted(names)}",
+                              source=source)
+        kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+        return cls(**kwargs)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> SimConfig:
+        """Config recorded in a ``sim.yaml`` written by :func:`simulate_dataset`."""
+        path = Path(path)
+        if not path.is_file():
+            raise VinkitError("sim.yaml not found", source=path)
+        data = yaml.safe_load(path.read_text())
+        if not isinstance(data, dict) or not isinstance(data.get("config"), dict):
+            raise VinkitError("expected a mapping with a 'config' section", source=path)
+        return cls.from_dict(data["config"], source=path)
+
+
+@dataclass
+class SimulatedDataset:
+    """Everything one simulation produced (times relative to ``trajectory.t_origin_ns``)."""
+
+    config: SimConfig
+    trajectory: Trajectory
+    imu: ImuData
+    ground_truth: GroundTruth
+    tracks: FeatureTracks
+    landmarks: Array
+    outliers: Array
+    calibs: list[CameraCalibration]
+    true_calibs: list[CameraCalibration] = field(default_factory=list)
+
+
+def make_trajectory(config: SimConfig, seed: np.random.SeedSequence | int | None = None) -> Trajectory:
+    """The trajectory named by ``config.trajectory`` (a file path or a :data:`TRAJECTORY_NAMES` entry)."""
+    name, d = config.trajectory, config.duration
+    seed = np.random.default_rng(seed)
+    if name == "random-icra":
+        return RandomMotionTrajectory.icra(d, seed=seed)
+    if name == "random-fnt":
+        return RandomMotionTrajectory.fnt(d, seed=seed)
+    makers = {"circle": analytic.circle, "figure-eight": analytic.figure_eight,
+              "constant-velocity": analytic.constant_velocity,
+              "constant-acceleration": analytic.constant_acceleration}
+    if name in makers:
+        return makers[name](duration=d)
+    path = Path(name)
+    if not path.is_file():
+        raise VinkitError(f"neither a file nor one of {list(TRAJECTORY_NAMES)}", source=f"trajectory={name}")
+    return SplineTrajectory.from_file(path, knot_dt=config.knot_dt, duration=d, t_offset=config.t_offset)
+
+
+def _with_T_BS(calib: CameraCalibration, T_BS: Array) -> CameraCalibration:
+    return dataclasses.replace(calib, T_BS=T_BS)
+
+
+def simulate_dataset(config: SimConfig, out_dir: str | Path | None = None) -> SimulatedDataset:
+    """Simulate the recording ``config`` describes; write it under ``out_dir`` when given."""
+    noise = imu_noise_preset(config.noise)
+    generator_cls = LANDMARK_GENERATORS[config.landmarks]
+    traj_seed, imu_seed, feat_seed = np.random.SeedSequence(config.seed).spawn(3)
+    traj = make_trajectory(config, traj_seed)
+    preset_bias = config.noise == "xsens"
+    bg0 = config.bg0 if config.bg0 is not None else (XSENS_MTX_BG if preset_bias else np.zeros(3))
+    ba0 = config.ba0 if config.ba0 is not None else (XSENS_MTX_BA if preset_bias else np.zeros(3))
+    imu, bg, ba = simulate_imu(traj, config.imu_rate, noise, bg0, ba0, config.random_walk,
+                               config.gravity, np.random.default_rng(imu_seed))
+    st = traj.state(imu.t)
+    gt = GroundTruth(imu.t, st.p_W, st.R_WB, st.v_W, bg, ba, traj.t_origin_ns)
+
+    calibs = [EUROC_CAM0, EUROC_CAM1] if config.stereo else [EUROC_CAM0]
+    calibs = [dataclasses.replace(c, rate_hz=float(config.cam_rate)) for c in calibs]
+    true_calibs = ([_with_T_BS(c, c.T_BS @ FNT_EXTRINSIC_ERROR) for c in calibs]
+                   if config.extrinsic_error else calibs)
+    if config.landmarks == "frustum":
+        generator = generator_cls(spawn_depth=config.spawn_depth or (1.0, 8.0))
+    else:
+        generator = generator_cls(n=config.n_landmarks, margin=config.landmark_margin,
+                                  spawn_depth=config.spawn_depth)
+    cam_times = traj.sample_times(config.cam_rate)
+    tracks, landmarks, outliers = simulate_features(
+        traj, cam_times, true_calibs, generator, pixel_noise=config.pixel_noise,
+        angular_noise_deg=config.angular_noise_deg, n_features=config.n_features,
+        max_track_length=config.max_track_length, min_depth=config.min_depth,
+        max_depth=config.max_depth, outlier_rate=config.outlier_rate,
+        seed=np.random.default_rng(feat_seed), return_outliers=True)
+    data = SimulatedDataset(config, traj, imu, gt, tracks, landmarks, outliers, calibs, true_calibs)
+    if out_dir is not None:
+        write_dataset(data, out_dir)
+    return data
+
+
+def write_dataset(data: SimulatedDataset, out_dir: str | Path) -> Path:
+    """Write ``data`` in the layout of the module docstring; returns ``out_dir / "mav0"``."""
+    out = Path(out_dir)
+    mav0 = out / "mav0"
+    for sub in ("imu0", "state_groundtruth_estimate0"):
+        (mav0 / sub).mkdir(parents=True, exist_ok=True)
+    cfg = data.config
+    noise = imu_noise_preset(cfg.noise) or ZERO_IMU_NOISE
+    write_imu_csv(mav0 / "imu0" / "data.csv", data.imu)
+    write_imu_yaml(mav0 / "imu0" / "sensor.yaml", noise, cfg.imu_rate, comment=f"vinkit sim ({cfg.noise})")
+    write_groundtruth_csv(mav0 / "state_groundtruth_estimate0" / "data.csv", data.ground_truth)
+    frame_ns = s_to_ns(data.trajectory.sample_times(cfg.cam_rate), data.trajectory.t_origin_ns)
+    for c, calib in enumerate(data.calibs):
+        cam = mav0 / f"cam{c}"
+        cam.mkdir(parents=True, exist_ok=True)
+        write_camera_yaml(cam / "sensor.yaml", calib, comment="vinkit sim (EuRoC calibration)")
+        # EuRoC lists frames as "timestamp,filename"; a simulation has no image files.
+        (cam / "data.csv").write_text("#timestamp [ns],filename\n"
+                                      + "".join(f"{t},{t}.png\n" for t in frame_ns))
+    write_features_csv(mav0 / "features.csv", data.tracks)
+    with (mav0 / "landmarks.csv").open("w") as fh:
+        fh.write("feature_id,x,y,z\n")
+        for i, (x, y, z) in enumerate(data.landmarks):
+            fh.write(f"{i},{x:.17g},{y:.17g},{z:.17g}\n")
+    summary = {
+        "config": cfg.to_dict(),
+        "t_origin_ns": int(data.trajectory.t_origin_ns),
+        "t_start": float(data.trajectory.t_start), "t_end": float(data.trajectory.t_end),
+        "imu_samples": len(data.imu), "camera_frames": len(frame_ns),
+        "observations": len(data.tracks), "features": len(data.landmarks),
+        "outliers": int(np.sum(data.outliers)),
+        "true_T_BS": [np.asarray(c.T_BS).tolist() for c in data.true_calibs],
+    }
+    (out / "sim.yaml").write_text(yaml.safe_dump(summary, sort_keys=False))
+    return mav0
