@@ -1,0 +1,89 @@
+"""``vinkit preintegrate IMU_CSV --t0 --t1 --model``: one preintegrated IMU measurement (CPI Sec. 4)."""
+
+from __future__ import annotations
+
+import argparse
+from decimal import Decimal, InvalidOperation
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "preintegrate",
+        help="preintegrate EuRoC IMU samples over a window (CPI Model 1/2, discrete)",
+        description="Preintegrate the IMU samples of an EuRoC imu0/data.csv over [t0, t1] with CPI "
+        "Model 1 (piecewise constant measurements), Model 2 (piecewise constant local acceleration) "
+        "or the discrete on-manifold scheme. Prints dt, R = R_{k,k+1}, alpha, beta (frame k), the "
+        "15x15 covariance of [dtheta, db_g, dbeta, db_a, dalpha] and the bias (and, for cpi2, "
+        "orientation) Jacobians. Right perturbations, g_W = [0, 0, -g].",
+    )
+    p.add_argument("imu_csv", help="EuRoC imu0/data.csv (timestamp [ns], gyro xyz, accel xyz)")
+    p.add_argument("--t0", required=True, help="window start, absolute time [s] (as in the CSV / 1e9)")
+    p.add_argument("--t1", required=True, help="window end, absolute time [s]")
+    p.add_argument("--model", choices=("cpi1", "cpi2", "discrete"), default="cpi1")
+    p.add_argument("--bg", default="0,0,0", help="gyro linearization bias x,y,z [rad/s]")
+    p.add_argument("--ba", default="0,0,0", help="accelerometer linearization bias x,y,z [m/s^2]")
+    p.add_argument("--q-lin", default=None,
+                   help="cpi2: orientation of body k in the world, Hamilton w,x,y,z (default identity)")
+    p.add_argument("--noise", default=None, help="IMU sensor.yaml with noise densities (default EuRoC)")
+    p.add_argument("--gravity", type=float, default=9.81, help="gravity magnitude [m/s^2]")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(func=run)
+
+
+def _abs_seconds(text: str, name: str) -> Decimal:
+    from vinkit.errors import VinkitError
+
+    try:
+        value = Decimal(text)
+    except InvalidOperation:
+        raise VinkitError(f"{name} expects a time in seconds, got {text!r}") from None
+    if not value.is_finite():
+        raise VinkitError(f"{name} expects a finite time in seconds, got {text!r}")
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from vinkit.cli._common import emit_json, parse_vector
+    from vinkit.datasets import read_imu_csv, read_imu_yaml
+    from vinkit.errors import VinkitError
+    from vinkit.geometry import quat_to_rot
+    from vinkit.imu import preintegrate
+    from vinkit.sensors import EUROC_IMU_NOISE
+
+    imu = read_imu_csv(args.imu_csv)
+    origin = Decimal(imu.t_origin_ns) / Decimal(10**9)  # exact: float seconds lose ~0.2 us here
+    t0 = float(_abs_seconds(args.t0, "--t0") - origin)
+    t1 = float(_abs_seconds(args.t1, "--t1") - origin)
+    if t0 < imu.t[0] or t1 > imu.t[-1]:
+        first, last = (Decimal(int(imu.t_ns[i])) / Decimal(10**9) for i in (0, -1))
+        raise VinkitError(f"window [{args.t0}, {args.t1}] s lies outside the IMU data [{first}, {last}] s",
+                          args.imu_csv)
+    noise = read_imu_yaml(args.noise)[0] if args.noise else EUROC_IMU_NOISE
+    R_lin = quat_to_rot(parse_vector(args.q_lin, 4, "--q-lin")) if args.q_lin else None
+    pim = preintegrate(
+        imu.t, imu.gyro, imu.accel, t0, t1, args.model,
+        bg=parse_vector(args.bg, 3, "--bg"), ba=parse_vector(args.ba, 3, "--ba"),
+        noise=noise, R_lin=R_lin, gravity=args.gravity,
+    )  # fmt: skip
+    out = {
+        "model": pim.model, "t0": args.t0, "t1": args.t1, "samples": int(pim.segments[0].size),
+        "dt": pim.dt, "R": pim.dR, "alpha": pim.alpha, "beta": pim.beta, "cov": pim.cov,
+        "J_q": pim.J_q, "J_alpha": pim.J_alpha, "J_beta": pim.J_beta,
+        "H_alpha": pim.H_alpha, "H_beta": pim.H_beta,
+    }  # fmt: skip
+    if pim.model == "cpi2":
+        out.update(O_alpha=pim.O_alpha, O_beta=pim.O_beta)
+    if args.json:
+        emit_json(out)
+        return 0
+    with np.printoptions(precision=6, suppress=False):
+        print(f"model   {pim.model}, {out['samples']} intervals, dt {pim.dt:.6f} s")
+        print(f"R       {pim.dR.tolist()}")
+        print(f"alpha   {pim.alpha} m")
+        print(f"beta    {pim.beta} m/s")
+        print(f"sigma   theta {np.sqrt(np.diag(pim.cov)[0:3])} rad")
+        print(f"        beta  {np.sqrt(np.diag(pim.cov)[6:9])} m/s")
+        print(f"        alpha {np.sqrt(np.diag(pim.cov)[12:15])} m")
+    return 0
