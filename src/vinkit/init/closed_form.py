@@ -34,10 +34,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.polynomial import Polynomial
 
 from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.geometry import GRAVITY
 from vinkit.geometry.so3 import Array
+from vinkit.init.refine import bearing_residual, refine_on_bearings
 from vinkit.init.solvability import (
     InfiniteSolutionsError,
     Solvability,
@@ -130,14 +132,14 @@ def gravity_constrained_lstsq(A: Array, b: Array, layout: Layout, g: float) -> l
     e = Qe.T @ h
 
     candidates = []
-    # Secular equation sum e_k^2/(d_k+mu)^2 = 1 as a polynomial: sum_k e_k^2 prod_{l!=k}(d_l+mu)^2
-    # - prod_l (d_l+mu)^2 = 0 (coefficients highest degree first for numpy.roots).
-    lin = [np.poly1d([1.0, dk]) ** 2 for dk in d]
+    # Secular equation sum e_k^2/(d_k+mu)^2 = 1 as a degree-6 polynomial:
+    # sum_k e_k^2 prod_{l!=k} (d_l+mu)^2 - prod_l (d_l+mu)^2 = 0.
+    lin = [Polynomial([float(dk), 1.0]) ** 2 for dk in d]
     poly = -(lin[0] * lin[1] * lin[2])
     for k in range(3):
         others = [lin[m] for m in range(3) if m != k]
-        poly = poly + e[k] ** 2 * others[0] * others[1]
-    for mu in np.roots(poly.coeffs):
+        poly = poly + float(e[k] ** 2) * (others[0] * others[1])
+    for mu in poly.roots():
         if abs(mu.imag) > 1e-6 * (1.0 + abs(mu.real)):
             continue
         denom = d + mu.real
@@ -178,9 +180,10 @@ class Solution:
     Attributes:
         V: velocity [m/s]. G: gravity [m/s^2]. roll, pitch: [rad] (ICRA eq. 15).
         features: (N_f, 3) feature positions ``p_{B_0 f}`` [m].
-        lambdas: (n_i, N_f) ranges along the unit bearings, camera centre to feature [m].
+        lambdas: (n_i, N_f) ranges, camera centre to feature [m].
+        bg: gyroscope bias [rad/s] when estimated, else None.
         ba: accelerometer bias [m/s^2] when estimated, else None.
-        cost: sum of squared metric residuals of FnT eq. 3.9 [m^2].
+        cost: sum of squared chordal bearing errors [rad^2] (:mod:`vinkit.init.refine`).
     """
 
     V: Array
@@ -189,6 +192,7 @@ class Solution:
     pitch: float
     features: Array
     lambdas: Array
+    bg: Array | None
     ba: Array | None
     cost: float
 
@@ -203,15 +207,17 @@ class ClosedFormResult:
         roll, pitch: [rad], ZYX Euler angles of ``R_WB`` (ICRA eq. 15/20).
         features: (N_f, 3) feature positions in the IMU frame at the first image [m].
         lambdas: (n_i, N_f) ranges [m].
-        residual_rms: RMS metric residual of FnT eq. 3.9 [m].
-        covariance: covariance of ``[G, V, (b_a), lambda_0]`` from the linearised problem,
-            scaled by the residual variance (zero for exact data; NaN without redundancy).
-        solvability: ``"unique"``, ``"two"`` (``"infinite"`` raises instead).
+        residual_rms: RMS chordal bearing error of the solution [rad].
+        covariance: covariance of ``[G (3), V (3), features (3 N_f), (b_g (3)), (b_a (3))]`` from
+            the linearised problem (bearing space when refined, else the metric system of FnT
+            eq. 3.9), scaled by ``bearing_sigma^2`` when given, else by the residual variance;
+            NaN without redundancy. ``G`` varies only on the tangent plane of its sphere.
+        solvability: ``"unique"`` or ``"two"`` (``"infinite"`` raises instead).
         explanation: why (FnT Thm. 6 / Table 3.1).
         solutions: every admissible solution, best first (``solutions[0]`` is this one).
         bias_gyro: estimated gyroscope bias [rad/s] when refined, else None.
         bias_accel: estimated accelerometer bias [m/s^2] when estimated, else None.
-        iterations: Gauss-Newton iterations done for the gyro bias (0 when not refined).
+        iterations: refinement iterations of the best solution (0 without refinement).
         solvability_detail: the full :class:`Solvability` record.
     """
 
@@ -254,6 +260,7 @@ def imu_terms(
     ba: Array | None = None,
     noise=None,
     gravity: float = GRAVITY,
+    R_lin: Array | None = None,
 ) -> ImuTerms:
     """Preintegrate from the first image time to every image time (``vinkit.imu.preintegrate``).
 
@@ -262,6 +269,10 @@ def imu_terms(
         t_images: (n_i,) image times [s] on the same clock, increasing, inside ``[t[0], t[-1]]``.
         model: ``"cpi1"`` (default), ``"cpi2"`` or ``"discrete"``.
         bg, ba: biases to integrate with [rad/s], [m/s^2].
+        noise: :class:`vinkit.sensors.ImuNoise` for the preintegration covariance (not used here).
+        R_lin: ``cpi2`` only: orientation ``R_WB`` at the first image whose gravity
+            ``R_lin^T g_W`` CPI Model 2 puts inside its integrals; it is taken out again here
+            (``alpha = Delta p - R_lin^T g_W t^2 / 2``, CPI eq. 79) so all models give FnT's ``S_j``.
     """
     from vinkit.imu import preintegrate
 
@@ -270,24 +281,25 @@ def imu_terms(
         raise VinkitError(f"t_images must be a finite 1-D array, got shape {t_images.shape}")
     if np.any(np.diff(t_images) <= 0.0):
         raise VinkitError("t_images must increase strictly (zero-length or unordered window)")
-    t = np.asarray(t, dtype=float)
-    if t.ndim != 1 or t.size < 2 or t_images[0] < t[0] - 1e-9 or t_images[-1] > t[-1] + 1e-9:
-        raise VinkitError(
-            f"image times [{t_images[0]:.6f}, {t_images[-1]:.6f}] s are not covered by the IMU "
-            f"samples [{t[0] if t.size else np.nan:.6f}, {t[-1] if t.size else np.nan:.6f}] s"
-        )
     bg = np.zeros(3) if bg is None else np.asarray(bg, dtype=float)
     ba = np.zeros(3) if ba is None else np.asarray(ba, dtype=float)
     kwargs = {"model": model, "bg": bg, "ba": ba, "gravity": gravity}
     if noise is not None:
         kwargs["noise"] = noise
+    g_k = np.zeros(3)
+    if model == "cpi2":
+        R_lin = np.eye(3) if R_lin is None else np.asarray(R_lin, dtype=float)
+        kwargs["R_lin"] = R_lin
+        g_k = R_lin.T @ np.array([0.0, 0.0, -gravity])
     n = t_images.size
     R, alpha = np.tile(np.eye(3), (n, 1, 1)), np.zeros((n, 3))
     J_R, J_a, H_a = np.zeros((n, 3, 3)), np.zeros((n, 3, 3)), np.zeros((n, 3, 3))
     for j in range(1, n):
         pre = preintegrate(t, gyro, accel, t_images[0], t_images[j], **kwargs)
-        R[j], alpha[j] = pre.dR, pre.alpha
-        J_R[j], J_a[j], H_a[j] = pre.J_q, pre.J_alpha, pre.H_alpha
+        dt = t_images[j] - t_images[0]
+        R[j], alpha[j] = pre.dR, pre.alpha - 0.5 * dt * dt * g_k
+        # CPI eq. 75 sign: dR(b) = dR Exp(-J_q (b - b_lin)).
+        J_R[j], J_a[j], H_a[j] = -pre.J_q, pre.J_alpha, pre.H_alpha
     return ImuTerms(t_images - t_images[0], R, alpha, J_R, J_a, H_a, bg, ba)
 
 
@@ -302,13 +314,17 @@ class ClosedFormSolver:
         gravity: gravity magnitude ``g`` [m/s^2].
         T_BS: 4x4 camera pose in the IMU frame (EuRoC ``sensor.yaml``); identity when None.
         model: preintegration model for :meth:`solve` (``"cpi1"``, ``"cpi2"``, ``"discrete"``).
+            ``cpi2`` needs the orientation w.r.t. gravity: a CPI Model 1 pass provides it.
         constrain_gravity: enforce ``|G| = g`` exactly (FnT eq. 3.10); False gives the plain
-            pseudo-inverse of ICRA eq. 12 followed by eq. 16.
-        estimate_accel_bias: add ``b_a`` as three linear unknowns.
-        estimate_gyro_bias: refine ``b_g`` by Levenberg-Marquardt around the closed form.
-        gn_iterations: maximum bias iterations.
-        bearing_sigma: bearing noise [rad], sets the rank tolerance (``default_rank_tol``).
-        rank_tol: explicit relative rank tolerance (overrides ``bearing_sigma``).
+            pseudo-inverse of ICRA eq. 12 followed by eq. 16 (and no refinement).
+        refine: after the closed form, Levenberg-Marquardt on the bearings
+            (:mod:`vinkit.init.refine`); False returns the papers' closed form as is.
+        estimate_accel_bias: ``b_a`` as three more linear unknowns (and refined).
+        estimate_gyro_bias: estimate ``b_g`` in the refinement (needs ``refine``).
+        iterations: maximum refinement iterations.
+        bearing_sigma: bearing noise [rad]: sets the rank tolerance (``default_rank_tol``) and
+            scales the covariance.
+        rank_tol: explicit relative rank tolerance (overrides the one from ``bearing_sigma``).
         noise: :class:`vinkit.sensors.ImuNoise` passed to the preintegration (covariance only).
     """
 
@@ -318,9 +334,10 @@ class ClosedFormSolver:
         T_BS: Array | None = None,
         model: str = "cpi1",
         constrain_gravity: bool = True,
+        refine: bool = True,
         estimate_accel_bias: bool = False,
         estimate_gyro_bias: bool = False,
-        gn_iterations: int = 6,
+        iterations: int = 20,
         bearing_sigma: float | None = None,
         rank_tol: float | None = None,
         noise=None,
@@ -334,13 +351,19 @@ class ClosedFormSolver:
             raise VinkitError(f"T_BS must be a finite 4x4 pose, got shape {T.shape}")
         if not np.allclose(T[:3, :3].T @ T[:3, :3], np.eye(3), atol=1e-6):
             raise VinkitError("T_BS rotation part is not orthonormal")
+        if estimate_gyro_bias and not (refine and constrain_gravity):
+            raise VinkitError("estimate_gyro_bias needs refine=True and constrain_gravity=True")
+        if bearing_sigma is not None and not (np.isfinite(bearing_sigma) and bearing_sigma > 0.0):
+            raise VinkitError(f"bearing_sigma must be a positive angle [rad], got {bearing_sigma!r}")
         self.gravity = float(gravity)
         self.T_BS = T
         self.model = model
         self.constrain_gravity = constrain_gravity
+        self.refine = refine and constrain_gravity
         self.estimate_accel_bias = estimate_accel_bias
         self.estimate_gyro_bias = estimate_gyro_bias
-        self.gn_iterations = int(gn_iterations)
+        self.iterations = int(iterations)
+        self.bearing_sigma = bearing_sigma
         self.rank_tol = default_rank_tol(bearing_sigma) if rank_tol is None else float(rank_tol)
         self.noise = noise
 
@@ -363,104 +386,133 @@ class ClosedFormSolver:
             t_images: (n_i,) image times [s], same clock.
             bearings: (n_i, N_f, 3) camera-frame bearing vectors (any length) or (n_i, N_f, 2)
                 normalised image coordinates; every feature must be seen in every image.
-            bg, ba: prior/known biases (the solution is relative to... rather, includes them).
+            bg: gyroscope bias [rad/s] to integrate with (the start of its refinement).
+            ba: accelerometer bias [m/s^2] to integrate with (``bias_accel`` is it plus the
+                estimated correction when ``estimate_accel_bias``).
 
         Raises:
             VinkitError: malformed input (NaN bearings, zero-length window, ...).
             InfiniteSolutionsError: the data admit infinitely many solutions (with why).
         """
         mu = unit_bearings(bearings)
-        terms = imu_terms(t, gyro, accel, t_images, self.model, bg, ba, self.noise, self.gravity)
-        if not self.estimate_gyro_bias:
-            return self.solve_terms(terms, mu)
+        first_model = "cpi1" if self.model == "cpi2" else self.model
+        terms = imu_terms(t, gyro, accel, t_images, first_model, bg, ba, self.noise, self.gravity)
         result = self.solve_terms(terms, mu)
-        # The bias steps use first-order corrected terms; re-integrate once at the estimate so
-        # the final closed form carries no linearisation error in R_0j, alpha_j.
-        terms = imu_terms(t, gyro, accel, t_images, self.model, result.bias_gyro, ba, self.noise, self.gravity)
-        final = self._closed_form(terms, mu)
-        return _with_bias(final, result.bias_gyro, result.iterations)
+        if self.model != "cpi2" and not self.estimate_gyro_bias:
+            return result
+        # Re-integrate once at the estimate: the bias steps used first-order corrected terms, and
+        # CPI Model 2 needs the orientation w.r.t. gravity (roll, pitch; yaw is irrelevant).
+        bg_final = result.bias_gyro if self.estimate_gyro_bias else bg
+        R_lin = _rotation_from_roll_pitch(result.roll, result.pitch)
+        terms = imu_terms(
+            t, gyro, accel, t_images, self.model, bg_final, ba, self.noise, self.gravity, R_lin
+        )
+        return self.solve_terms(terms, mu)
 
     def solve_terms(self, terms: ImuTerms, bearings: Array) -> ClosedFormResult:
         """Solve from precomputed IMU terms (``R_0j``, ``alpha_j``) and bearings (see :meth:`solve`)."""
         mu = unit_bearings(bearings)
-        if not self.estimate_gyro_bias:
-            return self._closed_form(terms, mu)
-        return self._refine_gyro_bias(terms, mu)
-
-    # -- internals ----------------------------------------------------------------------------
-
-    def _system(self, terms: ImuTerms, mu: Array) -> ReducedSystem:
-        return build_system(terms, mu, self.T_BS, self.estimate_accel_bias)
-
-    def classify(self, terms: ImuTerms, bearings: Array) -> Solvability:
-        """Solvability of the problem (FnT Thm. 6) without solving it."""
-        mu = unit_bearings(bearings)
-        system = self._system(terms, mu)
-        return classify(system.A, system.layout, terms.n_images, self.rank_tol)
-
-    def _closed_form(self, terms: ImuTerms, mu: Array) -> ClosedFormResult:
-        return self._solve_system(terms, mu)[0]
-
-    def _solve_system(self, terms: ImuTerms, mu: Array) -> tuple[ClosedFormResult, ReducedSystem, Array]:
-        system = self._system(terms, mu)
+        if self.estimate_gyro_bias and (terms.J_R is None or terms.J_alpha is None):
+            raise VinkitError("gyro-bias estimation needs ImuTerms.J_R and J_alpha")
+        system = build_system(terms, mu, self.T_BS, self.estimate_accel_bias)
         solv = classify(system.A, system.layout, terms.n_images, self.rank_tol)
         if solv.kind == "infinite":
             raise InfiniteSolutionsError(solv)
-        if self.constrain_gravity:
-            stationary = gravity_constrained_lstsq(system.A, system.b, system.layout, self.gravity)
-            if not stationary:
-                raise DegenerateProblemError("no point satisfies |G| = g (constrained solve failed)")
-            keep = stationary[: 2 if solv.kind == "two" else 1]
-        else:
-            if solv.kind == "two":
-                raise DegenerateProblemError(
-                    f"without the gravity constraint this problem is underdetermined: {solv.explanation}"
-                )
-            x, *_ = np.linalg.lstsq(system.A, system.b, rcond=None)
-            keep = [_Stationary(x, float(np.sum((system.A @ x - system.b) ** 2)), True)]
-        solutions = [self._solution(system, st.x, terms.ba) for st in keep]
-        best = solutions[0]
-        x = keep[0].x
-        cov = self._covariance(system, x)
-        n_res = system.rows.shape[0] * system.rows.shape[1]
-        result = ClosedFormResult(
+        starts = self._closed_form(system, solv)
+        candidates = [self._finish(terms, mu, system, x) for x in starts]
+        candidates.sort(key=lambda c: c[0].cost)
+        solutions = [c[0] for c in candidates]
+        best, cov, iterations = candidates[0]
+        return ClosedFormResult(
             V=best.V,
             G=best.G,
             roll=best.roll,
             pitch=best.pitch,
             features=best.features,
             lambdas=best.lambdas,
-            residual_rms=float(np.sqrt(best.cost / max(n_res, 1))),
+            residual_rms=float(np.sqrt(best.cost / mu[..., 0].size)),
             covariance=cov,
             solvability=solv.kind,
             explanation=solv.explanation,
             solutions=solutions,
+            bias_gyro=best.bg,
             bias_accel=best.ba,
+            iterations=iterations,
             solvability_detail=solv,
         )
-        return result, system, x
 
-    def _solution(self, system: ReducedSystem, x: Array, ba0: Array) -> Solution:
+    def classify(self, terms: ImuTerms, bearings: Array) -> Solvability:
+        """Solvability of the problem (FnT Thm. 6) without solving it."""
+        system = build_system(terms, unit_bearings(bearings), self.T_BS, self.estimate_accel_bias)
+        return classify(system.A, system.layout, terms.n_images, self.rank_tol)
+
+    # -- internals ----------------------------------------------------------------------------
+
+    def _closed_form(self, system: ReducedSystem, solv: Solvability) -> list[Array]:
+        """Closed-form unknowns ``[G, V, (b_a), lambda_0]`` of each admissible solution."""
+        if self.constrain_gravity:
+            stationary = gravity_constrained_lstsq(system.A, system.b, system.layout, self.gravity)
+            if not stationary:
+                raise DegenerateProblemError("no point satisfies |G| = g (constrained solve failed)")
+            return [st.x for st in stationary[: 2 if solv.kind == "two" else 1]]
+        if solv.kind == "two":
+            raise DegenerateProblemError(
+                f"without the gravity constraint this problem is underdetermined: {solv.explanation}"
+            )
+        x, *_ = np.linalg.lstsq(system.A, system.b, rcond=None)
+        return [x]
+
+    def _finish(
+        self, terms: ImuTerms, mu: Array, system: ReducedSystem, x: Array
+    ) -> tuple[Solution, Array, int]:
+        """Refine one closed-form solution (if asked) and package it with its covariance."""
         lay = system.layout
-        lam_rest, r = system.full_residual(x)
-        lambdas = np.vstack([x[lay.lam0][None], lam_rest])
-        # mu[0] is already R_BC mu_0 (R_00 = I): feature = lambda_0 R_BC mu_0 + p_BC.
-        features = x[lay.lam0][:, None] * system.mu[0] + self.T_BS[:3, 3]
-        G = x[lay.G]
+        G, V = x[lay.G], x[lay.V]
+        F = x[lay.lam0][:, None] * system.mu[0] + self.T_BS[:3, 3]
+        dba = x[lay.ba] if lay.accel_bias else np.zeros(3)
+        n_f = mu.shape[1]
+        if self.refine:
+            if lay.accel_bias:
+                terms = terms.accel_corrected(dba)
+            ref = refine_on_bearings(
+                terms, mu, self.T_BS, G, V, F, self.gravity,
+                self.estimate_gyro_bias, self.estimate_accel_bias, self.iterations,
+            )
+            G, V, F = ref.G, ref.V, ref.F
+            bg = terms.bg + ref.dbg if self.estimate_gyro_bias else None
+            final_terms = terms.corrected(ref.dbg) if self.estimate_gyro_bias else terms
+            if lay.accel_bias:
+                final_terms = final_terms.accel_corrected(ref.dba)
+            cov = self._bearing_covariance(ref.jacobian, ref.tangent, ref.cost, n_f)
+            iterations = ref.iterations
+        else:
+            bg, final_terms, iterations = None, terms.accel_corrected(dba) if lay.accel_bias else terms, 0
+            cov = self._metric_covariance(system, x)
+        r, ranges = bearing_residual(final_terms, mu, self.T_BS, G, V, F)
         roll, pitch = roll_pitch_from_gravity(G)
-        return Solution(
-            V=x[lay.V].copy(),
-            G=G.copy(),
-            roll=roll,
-            pitch=pitch,
-            features=features,
-            lambdas=lambdas,
-            ba=ba0 + x[lay.ba] if lay.accel_bias else None,
-            cost=float(np.sum(r**2)),
+        sol = Solution(
+            V=V.copy(), G=G.copy(), roll=roll, pitch=pitch, features=F.copy(), lambdas=ranges,
+            bg=bg, ba=final_terms.ba if lay.accel_bias else None, cost=float(r @ r),
         )
+        return sol, cov, iterations
 
-    def _covariance(self, system: ReducedSystem, x: Array) -> Array:
-        """``sigma^2 (J^T J)^-1`` over ``[G, V, (b_a), lambda_0]``, ``G`` on its tangent plane if constrained."""
+    def _scale(self, cost: float, dof: int) -> float:
+        if self.bearing_sigma is not None:
+            return float(self.bearing_sigma) ** 2
+        return cost / dof if dof > 0 else np.nan
+
+    def _bearing_covariance(self, J: Array, B_G: Array, cost: float, n_f: int) -> Array:
+        """``sigma^2 (J^T J)^-1`` mapped from ``[dG (2), ...]`` to ``[G (3), ...]``."""
+        n = J.shape[1]
+        # Each chordal residual has 3 components but only 2 degrees of freedom.
+        dof = 2 * J.shape[0] // 3 - n
+        T = np.zeros((n + 1, n))
+        T[:3, :2] = B_G
+        T[3:, 2:] = np.eye(n - 2)
+        return self._scale(cost, dof) * (T @ _safe_inverse(J.T @ J) @ T.T)
+
+    def _metric_covariance(self, system: ReducedSystem, x: Array) -> Array:
+        """Closed-form covariance over ``[G, V, features, (b_a)]`` from the metric system."""
         A, lay = system.A, system.layout
         n = A.shape[1]
         if self.constrain_gravity:
@@ -471,68 +523,35 @@ class ClosedFormSolver:
         else:
             T = np.eye(n)
         J = A @ T
+        cost = float(np.sum((A @ x - system.b) ** 2))
         dof = J.shape[0] - J.shape[1]
-        if dof <= 0:
-            return np.full((n, n), np.nan)
-        sigma2 = float(np.sum((A @ x - system.b) ** 2)) / dof
-        JtJ = J.T @ J
-        try:
-            cov_p = np.linalg.inv(JtJ)
-        except np.linalg.LinAlgError:
-            return np.full((n, n), np.nan)
-        return sigma2 * (T @ cov_p @ T.T)
-
-    def _refine_gyro_bias(self, terms: ImuTerms, mu: Array) -> ClosedFormResult:
-        """Levenberg-Marquardt on ``b_g`` with the closed form re-solved at each bias (variable projection).
-
-        The residual is the metric residual of FnT eq. 3.9 in ``B_0`` with the optimal ranges
-        (:meth:`ReducedSystem.full_residual`), a vector whose components keep their meaning as
-        the bias changes. Its 3-column Jacobian is taken by central differences of the whole
-        closed form (each evaluation re-solves the constrained problem), h = 1e-5 rad/s.
-        """
-
-        def residual(dbg: Array) -> tuple[Array, ClosedFormResult]:
-            res, system, x = self._solve_system(terms.corrected(dbg), mu)
-            return system.full_residual(x)[1].ravel(), res
-
-        dbg = np.zeros(3)
-        r, best = residual(dbg)
-        cost = float(r @ r)
-        damping = 1e-6
-        step_h = 1e-5
-        iterations = 0
-        for _ in range(self.gn_iterations):
-            iterations += 1
-            J = np.empty((r.size, 3))
-            for k in range(3):
-                e = np.zeros(3)
-                e[k] = step_h
-                J[:, k] = (residual(dbg + e)[0] - residual(dbg - e)[0]) / (2.0 * step_h)
-            JtJ, Jtr = J.T @ J, J.T @ r
-            improved = False
-            while damping < 1e6:
-                delta = -np.linalg.solve(JtJ + damping * np.diag(np.diag(JtJ) + 1e-18), Jtr)
-                try:
-                    r_new, res_new = residual(dbg + delta)
-                except DegenerateProblemError:
-                    damping *= 10.0
-                    continue
-                cost_new = float(r_new @ r_new)
-                if cost_new < cost:
-                    dbg, r, best, cost = dbg + delta, r_new, res_new, cost_new
-                    damping = max(damping / 10.0, 1e-9)
-                    improved = True
-                    break
-                damping *= 10.0
-            if not improved or np.linalg.norm(delta) < 1e-9:
-                break
-        return _with_bias(best, terms.bg + dbg, iterations)
+        sigma2 = cost / dof if dof > 0 else np.nan
+        cov_x = sigma2 * (T @ _safe_inverse(J.T @ J) @ T.T)
+        # [G, V, (b_a), lambda_0] -> [G, V, F = lambda_0 R_BC mu_0 + p_BC, (b_a)]
+        n_f = lay.n_features
+        D = np.zeros((6 + 3 * n_f + 3 * lay.accel_bias, n))
+        D[:6, :6] = np.eye(6)
+        for i in range(n_f):
+            D[6 + 3 * i : 9 + 3 * i, lay.lam0.start + i] = system.mu[0, i]
+        if lay.accel_bias:
+            D[6 + 3 * n_f :, lay.ba] = np.eye(3)
+        return D @ cov_x @ D.T
 
 
-def _with_bias(res: ClosedFormResult, bg: Array, iterations: int) -> ClosedFormResult:
-    from dataclasses import replace
+def _safe_inverse(H: Array) -> Array:
+    try:
+        if np.linalg.cond(H) > 1e15:
+            return np.full(H.shape, np.nan)
+        return np.linalg.inv(H)
+    except np.linalg.LinAlgError:
+        return np.full(H.shape, np.nan)
 
-    return replace(res, bias_gyro=np.asarray(bg, dtype=float), iterations=iterations)
+
+def _rotation_from_roll_pitch(roll: float, pitch: float) -> Array:
+    """``R_WB = Ry(pitch) Rx(roll)`` (yaw 0), the inverse of :func:`roll_pitch_from_rotation`."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_euler("ZYX", [0.0, pitch, roll]).as_matrix()
 
 
 __all__ = [

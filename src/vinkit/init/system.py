@@ -83,6 +83,13 @@ class ImuTerms:
         alpha = self.alpha + self.J_alpha @ dbg
         return ImuTerms(self.t, R, alpha, self.J_R, self.J_alpha, self.H_alpha, self.bg + dbg, self.ba)
 
+    def accel_corrected(self, dba: Array) -> ImuTerms:
+        """Terms at ``b_a + dba``: ``alpha + H_alpha dba`` (exact, ``alpha`` is linear in ``b_a``)."""
+        if self.H_alpha is None:
+            raise VinkitError("accelerometer-bias unknowns need ImuTerms.H_alpha")
+        alpha = self.alpha + self.H_alpha @ dba
+        return ImuTerms(self.t, self.R, alpha, self.J_R, self.J_alpha, self.H_alpha, self.bg, self.ba + dba)
+
 
 @dataclass(frozen=True)
 class Layout:
