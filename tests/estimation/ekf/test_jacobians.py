@@ -116,3 +116,16 @@ def test_chart_round_trip_and_jacobians(chart):
     np.testing.assert_allclose(dz_ds, _num_jac(lambda d: chart.to_z(s + d)[0], 2), atol=1e-8)
     np.testing.assert_allclose(ds_dz, _num_jac(lambda d: chart.from_z(z + d)[0], 3), atol=1e-7)
     np.testing.assert_allclose(ds_dz @ dz_ds, np.eye(2), atol=1e-12)
+
+
+def test_sphere_bearing_jacobian():
+    """Spherical bearings: ``h(F) = B^T F/|F|`` on the tangent basis ``B`` at the prediction."""
+    from vinkit.estimation.ekf._common import _sphere_row, tangent_basis
+
+    F = np.array([0.3, -0.7, -2.5])  # behind a pinhole camera, fine for a bearing sensor
+    mu = F / np.linalg.norm(F)
+    res, H, _ = _sphere_row(F, mu, 0.01)
+    np.testing.assert_allclose(res, 0.0, atol=1e-15)
+    B = tangent_basis(mu)
+    np.testing.assert_allclose(B.T @ B, np.eye(2), atol=1e-15)
+    np.testing.assert_allclose(H, _num_jac(lambda d: B.T @ ((F + d) / np.linalg.norm(F + d)), 3), atol=1e-8)

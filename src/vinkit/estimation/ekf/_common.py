@@ -93,14 +93,12 @@ def bearing_noise_cov(y: Array, sigma_rad: float) -> Array:
     return np.diag(d * d)
 
 
-def as_normalized(
-    ids: ArrayLike, obs: ArrayLike, source: str
-) -> tuple[Array, Array, Array, Array]:
-    """Feature ids (K,), normalized coords (K, 2), a validity mask and a behind-the-camera mask.
+def screen_observations(ids: ArrayLike, obs: ArrayLike, source: str) -> tuple[Array, Array, Array]:
+    """Feature ids (K,), observations and a finite-row mask, with shape checks.
 
-    ``obs`` is either (K, 2) normalized coordinates ``(x/z, y/z)`` or (K, 3) bearing vectors in the
-    camera frame; a bearing with ``z <= 0`` points behind the camera and is marked invalid, as is
-    any non-finite row. Shape errors raise :class:`VinkitError` naming ``source``.
+    ``obs`` is (K, 2) normalized pinhole coordinates ``(x/z, y/z)`` (ICRA eq. 7) or (K, 3) bearing
+    vectors of a spherical bearing sensor (the unit vector ``F/|F|`` of ICRA Sec. II; any length,
+    normalized here). Shape errors raise :class:`VinkitError` naming ``source``.
     """
     ids = np.atleast_1d(np.asarray(ids)).astype(int)
     obs = np.asarray(obs, dtype=float)
@@ -114,11 +112,18 @@ def as_normalized(
         )
     finite = np.all(np.isfinite(obs), axis=1)
     if obs.shape[1] == 3:
-        front = obs[:, 2] > 0.0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            xy = obs[:, :2] / obs[:, 2:3]
-        return ids, xy, finite & front, finite & ~front
-    return ids, obs, finite, np.zeros_like(finite)
+        norm = np.linalg.norm(np.where(finite[:, None], obs, 0.0), axis=1)
+        finite &= norm > 0.0
+        obs = obs / np.where(finite, norm, 1.0)[:, None]
+    return ids, obs, finite
+
+
+def tangent_basis(u: Array) -> Array:
+    """3x2 orthonormal basis of the plane orthogonal to the unit vector ``u``."""
+    a = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    b1 = np.cross(u, a)
+    b1 /= np.linalg.norm(b1)
+    return np.column_stack([b1, np.cross(u, b1)])
 
 
 class Screening:
@@ -173,38 +178,59 @@ def nees(dx: Array, P: Array) -> float:
     return float(dx @ np.linalg.solve(P, dx))
 
 
-def fuse_bearings(ekf, ids: ArrayLike, obs: ArrayLike, sigma_rad: float) -> int:
-    """Stacked bearing update (ICRA eq. 7) shared by both filters.
+def _pinhole_row(F: Array, y_meas: Array, sigma: float) -> tuple[Array, Array, Array] | None:
+    """Residual, ``dr/dF`` and covariance of a normalized-coordinate bearing (None if behind)."""
+    if F[2] < MIN_DEPTH:
+        return None
+    y, Hy = projection_jacobian(F)
+    return y_meas - y, Hy, bearing_noise_cov(y_meas, sigma)
 
-    ``ekf`` provides ``measurement(i) -> (F_i, dF_i/d dx)``, ``_correct(dx)``, ``P``, ``t``,
-    ``n_features`` and ``_screen`` (where skips are counted).
+
+def _sphere_row(F: Array, mu_meas: Array, sigma: float) -> tuple[Array, Array, Array] | None:
+    """Tangent-plane residual ``B^T mu_meas`` at the predicted ``mu = F/|F|`` (None if opposite)."""
+    d = float(np.linalg.norm(F))
+    mu = F / d
+    if d < MIN_DEPTH or mu @ mu_meas <= 0.0:
+        return None
+    B = tangent_basis(mu)
+    return B.T @ mu_meas, B.T / d, sigma * sigma * np.eye(2)
+
+
+def fuse_bearings(ekf, ids: ArrayLike, obs: ArrayLike, sigma_rad: float) -> int:
+    """Stacked bearing update shared by both filters.
+
+    Pinhole observations (K, 2) use ICRA eq. 7 with the bearing-angle noise mapped to normalized
+    coordinates; bearing vectors (K, 3) use the tangent-plane residual of the unit vector (noise
+    ``sigma_rad`` per axis). ``ekf`` provides ``measurement(i) -> (F_i, dF_i/d dx)``,
+    ``_correct(dx)``, ``P``, ``t``, ``n_features`` and ``_screen`` (where skips are counted):
+    non-finite rows (``'nan'``), unknown ids, features predicted behind the pinhole camera or
+    opposite to the measured bearing (``'behind_camera'``), and frames with nothing usable
+    (``'no_features'``).
     """
-    ids, xy, valid, behind = as_normalized(ids, obs, source="update(obs)")
+    ids, obs, valid = screen_observations(ids, obs, source="update(obs)")
     if not (np.isfinite(sigma_rad) and sigma_rad > 0.0):
         raise VinkitError(
             f"bearing noise must be a positive number of radians, got {sigma_rad!r}",
             source="sigma_rad",
         )
     screen = ekf._screen
-    for _ in range(int(np.sum(behind))):
-        screen.skip("behind_camera", f"bearing with z <= 0 at t={ekf.t:.3f}s")
-    for _ in range(int(np.sum(~valid & ~behind))):
-        screen.skip("nan", f"non-finite bearing at t={ekf.t:.3f}s")
+    row_model = _sphere_row if obs.shape[1] == 3 else _pinhole_row
     rows, res, covs = [], [], []
-    for i, y_meas, ok in zip(ids, xy, valid, strict=True):
+    for i, o, ok in zip(ids, obs, valid, strict=True):
         if not ok:
+            screen.skip("nan", f"non-finite bearing of feature {i} at t={ekf.t:.3f}s")
             continue
         if not 0 <= i < ekf.n_features:
             screen.skip("unknown_feature", f"bearing of unknown feature id {i}")
             continue
         F, dF = ekf.measurement(int(i))
-        if F[2] < MIN_DEPTH:
+        row = row_model(F, o, sigma_rad)
+        if row is None:
             screen.skip("behind_camera", f"feature {i} predicted behind the camera at t={ekf.t:.3f}s")
             continue
-        y, Hy = projection_jacobian(F)
-        rows.append(Hy @ dF)
-        res.append(y_meas - y)
-        covs.append(bearing_noise_cov(y_meas, sigma_rad))
+        res.append(row[0])
+        rows.append(row[1] @ dF)
+        covs.append(row[2])
     if not rows:
         screen.skip("no_features", f"camera frame at t={ekf.t:.3f}s with no usable bearing")
         return 0

@@ -235,12 +235,12 @@ class FullStateEkf:
         return F, H
 
     def update(self, ids: ArrayLike, obs: ArrayLike, sigma_rad: float) -> int:
-        """Fuse one camera frame: feature ids (K,) and their normalized coordinates (K, 2) or
-        bearing vectors (K, 3); ``sigma_rad`` is the bearing-angle noise std [rad].
+        """Fuse one camera frame: feature ids (K,) and their normalized pinhole coordinates (K, 2)
+        or bearing vectors (K, 3); ``sigma_rad`` is the bearing-angle noise std [rad].
 
-        Bearings behind the camera (measured ``z <= 0`` or predicted depth below ``MIN_DEPTH``),
-        non-finite rows and unknown ids are skipped and counted in ``rejected``; a frame with no
-        usable bearing counts as ``'no_features'``. Returns the number of bearings fused.
+        Non-finite rows, unknown ids and features predicted behind the camera are skipped and
+        counted in ``rejected``; a frame with no usable bearing counts as ``'no_features'``
+        (:func:`~vinkit.estimation.ekf._common.fuse_bearings`). Returns the bearings fused.
         """
         return fuse_bearings(self, ids, obs, sigma_rad)
 

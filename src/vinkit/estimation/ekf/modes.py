@@ -117,6 +117,10 @@ def _stereo_inv(s: Array, pole: float) -> tuple[Array, Array]:
 def _stereo(z: Array, pole: float) -> tuple[Array, Array]:
     """Stereographic coordinates ``s = z_12 / (1 - pole z_3)`` and ``ds/dz`` (2x3)."""
     den = 1.0 - pole * z[2]
+    if den < 1e-12:
+        raise DegenerateProblemError(
+            f"the stereographic chart from {'+' if pole > 0 else '-'}e_3 is singular at z = {z.tolist()}"
+        )
     s = z[:2] / den
     J = np.zeros((2, 3))
     J[:, 0:2] = np.eye(2) / den

@@ -63,7 +63,9 @@ class ObservableModeEkf:
         gravity: gravity magnitude [m/s^2].
         chart: ``"auto"`` or ``"m"`` (see the module docstring).
         m_leave, m_enter: hysteresis margins on ``min(|z_1|, |z_2|)``.
-        P0_chart: chart name the last two rows/columns of ``P0`` refer to (default ``"m"``).
+        P0_chart: chart name (``"m"``, ``"south"``, ``"north"``) the last two rows/columns of
+            ``P0`` refer to (default ``"m"``); a start on that chart's singular set raises
+            :class:`~vinkit.errors.DegenerateProblemError` (e.g. level attitude needs ``"south"``).
     """
 
     def __init__(
@@ -95,6 +97,8 @@ class ObservableModeEkf:
         P0 = np.asarray(P0, dtype=float)
         if P0.shape != (self.dim, self.dim):
             raise VinkitError(f"expected a {self.dim}x{self.dim} covariance, got {P0.shape}", source="P0")
+        if P0_chart not in ("m", "south", "north"):
+            raise VinkitError(f"P0_chart must be 'm', 'south' or 'north', got {P0_chart!r}", source="P0_chart")
         self.chart = Chart(P0_chart)
         self.s, _ = self.chart.from_z(z)
         self.P = check_covariance(P0, "at initialization (P0)")

@@ -1,0 +1,189 @@
+"""Start either EKF from the closed-form VI-SfM solution (ICRA Sec. IV, FnT Sec. 3.1, 3.4).
+
+The closed form (:class:`vinkit.init.ClosedFormSolver`) gives, in the body frame at the first image
+``T_in``: gravity ``G``, velocity ``V``, the feature ranges ``lambda_0`` along the unit bearings
+``mu_0`` (``F^i = lambda_0^i mu_0^i``) and the covariance of ``[G, V, (b_a), lambda_0]``. The
+bearings themselves carry noise ``sigma_bearing`` orthogonal to ``mu_0``, which that covariance
+does not contain; it is added (two tangent angles per feature) before mapping to the filter state.
+
+* Observable-mode EKF: ``S = [F^i, V, m_1, m_2]`` with ``z = -G/|G|`` (ICRA eq. 17 via the chart).
+* Full-state EKF, FnT Sec. 3.4 frame: origin at feature 1, ``z`` up, feature 2 in the ``xz``
+  plane; ``r = -R F^1``, ``v = R V``, ``p = R (F^2 - F^1)``, further features ``r + R F^i``.
+  With one feature (ICRA) the yaw is unobservable and is set to the value given (default 0, the
+  "zero yaw" of ICRA App. A). Biases start at zero as in FnT Sec. 3.4 with the prior std given.
+
+The covariance of the full state is ``J C J^T`` with ``J`` from central differences of that
+(smooth, closed-form) map on the manifold; exact data give a zero closed-form covariance, so a
+small floor ``floor_std`` keeps ``P0`` positive definite.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import block_diag
+
+from vinkit.errors import VinkitError
+from vinkit.estimation.ekf._common import tangent_basis
+from vinkit.estimation.ekf.full import FullState, FullStateEkf
+from vinkit.estimation.ekf.modes import M_CHART, NORTH_CHART, SOUTH_CHART, Chart, ObservableModes
+from vinkit.geometry import Exp
+from vinkit.geometry.so3 import Array
+from vinkit.sensors import ZERO_IMU_NOISE
+
+
+@dataclass
+class ObservableStart:
+    """Initial estimate of :class:`ObservableModeEkf`: pass ``modes``, ``P0`` and ``P0_chart``."""
+
+    modes: ObservableModes
+    P0: Array
+    P0_chart: str
+
+
+@dataclass
+class FullStart:
+    """Initial estimate of :class:`FullStateEkf`: pass ``x0`` and ``P0``."""
+
+    x0: FullState
+    P0: Array
+
+
+def _closed_form_parts(result) -> tuple[Array, Array, Array, Array, Array]:
+    """``G``, ``V``, ranges ``lambda_0``, unit bearings ``mu_0`` and the covariance of ``[G, V, lambda_0]``."""
+    feats = np.atleast_2d(np.asarray(result.features, dtype=float))
+    lam = np.linalg.norm(feats, axis=1)
+    C = np.asarray(result.covariance, dtype=float)
+    n = feats.shape[0]
+    if C.shape[0] == 9 + n:  # [G, V, b_a, lambda_0]: drop the bias block (biases start at zero)
+        keep = np.r_[0:6, 9 : 9 + n]
+        C = C[np.ix_(keep, keep)]
+    if C.shape != (6 + n, 6 + n) or not np.all(np.isfinite(C)):
+        raise VinkitError(
+            "the closed-form covariance is missing or not finite (no redundant equations: use "
+            "more images)", source="result.covariance"
+        )
+    return np.asarray(result.G, float), np.asarray(result.V, float), lam, feats / lam[:, None], C
+
+
+def _input_covariance(C: Array, n: int, sigma_bearing: float) -> Array:
+    return block_diag(C, sigma_bearing**2 * np.eye(2 * n))
+
+
+def _perturbed_local(G, V, lam, mu, u: Array) -> tuple[Array, Array, Array]:
+    """Apply an input perturbation ``u = [dG, dV, dlambda, dtheta (2 per feature)]``."""
+    n = len(lam)
+    th = u[6 + n :].reshape(n, 2)
+    F = np.array([(lam[i] + u[6 + i]) * (Exp(tangent_basis(mu[i]) @ th[i]) @ mu[i]) for i in range(n)])
+    return G + u[0:3], V + u[3:6], F
+
+
+def _best_chart(z: Array, m_enter: float = 0.05) -> Chart:
+    if M_CHART.conditioning(z) >= m_enter:
+        return M_CHART
+    return SOUTH_CHART if z[2] >= 0.0 else NORTH_CHART
+
+
+def observable_start_from_closed_form(result, sigma_bearing: float, floor_std: float = 1e-4) -> ObservableStart:
+    """Initial mean and covariance of the observable-mode EKF from a ``ClosedFormResult``.
+
+    Args:
+        result: closed-form solution at the first image (``G``, ``V``, ``features``, ``covariance``).
+        sigma_bearing: bearing noise [rad] of the images the closed form used.
+        floor_std: minimal standard deviation added on every state entry (units of the entry).
+    """
+    G, V, lam, mu, C = _closed_form_parts(result)
+    n = len(lam)
+    z = -G / np.linalg.norm(G)
+    chart = _best_chart(z)
+    J = np.zeros((3 * n + 5, 6 + 3 * n))
+    for i in range(n):
+        J[3 * i : 3 * i + 3, 6 + i] = mu[i]
+        J[3 * i : 3 * i + 3, 6 + n + 2 * i : 6 + n + 2 * i + 2] = -lam[i] * np.cross(
+            mu[i][:, None], tangent_basis(mu[i]), axis=0
+        )
+    J[3 * n : 3 * n + 3, 3:6] = np.eye(3)
+    _, ds_dz = chart.from_z(z)
+    J[3 * n + 3 :, 0:3] = ds_dz @ (-(np.eye(3) - np.outer(z, z)) / np.linalg.norm(G))
+    P0 = J @ _input_covariance(C, n, sigma_bearing) @ J.T + floor_std**2 * np.eye(3 * n + 5)
+    return ObservableStart(ObservableModes(F=lam[:, None] * mu, V=V, z=z), P0, chart.name)
+
+
+def full_state_from_local(G: Array, V: Array, F: Array, yaw: float = 0.0) -> FullState:
+    """Full state in the feature-fixed frame from body-frame ``G``, ``V`` and features ``F`` (N, 3)."""
+    z = -G / np.linalg.norm(G)
+    if len(F) >= 2:
+        d = F[1] - F[0]
+        x = d - (d @ z) * z
+        if np.linalg.norm(x) < 1e-9:
+            raise VinkitError("features 1 and 2 lie on the same vertical: the frame of FnT Sec. 3.4 is undefined")
+        x /= np.linalg.norm(x)
+        R = np.vstack([x, np.cross(z, x), z])
+    else:
+        a = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        x = a - (a @ z) * z
+        x /= np.linalg.norm(x)
+        R0 = np.vstack([x, np.cross(z, x), z])  # some yaw; reset it to the requested one
+        heading = np.arctan2(R0[1, 0], R0[0, 0])
+        R = Exp([0.0, 0.0, yaw - heading]) @ R0
+    r = -R @ F[0]
+    feats = F @ R.T + r
+    feats[0] = 0.0
+    if len(F) >= 2:
+        feats[1, 1] = 0.0
+    return FullState(r=r, v=R @ V, R=R, features=feats)
+
+
+def full_start_from_closed_form(
+    result,
+    sigma_bearing: float,
+    *,
+    estimate_bias: bool = False,
+    sigma_ba: float = 0.01,
+    sigma_bg: float = 1e-3,
+    yaw: float = 0.0,
+    sigma_yaw: float = 1e-3,
+    floor_std: float = 1e-4,
+    step: float = 1e-6,
+) -> FullStart:
+    """Initial mean and covariance of the full-state EKF from a ``ClosedFormResult``.
+
+    Args:
+        result: closed-form solution at the first image.
+        sigma_bearing: bearing noise [rad].
+        estimate_bias: the filter estimates ``A_bias, W_bias`` (they start at zero).
+        sigma_ba, sigma_bg: prior std of the biases [m/s^2], [rad/s].
+        yaw: yaw [rad] of the single-feature frame (ignored with two or more features).
+        sigma_yaw: prior std [rad] of that unobservable yaw (one feature only).
+        floor_std: minimal std on every entry; step: finite-difference step.
+    """
+    G, V, lam, mu, C = _closed_form_parts(result)
+    n = len(lam)
+    x0 = full_state_from_local(G, V, lam[:, None] * mu, yaw)
+    template = FullStateEkf(x0, np.eye(9 + 2 * (n >= 2) + 6 * estimate_bias + 3 * max(n - 2, 0)),
+                            ZERO_IMU_NOISE, estimate_bias=estimate_bias)
+    m = 6 + 3 * n
+    J = np.zeros((template.dim, m))
+    for k in range(m):
+        e = np.zeros(m)
+        e[k] = step
+        xp = full_state_from_local(*_perturbed_local(G, V, lam, mu, e), yaw)
+        xm = full_state_from_local(*_perturbed_local(G, V, lam, mu, -e), yaw)
+        J[:, k] = (template.error(xp, x0) - template.error(xm, x0)) / (2 * step)
+    P0 = J @ _input_covariance(C, n, sigma_bearing) @ J.T
+    if n == 1:
+        P0[6:9, 6:9] += sigma_yaw**2 * np.outer(x0.R[2], x0.R[2])  # yaw about world z, in body axes
+    if estimate_bias:
+        P0[template._ba, template._ba] += sigma_ba**2 * np.eye(3)
+        P0[template._bg, template._bg] += sigma_bg**2 * np.eye(3)
+    return FullStart(x0, P0 + floor_std**2 * np.eye(template.dim))
+
+
+__all__ = [
+    "FullStart",
+    "ObservableStart",
+    "full_start_from_closed_form",
+    "full_state_from_local",
+    "observable_start_from_closed_form",
+]

@@ -1,0 +1,328 @@
+"""The two EKF experiments of the papers, as functions the CLI and scripts call.
+
+* :func:`compare`: ICRA 2011 Sec. VI.C, Fig. 5-6 -- the full-state EKF on ``[r, v, q]`` against
+  the EKF on the observable modes ``[F, V, m_1, m_2]``, both started from the closed form. The drift
+  of each filter is the least-squares slope of its error over time in the distance to the feature
+  ``|F|``, the speed ``|V|`` and the roll/pitch (the angle between the estimated and true gravity
+  directions, which combines both).
+* :func:`init_study`: FnT 2013 Sec. 3.4, Fig. 3.2 -- the biased full EKF of Sec. 3.4 started
+  either from the closed form or from the truth with a scale and attitude error (biases at zero).
+
+Both filters are started at the first image ``T_in`` of the closed-form window and fuse only the
+images after ``T_fin`` (those before are already in the closed-form covariance).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vinkit.errors import DegenerateProblemError, VinkitError
+from vinkit.estimation.ekf._common import CovarianceError
+from vinkit.estimation.ekf.full import FullState, FullStateEkf
+from vinkit.estimation.ekf.initialize import (
+    full_start_from_closed_form,
+    observable_start_from_closed_form,
+)
+from vinkit.estimation.ekf.observable import ObservableModeEkf
+from vinkit.estimation.ekf.scenarios import Scenario, scenario
+from vinkit.geometry import Exp, Log
+from vinkit.geometry.so3 import Array
+
+#: Closed-form window: 6 images (ICRA: 1 s at 5 Hz, unique with one feature; FnT Sec. 3.4.1
+#: uses the first camera observations of ``[0, 0.6]`` s: 7 images at 10 Hz).
+WINDOW_IMAGES = {"icra": 6, "fnt": 7}
+#: FnT init study: a run diverged if its final position error exceeds this [m] (the features are
+#: ~1-2 m away) or the filter stopped; it converged if the final error is below ``CONVERGED_M``.
+DIVERGED_M = 0.5
+CONVERGED_M = 0.1
+
+
+@dataclass
+class Track:
+    """What a filter estimated at every camera time of a scenario.
+
+    Attributes:
+        t: (M,) times [s]; F0: (M, 3) first feature in the body frame; V: (M, 3) body velocity;
+        z: (M, 3) up axis in the body frame; r: (M, 3) position in W (full-state EKF only);
+        nees: (M,) NEES against the truth; stopped: the error message if the filter stopped
+        (rows after it are NaN); rejected: skipped-input counters.
+    """
+
+    t: Array
+    F0: Array
+    V: Array
+    z: Array
+    r: Array | None
+    nees: Array
+    stopped: str | None = None
+    rejected: dict = field(default_factory=dict)
+
+
+def run_filter(ekf, sc: Scenario, fuse_after: float = -np.inf) -> Track:
+    """Propagate ``ekf`` through ``sc`` from ``t = 0`` and fuse the images after ``fuse_after`` [s].
+
+    The filter must hold the state at ``sc.frame_t[0] = 0``. A :class:`CovarianceError` (or a
+    degenerate chart with ``chart="m"``) stops the run; the rest of the track is NaN.
+    """
+    imu = sc.imu
+    kf = np.searchsorted(imu.t, sc.frame_t - 1e-9)
+    if np.any(np.abs(imu.t[np.minimum(kf, len(imu.t) - 1)] - sc.frame_t) > 1e-9):
+        raise VinkitError("camera times must lie on the IMU sample grid", source="scenario.frame_t")
+    M = len(sc.frame_t)
+    full = isinstance(ekf, FullStateEkf)
+    tr = Track(sc.frame_t.copy(), np.full((M, 3), np.nan), np.full((M, 3), np.nan),
+               np.full((M, 3), np.nan), np.full((M, 3), np.nan) if full else None, np.full(M, np.nan))
+
+    def record(j: int) -> None:
+        m = ekf.observable_modes()
+        tr.F0[j], tr.V[j], tr.z[j] = m.F[0], m.V, m.z
+        if full:
+            tr.r[j] = ekf.x.r
+        tr.nees[j] = ekf.nees(sc.truth_state(j) if full else sc.truth_modes(j))
+
+    try:
+        record(0)
+        for j in range(1, M):
+            for k in range(kf[j - 1], kf[j]):
+                ekf.propagate(imu.t[k + 1] - imu.t[k], imu.gyro[k], imu.accel[k])
+            if sc.frame_t[j] > fuse_after + 1e-9:
+                seen = np.all(np.isfinite(sc.bearings[j]), axis=1)
+                ekf.update(np.flatnonzero(seen), sc.bearings[j][seen], sc.sigma_bearing)
+            record(j)
+    except (CovarianceError, DegenerateProblemError) as exc:
+        tr.stopped = str(exc)
+    tr.rejected = dict(ekf.rejected)
+    return tr
+
+
+def errors(tr: Track, sc: Scenario) -> dict[str, Array]:
+    """Absolute errors over time: distance to feature 1 [m], speed [m/s], roll/pitch [deg], position [m]."""
+    F_true = np.einsum("mji,mj->mi", sc.R_WB, sc.features[0] - sc.p_W)
+    V_true = np.einsum("mji,mj->mi", sc.R_WB, sc.v_W)
+    z_true = sc.R_WB[:, 2, :]
+    # atan2 keeps full precision for tiny angles (arccos of the dot product would not).
+    ang = np.arctan2(np.linalg.norm(np.cross(tr.z, z_true), axis=1), np.sum(tr.z * z_true, axis=1))
+    out = {
+        "dist": np.abs(np.linalg.norm(tr.F0, axis=1) - np.linalg.norm(F_true, axis=1)),
+        "speed": np.abs(np.linalg.norm(tr.V, axis=1) - np.linalg.norm(V_true, axis=1)),
+        "roll_pitch_deg": np.degrees(ang),
+    }
+    if tr.r is not None:
+        out["position"] = np.linalg.norm(tr.r - sc.p_W, axis=1)
+    return out
+
+
+def slope(t: Array, e: Array) -> float:
+    """Least-squares slope of ``e`` over ``t`` (finite samples only; NaN if fewer than 2)."""
+    ok = np.isfinite(e)
+    if ok.sum() < 2:
+        return float("nan")
+    return float(np.polyfit(t[ok], e[ok], 1)[0])
+
+
+def drift_metrics(tr: Track, sc: Scenario) -> dict[str, float]:
+    """Slopes of the error over time and the final distance error (the keys of ``ekf compare``)."""
+    e = errors(tr, sc)
+    return {
+        "dist_err_slope_m_per_s": slope(tr.t, e["dist"]),
+        "final_dist_err_m": float(e["dist"][-1]),
+        "roll_pitch_err_slope_deg_per_s": slope(tr.t, e["roll_pitch_deg"]),
+        "speed_err_slope_m_per_s": slope(tr.t, e["speed"]),
+    }
+
+
+def closed_form(sc: Scenario, n_images: int, estimate_gyro_bias: bool = False):
+    """Closed-form solution (``vinkit.init``) on the first ``n_images`` images of ``sc``."""
+    from vinkit.init import ClosedFormSolver
+
+    solver = ClosedFormSolver(gravity=sc.gravity, bearing_sigma=sc.sigma_bearing,
+                              estimate_gyro_bias=estimate_gyro_bias)
+    b = sc.bearings[:n_images]
+    if not np.all(np.isfinite(b)):
+        raise DegenerateProblemError("a feature is not visible in the closed-form window")
+    return solver.solve(sc.imu.t, sc.imu.gyro, sc.imu.accel, sc.frame_t[:n_images], b)
+
+
+def _yaw(R: Array) -> float:
+    return float(np.arctan2(R[1, 0], R[0, 0]))
+
+
+@dataclass
+class CompareTrial:
+    """One trial of :func:`compare`: the scenario and both tracks."""
+
+    scenario: Scenario
+    full: Track
+    observable: Track
+
+
+def compare_trial(protocol: str, seed: int, duration: float | None = None) -> CompareTrial:
+    """One ICRA Fig. 5-6 run: both filters from the closed form on the same scenario.
+
+    For the plot of Fig. 5 the unobservable yaw of the full-state EKF's frame is set to the true
+    one (its std ``1e-3`` rad); with two features (``fnt``) the frame is the one of FnT Sec. 3.4.
+    """
+    sc = scenario(protocol, seed, duration)
+    n_img = WINDOW_IMAGES[protocol]
+    res = closed_form(sc, n_img)
+    t_fin = sc.frame_t[n_img - 1]
+    fs = full_start_from_closed_form(res, sc.sigma_bearing, yaw=_yaw(sc.R_WB[0]))
+    full = FullStateEkf(fs.x0, fs.P0, sc.noise, gravity=sc.gravity)
+    os_ = observable_start_from_closed_form(res, sc.sigma_bearing)
+    obs = ObservableModeEkf(os_.modes, os_.P0, sc.noise, gravity=sc.gravity, P0_chart=os_.P0_chart)
+    return CompareTrial(sc, run_filter(full, sc, t_fin), run_filter(obs, sc, t_fin))
+
+
+def compare(protocol: str = "icra", trials: int = 10, seed: int = 0, duration: float | None = None,
+            quiet: bool = True) -> tuple[dict, list[CompareTrial], dict]:
+    """ICRA Sec. VI.C over ``trials`` runs: mean metrics per filter, the trials, and run counts.
+
+    Returns ``(summary, trials, info)``: ``summary`` has the keys of ``vinkit ekf compare --json``
+    (means over the trials that ran; ``speed_err_slope_m_per_s`` is in ``info``), ``info`` the
+    number of trials whose closed form failed and the skipped-input counters.
+    """
+    from vinkit.cli._common import progress
+
+    runs, failed = [], 0
+    for i in progress(range(trials), total=trials, desc=f"ekf compare ({protocol})", quiet=quiet):
+        try:
+            runs.append(compare_trial(protocol, seed + i, duration))
+        except DegenerateProblemError:
+            failed += 1
+    if not runs:
+        raise DegenerateProblemError(f"the closed form failed in all {trials} trials")
+    keys = ("dist_err_slope_m_per_s", "final_dist_err_m", "roll_pitch_err_slope_deg_per_s")
+    summary, info = {}, {"trials": len(runs), "closed_form_failed": failed}
+    for name, attr in (("observable_ekf", "observable"), ("full_ekf", "full")):
+        m = [drift_metrics(getattr(r, attr), r.scenario) for r in runs]
+        summary[name] = {k: float(np.nanmean([x[k] for x in m])) for k in keys}
+        info[name] = {
+            "speed_err_slope_m_per_s": float(np.nanmean([x["speed_err_slope_m_per_s"] for x in m])),
+            "stopped": sum(getattr(r, attr).stopped is not None for r in runs),
+            "mean_nees": float(np.nanmean([np.nanmean(getattr(r, attr).nees) for r in runs])),
+        }
+    return summary, runs, info
+
+
+# -- FnT Sec. 3.4 -------------------------------------------------------------------------------
+
+
+def perturbed_start(x: FullState, scale_error: float, attitude_error: float) -> FullState:
+    """Truth with every length scaled by ``1 + scale_error`` and ``attitude_error`` [rad] added to
+    roll, pitch and yaw (FnT Fig. 3.2), biases at zero."""
+    R = x.R
+    rpy = np.array([np.arctan2(R[2, 1], R[2, 2]), np.arcsin(np.clip(-R[2, 0], -1, 1)), np.arctan2(R[1, 0], R[0, 0])])
+    rpy += attitude_error
+    R_err = Exp([0, 0, rpy[2]]) @ Exp([0, rpy[1], 0]) @ Exp([rpy[0], 0, 0])
+    k = 1.0 + scale_error
+    return FullState(r=k * x.r, v=k * x.v, R=R_err, features=k * x.features)
+
+
+def perturbed_covariance(x: FullState, scale_error: float, attitude_error: float, dim: int) -> Array:
+    """Diagonal prior that matches the injected errors (std = the error), biases 0.01 m/s^2 and 0.1 deg/s."""
+    s = max(scale_error, 0.01)
+    a = max(attitude_error, np.deg2rad(0.1))
+    d = np.concatenate([
+        np.maximum(s * np.abs(x.r), 0.01), np.maximum(s * np.abs(x.v), 0.01), np.full(3, a),
+        np.maximum(s * np.abs(x.features[1, [0, 2]]), 0.01), np.full(3, 0.01), np.full(3, np.deg2rad(0.1)),
+        np.maximum(s * np.abs(x.features[2:].ravel()), 0.01),
+    ])
+    return np.diag(d[:dim] ** 2)
+
+
+def _final_position_error(tr: Track, sc: Scenario) -> float:
+    if tr.stopped is not None:
+        return float("inf")
+    return float(np.linalg.norm(tr.r[-1] - sc.p_W[-1]))
+
+
+@dataclass
+class InitTrial:
+    """One trial of :func:`init_study`: final position errors per case and of the closed form."""
+
+    final_error: dict[tuple[float, float], float]
+    closed_form_final_error: float
+    scale_pct: float
+    attitude_deg: float
+    tracks: dict = field(default_factory=dict)
+    scenario: Scenario | None = None
+
+
+def init_trial(seed: int, cases: list[tuple[float, float]], duration: float = 10.0,
+               keep_tracks: bool = False) -> InitTrial:
+    """One FnT Sec. 3.4 run: the biased full EKF from the closed form and from each perturbed start."""
+    sc = scenario("fnt", seed, duration)
+    n_img = WINDOW_IMAGES["fnt"]
+    res = closed_form(sc, n_img)
+    fs = full_start_from_closed_form(res, sc.sigma_bearing, estimate_bias=True)
+    truth0 = sc.truth_state(0)
+    scale = np.linalg.norm(res.features, axis=1) / np.linalg.norm(sc.features - sc.p_W[0], axis=1)
+    att = np.degrees(np.linalg.norm(Log(fs.x0.R.T @ truth0.R)))
+    cf = FullStateEkf(fs.x0, fs.P0, sc.noise, gravity=sc.gravity, estimate_bias=True)
+    cf_track = run_filter(cf, sc, sc.frame_t[n_img - 1])
+    out = InitTrial({}, _final_position_error(cf_track, sc), float(100 * np.max(np.abs(scale - 1))), float(att),
+                    scenario=sc if keep_tracks else None)
+    if keep_tracks:
+        out.tracks["closed_form"] = cf_track
+    for s, a in cases:
+        x0 = perturbed_start(truth0, s, np.deg2rad(a))
+        ekf = FullStateEkf(x0, np.eye(17), sc.noise, gravity=sc.gravity, estimate_bias=True)
+        ekf.P = perturbed_covariance(truth0, s, np.deg2rad(a), ekf.dim)
+        tr = run_filter(ekf, sc)
+        out.final_error[(s, a)] = _final_position_error(tr, sc)
+        if keep_tracks:
+            out.tracks[(s, a)] = tr
+    return out
+
+
+def init_cases(scale_errors: list[float], attitude_errors_deg: list[float]) -> list[tuple[float, float]]:
+    """Each scale error alone, each attitude error alone and every combination (FnT Fig. 3.2 a-d)."""
+    grid = itertools.product([0.0, *scale_errors], [0.0, *attitude_errors_deg])
+    return sorted({(float(s), float(a)) for s, a in grid if (s, a) != (0.0, 0.0)})
+
+
+def init_study(scale_errors: list[float], attitude_errors_deg: list[float], trials: int = 100, seed: int = 0,
+               duration: float = 10.0, quiet: bool = True) -> tuple[dict, list[InitTrial], dict]:
+    """FnT Sec. 3.4 over ``trials`` runs; returns ``(summary, trials, info)``.
+
+    ``summary`` has the keys of ``vinkit ekf init-study --json``; ``diverged_fraction_full`` counts
+    runs whose final position error exceeds ``DIVERGED_M`` (or that stopped) and
+    ``converged_fraction_closed_form`` runs of the closed-form start ending below ``CONVERGED_M``.
+    """
+    from vinkit.cli._common import progress
+
+    cases = init_cases(scale_errors, attitude_errors_deg)
+    runs, failed = [], 0
+    for i in progress(range(trials), total=trials, desc="ekf init-study", quiet=quiet):
+        try:
+            runs.append(init_trial(seed + i, cases, duration, keep_tracks=(i == 0)))
+        except DegenerateProblemError:
+            failed += 1
+    if not runs:
+        raise DegenerateProblemError(f"the closed form failed in all {trials} trials")
+    conv_cf = float(np.mean([r.closed_form_final_error < CONVERGED_M for r in runs]))
+    summary = {
+        "cases": [
+            {
+                "scale_error": s,
+                "attitude_error_deg": a,
+                "diverged_fraction_full": float(np.mean([r.final_error[(s, a)] > DIVERGED_M for r in runs])),
+                "converged_fraction_closed_form": conv_cf,
+            }
+            for s, a in cases
+        ],
+        "closed_form_initial_error": {
+            "scale_pct_max": float(max(r.scale_pct for r in runs)),
+            "attitude_deg_max": float(max(r.attitude_deg for r in runs)),
+        },
+    }
+    info = {
+        "trials": len(runs),
+        "closed_form_failed": failed,
+        "median_final_error_m": {f"{s},{a}": float(np.median([r.final_error[(s, a)] for r in runs])) for s, a in cases},
+        "closed_form_median_final_error_m": float(np.median([r.closed_form_final_error for r in runs])),
+    }
+    return summary, runs, info
