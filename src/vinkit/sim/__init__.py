@@ -19,6 +19,13 @@ from vinkit.sim.analytic import (
     figure_eight,
 )
 from vinkit.sim.camera import camera_poses, project, simulate_features, undistort, visible
+from vinkit.sim.dataset import (
+    SimConfig,
+    SimulatedDataset,
+    make_trajectory,
+    simulate_dataset,
+    write_dataset,
+)
 from vinkit.sim.imu import allan_deviation, simulate_imu
 from vinkit.sim.landmarks import BoxLandmarks, FrustumLandmarks, WallLandmarks
 from vinkit.sim.random_motion import RandomMotionTrajectory
@@ -29,6 +36,8 @@ __all__ = [
     "BoxLandmarks",
     "FrustumLandmarks",
     "RandomMotionTrajectory",
+    "SimConfig",
+    "SimulatedDataset",
     "SplineTrajectory",
     "Trajectory",
     "TrajectoryState",
@@ -39,9 +48,12 @@ __all__ = [
     "constant_acceleration",
     "constant_velocity",
     "figure_eight",
+    "make_trajectory",
     "project",
     "simulate_features",
+    "simulate_dataset",
     "simulate_imu",
     "undistort",
     "visible",
+    "write_dataset",
 ]

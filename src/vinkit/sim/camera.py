@@ -13,6 +13,8 @@ observation is replaced by a uniformly random pixel.
 
 from __future__ import annotations
 
+import functools
+
 import cv2
 import numpy as np
 from numpy.typing import ArrayLike
@@ -63,15 +65,31 @@ def undistort(calib: CameraCalibration, uv: Array) -> Array:
     return xy.reshape(-1, 2)
 
 
-def _monotonic_radius(calib: CameraCalibration) -> float:
+def _monotonic_radius(k1: float, k2: float) -> float:
     """Largest normalized radius where radial distortion is still one-to-one (fold-over guard)."""
-    if calib.distortion_model != "radial-tangential":
-        return np.inf
-    k1, k2 = calib.distortion[:2]
     # d/dr [r (1 + k1 r^2 + k2 r^4)] = 1 + 3 k1 r^2 + 5 k2 r^4 = 0, a quadratic in r^2.
     roots = np.roots([5.0 * k2, 3.0 * k1, 1.0]) if (k1 or k2) else np.array([])
     r2 = [r.real for r in np.atleast_1d(roots) if abs(r.imag) < 1e-12 and r.real > 0]
     return float(np.sqrt(min(r2))) if r2 else np.inf
+
+
+@functools.lru_cache(maxsize=64)
+def _radius_limit(model: str, distortion: tuple, intrinsics: tuple, resolution: tuple) -> float:
+    """Normalized radius beyond which no point can project into the image.
+
+    1.2 x the largest radius of the undistorted image border (a cheap pre-filter before projecting),
+    capped by the radial-tangential fold-over radius.
+    """
+    calib = CameraCalibration(intrinsics, model, distortion, resolution)
+    w, h = resolution
+    u = np.linspace(-0.5, w - 0.5, 33)
+    v = np.linspace(-0.5, h - 0.5, 33)
+    border = np.vstack([np.column_stack([u, np.full_like(u, v[0])]), np.column_stack([u, np.full_like(u, v[-1])]),
+                        np.column_stack([np.full_like(v, u[0]), v]), np.column_stack([np.full_like(v, u[-1]), v])])
+    r_border = 1.2 * float(np.max(np.linalg.norm(undistort(calib, border), axis=1)))
+    if model == "radial-tangential":
+        return min(r_border, _monotonic_radius(*distortion[:2]))
+    return r_border
 
 
 def camera_poses(traj_R_WB: Array, traj_p_W: Array, calib: CameraCalibration) -> tuple[Array, Array]:
@@ -86,7 +104,8 @@ def visible(calib: CameraCalibration, P_C: Array, min_depth: float, max_depth: f
     ok = (z >= min_depth) & (z <= max_depth)
     with np.errstate(divide="ignore", invalid="ignore"):
         r = np.hypot(P_C[:, 0], P_C[:, 1]) / z
-    ok &= r < _monotonic_radius(calib)
+    ok &= r < _radius_limit(calib.distortion_model, tuple(calib.distortion), tuple(calib.intrinsics),
+                            tuple(calib.resolution))
     uv = np.full((len(P_C), 2), np.nan)
     uv[ok] = project(calib, P_C[ok])
     w, h = calib.resolution

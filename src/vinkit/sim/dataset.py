@@ -37,7 +37,7 @@ from vinkit.datasets import (
 from vinkit.errors import VinkitError
 from vinkit.geometry.so3 import Array
 from vinkit.sensors import ZERO_IMU_NOISE, CameraCalibration
-from vinkit.sim import analytic
+from vinkit.sim.analytic import circle, constant_acceleration, constant_velocity, figure_eight
 from vinkit.sim.camera import simulate_features
 from vinkit.sim.imu import simulate_imu
 from vinkit.sim.landmarks import LANDMARK_GENERATORS
@@ -166,9 +166,8 @@ def make_trajectory(config: SimConfig, seed: np.random.SeedSequence | int | None
         return RandomMotionTrajectory.icra(d, seed=seed)
     if name == "random-fnt":
         return RandomMotionTrajectory.fnt(d, seed=seed)
-    makers = {"circle": analytic.circle, "figure-eight": analytic.figure_eight,
-              "constant-velocity": analytic.constant_velocity,
-              "constant-acceleration": analytic.constant_acceleration}
+    makers = {"circle": circle, "figure-eight": figure_eight, "constant-velocity": constant_velocity,
+              "constant-acceleration": constant_acceleration}
     if name in makers:
         return makers[name](duration=d)
     path = Path(name)

@@ -15,7 +15,8 @@ from vinkit.sensors import EUROC_IMU_NOISE, ZERO_IMU_NOISE, CameraCalibration, I
 #: FnT Sec. 3.3.2 per-sample white noise at its 100 Hz step: 1 deg/s (gyro) and 1 cm/s^2 (accel);
 #: as densities ``sigma_d * sqrt(dt)``. Biases are constant (no random walk).
 XSENS_MTX_NOISE = ImuNoise(
-    sigma_g=float(np.deg2rad(1.0)) * np.sqrt(0.01), sigma_a=0.01 * np.sqrt(0.01), sigma_bg=0.0, sigma_ba=0.0
+    sigma_g=float(np.deg2rad(1.0) * np.sqrt(0.01)), sigma_a=float(0.01 * np.sqrt(0.01)),
+    sigma_bg=0.0, sigma_ba=0.0,
 )
 _MU = np.ones(3) / np.sqrt(3.0)
 #: FnT Sec. 3.3.2 constant biases: ``Omega_bias = 0.01 deg/s mu``, ``A_bias = 0.001 m/s^2 mu``,
