@@ -209,3 +209,19 @@ def test_bad_input_raises():
         ransac_2pt(x, x, np.eye(2), 0.01)
     with pytest.raises(DegenerateProblemError, match=">= 5"):
         ransac_5pt(x[:4], x[:4], 0.01)
+
+
+def test_camera_rotation_from_preintegrated_gyro():
+    """``camera_rotation(preintegrate(...).dR, T_BC)`` maps the camera at k to the camera at k+1."""
+    from vinkit.geometry import make_T
+    from vinkit.imu import preintegrate
+    from vinkit.vision.ransac import camera_rotation
+
+    w = np.array([0.3, -0.5, 0.8])  # constant body rate [rad/s]
+    t = np.linspace(0.0, 0.05, 11)
+    pim = preintegrate(t, np.tile(w, (11, 1)), np.tile([0, 0, 9.81], (11, 1)), 0.0, 0.05)
+    T_BC = make_T(Exp([1.2, -0.4, 2.0]), [0.05, -0.02, 0.01])
+    R_WB0 = Exp([0.1, 0.2, 0.3])
+    R_WB1 = R_WB0 @ Exp(w * 0.05)
+    R_CW = [(R @ T_BC[:3, :3]).T for R in (R_WB0, R_WB1)]
+    np.testing.assert_allclose(camera_rotation(pim.dR, T_BC) @ R_CW[0], R_CW[1], atol=1e-9)

@@ -173,3 +173,24 @@ def test_real_track_ids_are_never_reused(euroc_tracks):
     left_keys = set(zip(obs.t_ns[left].tolist(), obs.feature_id[left].tolist(), strict=True))
     right_keys = set(zip(obs.t_ns[~left].tolist(), obs.feature_id[~left].tolist(), strict=True))
     assert right_keys <= left_keys
+
+
+def test_gyro_rotation_predicts_klt_start_under_fast_rotation():
+    """Second image = first seen after a 3 deg camera rotation (homography K R K^-1).
+
+    Without a pyramid the KLT converges only from a start within a few px, so tracks survive only
+    if the rotation prediction uses ``R_cur_prev`` with the right direction.
+    """
+    K = PINHOLE.K
+    R = cv2.Rodrigues(np.array([0.01, np.deg2rad(3.0), 0.0]))[0]  # ~21 px horizontal image motion
+    base = texture(5)[30:30 + H, 30:30 + W]
+    warped = cv2.warpPerspective(base, K @ R @ np.linalg.inv(K), (W, H), flags=cv2.INTER_LINEAR)
+    config = TrackerConfig(n_features=100, pyramid_levels=0, redetect_ratio=0.0)
+    results = {}
+    for name, rot in (("gyro", R), ("wrong way", R.T), ("none", None)):
+        tracker = StereoTracker(PINHOLE, config=config)
+        tracker.process(0, base)
+        stats = tracker.process(1, warped, R_cur_prev=rot)
+        results[name] = stats
+    assert results["gyro"].n_tracks >= 70 and results["gyro"].ransac_method == "rotation"
+    assert results["wrong way"].n_tracks < 20 and results["none"].n_tracks < 20

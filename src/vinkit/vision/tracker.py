@@ -43,7 +43,8 @@ class TrackerConfig:
 
     Attributes:
         n_features: target number of live tracks in the left image.
-        redetect_ratio: detect new features when live tracks fall below this fraction of the target.
+        redetect_ratio: detect new features when live tracks fall below this fraction of the target
+            (and always when there are none).
         grid: ``(columns, rows)`` of the detection grid; each cell gets an equal share of new corners.
         min_distance: minimum distance between features [px].
         fast_threshold: FAST intensity threshold.
@@ -262,7 +263,7 @@ class StereoTracker:
     def _detect(self, img0: np.ndarray) -> int:
         c = self.config
         want = c.n_features - len(self._ids)
-        if len(self._ids) >= c.redetect_ratio * c.n_features or want <= 0:
+        if want <= 0 or (len(self._ids) and len(self._ids) >= c.redetect_ratio * c.n_features):
             return 0
         mask = np.zeros(img0.shape, np.uint8)
         mask[c.border:-c.border, c.border:-c.border] = 255
