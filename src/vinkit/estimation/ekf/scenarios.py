@@ -4,7 +4,8 @@ Motion and IMU come from :mod:`vinkit.sim` (random-motion protocols, ``simulate_
 only places the features and the first pose, and draws the bearings of the papers:
 
 * ICRA: one feature at the origin, observed every 0.2 s with 1 deg noise on the two bearing angles
-  ``atan(F_x/F_z), atan(F_y/F_z)`` (pinhole observations); IMU noise 1 deg/s and 0.1 m/s^2 per
+  ``atan(F_x/F_z), atan(F_y/F_z)`` (pinhole observations; none when the feature is more than
+  ``PINHOLE_HALF_FOV_DEG`` off the optical axis, as a real lens would lose it); IMU noise 1 deg/s and 0.1 m/s^2 per
   100 Hz sample, no bias. The paper "adopts many different values for the initial vehicle speed
   and position": here the start is 3-6 m from the feature in a random direction, looking at it
   (random rotation about the line of sight), with a random initial speed (0.3 m/s per axis).
@@ -35,6 +36,8 @@ ICRA_IMU_NOISE = ImuNoise(
 )
 BEARING_SIGMA_RAD = float(np.deg2rad(1.0))
 IMU_RATE_HZ = 100.0
+#: Half field of view [deg] of the ICRA pinhole camera (the paper does not state one).
+PINHOLE_HALF_FOV_DEG = 60.0
 
 
 @dataclass
@@ -95,7 +98,8 @@ def _pinhole_bearings(F_C: Array, sigma: float, rng: np.random.Generator) -> Arr
     with np.errstate(divide="ignore", invalid="ignore"):
         ang = np.arctan2(F_C[..., :2], F_C[..., 2:3]) + sigma * rng.standard_normal(F_C[..., :2].shape)
         y = np.tan(ang)
-    y[F_C[..., 2] <= 0.0] = np.nan
+    off_axis = np.arctan2(np.linalg.norm(F_C[..., :2], axis=-1), F_C[..., 2])
+    y[off_axis > np.deg2rad(PINHOLE_HALF_FOV_DEG)] = np.nan
     return y
 
 
