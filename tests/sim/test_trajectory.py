@@ -57,7 +57,7 @@ def test_spline_follows_the_recorded_poses(shared_dir):
     pos_err = np.linalg.norm(st.p_W - raw.p[m], axis=1)
     rot_err = [np.linalg.norm(Log(a.T @ b)) for a, b in zip(st.R_WB, raw.R[m], strict=True)]
     assert np.median(pos_err) < 5e-3 and pos_err.max() < 0.05
-    assert np.rad2deg(np.median(rot_err)) < 0.5
+    assert np.rad2deg(np.median(rot_err)) < 0.05 and np.rad2deg(np.max(rot_err)) < 1.0
 
 
 def test_fit_follows_a_smooth_curve():

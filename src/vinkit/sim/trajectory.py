@@ -207,12 +207,14 @@ class SplineTrajectory(Trajectory):
     @classmethod
     def fit(cls, t: ArrayLike, R: ArrayLike, p: ArrayLike, knot_dt: float = 0.1,
             duration: float | None = None, t_origin_ns: int = 0,
-            smoothing: float = 1e-6) -> SplineTrajectory:
+            smoothing: float = 1e-6, rotation_iterations: int = 5) -> SplineTrajectory:
         """Fit a spline through timed poses ``(t [s], R_WB (N,3,3), p_WB (N,3))``.
 
-        Rotation control points are the poses interpolated (slerp) at the control times; position
-        control points solve the linear least-squares fit to all samples, with a small penalty
-        ``smoothing * |second differences|^2`` that keeps control points over gaps determined.
+        Rotation control points start as the poses interpolated (slerp) at the control times and
+        are refined (``rotation_iterations`` fixed-point passes) until the spline passes through
+        those poses at the knots; position control points solve the linear least-squares fit to all
+        samples, with a small penalty ``smoothing * |second differences|^2`` that keeps control
+        points over gaps determined.
         The spline's time 0 is the data time ``t[0] + knot_dt`` (the first control point needs a
         neighbour on each side); ``t_origin_ns`` is the absolute time of the data's ``t = 0``.
 
@@ -242,10 +244,19 @@ class SplineTrajectory(Trajectory):
             raise VinkitError(f"poses span {span:.3f} s, need at least 3 * knot_dt = {3 * h} s",
                               source="poses")
         s = t0 + h * np.arange(m)
-        ctrl_R = Slerp(t, Rotation.from_matrix(R))(s).as_matrix()
+        target = Slerp(t, Rotation.from_matrix(R))(s).as_matrix()
         ctrl_p = _fit_positions(t - t0 - h, p, m, h, smoothing)
         origin = int(t_origin_ns + round((t0 + h) * 1e9))
-        return cls(h, ctrl_R, ctrl_p, t_end=duration, t_origin_ns=origin)
+        spline = cls(h, target, ctrl_p, t_end=duration, t_origin_ns=origin)
+        # Fixed-point interpolation: C_j <- C_j Exp(Log(R(s_j)^T R_data(s_j))). The curve at a knot
+        # is a (1, 4, 1)/6-like blend of neighbouring control points, so the iteration contracts;
+        # each pass divides the knot error by about 2.
+        for _ in range(rotation_iterations):
+            R_knot = spline._state(s - t0 - h).R_WB
+            err = Rotation.from_matrix(np.einsum("nji,njk->nik", R_knot, target)).as_rotvec()
+            ctrl_R = spline.ctrl_R @ Rotation.from_rotvec(err).as_matrix()
+            spline = cls(h, ctrl_R, ctrl_p, t_end=duration, t_origin_ns=origin)
+        return spline
 
     @classmethod
     def from_file(cls, path: str | Path, knot_dt: float = 0.1, duration: float | None = None,
