@@ -95,6 +95,19 @@ def test_stereo_matches_on_a_synthetic_rectified_pair():
     np.testing.assert_allclose(np.median(disp, axis=0), [10.0, 0.0], atol=0.02)
 
 
+def test_fisheye_pixels_without_a_ray_are_not_tracked():
+    """TUM-VI-like equidistant camera: corners are > 90 deg off-axis and have no (x/z, y/z)."""
+    cam = CameraModel((190.98, 190.97, 254.93, 256.90), "equidistant",
+                      (0.00348, 0.000715, -0.00205, 0.000203), (512, 512), np.eye(4))
+    base = texture(6, 600, 600)
+    tracker = StereoTracker(cam, config=TrackerConfig(n_features=300, min_distance=10))
+    tracker.process(0, base[30:542, 30:542])
+    tracker.process(1, base[29:541, 31:543])
+    obs = tracker.tracks()
+    assert len(obs) > 400 and np.all(np.isfinite(obs.xy))
+    np.testing.assert_allclose(cam.undistort(obs.uv), obs.xy, atol=1e-12)
+
+
 def test_bad_images_raise():
     cam1 = CameraModel(PINHOLE.intrinsics, "none", (), (W, H), make_T(np.eye(3), [0.1, 0, 0]))
     tracker = StereoTracker(PINHOLE, cam1)

@@ -242,6 +242,8 @@ class StereoTracker:
         ok = self._backward_check(self._prev0, img0, prev, cur, ok, levels)
         idx = np.flatnonzero(ok)
         xy_cur = self.cam0.undistort(cur[idx])
+        has_ray = np.isfinite(xy_cur[:, 0])  # fisheye pixels >= 90 deg off-axis have none
+        idx, xy_cur = idx[has_ray], xy_cur[has_ray]
         res = self._ransac(self._xy0[idx], xy_cur, R_cur_prev) if len(idx) >= 8 else None
         if res is not None:
             idx, xy_cur = idx[res.inliers], xy_cur[res.inliers]
@@ -270,12 +272,15 @@ class StereoTracker:
         for u, v in np.round(self._uv0).astype(int):
             cv2.circle(mask, (int(u), int(v)), int(c.min_distance), 0, -1)
         new = detect_on_grid(self._fast, img0, mask, want, c.grid, c.min_distance)
+        xy_new = self.cam0.undistort(new)
+        has_ray = np.isfinite(xy_new[:, 0])
+        new, xy_new = new[has_ray], xy_new[has_ray]
         n = len(new)
         self._ids = np.concatenate([self._ids, np.arange(self._next_id, self._next_id + n)])
         self._next_id += n
         self._age = np.concatenate([self._age, np.ones(n, np.int64)])
         self._uv0 = np.vstack([self._uv0, new]).astype(np.float32)
-        self._xy0 = np.vstack([self._xy0, self.cam0.undistort(new)])
+        self._xy0 = np.vstack([self._xy0, xy_new])
         self._uv1 = np.vstack([self._uv1, np.full((n, 2), np.nan, np.float32)])
         self._xy1 = np.vstack([self._xy1, np.full((n, 2), np.nan)])
         return n
@@ -313,8 +318,9 @@ class StereoTracker:
         good = np.flatnonzero(ok)
         xy0, xy1 = self._xy0[idx[good]], self.cam1.undistort(uv1[good])
         d = epipolar_distance(self.E_10, xy0, xy1) * self.cam1.focal
-        ok[good[d >= self.config.epipolar_threshold]] = False
-        ok[good[inverse_depth(self.T_10, xy0, xy1) < -self._min_rho]] = False
+        # Written as "not (passes)" so that NaN (no ray) is rejected too.
+        ok[good[~(d < self.config.epipolar_threshold)]] = False
+        ok[good[~(inverse_depth(self.T_10, xy0, xy1) >= -self._min_rho)]] = False
         ok = self._backward_check(img0, img1, pts, uv1, ok, levels)
         out[idx[ok]] = uv1[ok]
 
