@@ -180,10 +180,53 @@ def full_start_from_closed_form(
     return FullStart(x0, P0 + floor_std**2 * np.eye(template.dim))
 
 
+def tilt_covariance(z: Array, sigma_tilt: float, chart: Chart) -> Array:
+    """2x2 covariance, in ``chart``, of an isotropic tilt error ``sigma_tilt`` [rad] of ``z``."""
+    _, ds_dz = chart.from_z(z)
+    A = ds_dz @ tangent_basis(z)
+    return sigma_tilt**2 * (A @ A.T)
+
+
+def observable_prior(modes: ObservableModes, sigma_F: Array, sigma_V: float, sigma_tilt: float) -> ObservableStart:
+    """A diagonal-in-physics prior for the observable-mode EKF around ``modes``.
+
+    ``sigma_F`` (N,) std per axis of each feature [m], ``sigma_V`` [m/s], ``sigma_tilt`` [rad]
+    (isotropic, expressed in the best-conditioned chart of ``modes.z``).
+    """
+    n = len(np.atleast_2d(modes.F))
+    chart = _best_chart(np.asarray(modes.z, dtype=float))
+    P = np.zeros((3 * n + 5, 3 * n + 5))
+    P[: 3 * n, : 3 * n] = np.diag(np.repeat(np.asarray(sigma_F, dtype=float) ** 2, 3))
+    P[3 * n : 3 * n + 3, 3 * n : 3 * n + 3] = sigma_V**2 * np.eye(3)
+    P[3 * n + 3 :, 3 * n + 3 :] = tilt_covariance(modes.z, sigma_tilt, chart)
+    return ObservableStart(modes, P, chart.name)
+
+
+def full_prior(x: FullState, sigma_r: float, sigma_v: float, sigma_tilt: float, sigma_yaw: float,
+               sigma_f: float = 0.0) -> FullStart:
+    """A prior for the (unbiased) full-state EKF around ``x``.
+
+    Position and velocity std per axis [m], [m/s]; tilt (about the world's horizontal axes) and
+    yaw (about its vertical) std [rad], mapped to the body-frame right perturbation
+    ``dtheta = R^T dtheta_W``; ``sigma_f`` [m] per estimated feature coordinate (``p_x, p_z``,
+    ``f_3..``).
+    """
+    n = len(x.features)
+    dim = 9 + 2 * (n >= 2) + 3 * max(n - 2, 0)
+    P = sigma_f**2 * np.eye(dim)
+    P[0:3, 0:3] = sigma_r**2 * np.eye(3)
+    P[3:6, 3:6] = sigma_v**2 * np.eye(3)
+    P[6:9, 6:9] = x.R.T @ np.diag([sigma_tilt**2, sigma_tilt**2, sigma_yaw**2]) @ x.R
+    return FullStart(x.copy(), P)
+
+
 __all__ = [
     "FullStart",
     "ObservableStart",
+    "full_prior",
     "full_start_from_closed_form",
     "full_state_from_local",
+    "observable_prior",
     "observable_start_from_closed_form",
+    "tilt_covariance",
 ]

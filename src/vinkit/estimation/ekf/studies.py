@@ -1,15 +1,15 @@
 """The two EKF experiments of the papers, as functions the CLI and scripts call.
 
 * :func:`compare`: ICRA 2011 Sec. VI.C, Fig. 5-6 -- the full-state EKF on ``[r, v, q]`` against
-  the EKF on the observable modes ``[F, V, m_1, m_2]``, both started from the closed form. The drift
+  the EKF on the observable modes ``[F, V, m_1, m_2]``, both from the same start. The drift
   of each filter is the least-squares slope of its error over time in the distance to the feature
   ``|F|``, the speed ``|V|`` and the roll/pitch (the angle between the estimated and true gravity
   directions, which combines both).
 * :func:`init_study`: FnT 2013 Sec. 3.4, Fig. 3.2 -- the biased full EKF of Sec. 3.4 started
   either from the closed form or from the truth with a scale and attitude error (biases at zero).
 
-Both filters are started at the first image ``T_in`` of the closed-form window and fuse only the
-images after ``T_fin`` (those before are already in the closed-form covariance).
+A filter started from the closed form starts at the first image ``T_in`` of its window and fuses
+only the images after ``T_fin`` (those before are already in the closed-form covariance).
 """
 
 from __future__ import annotations
@@ -23,9 +23,12 @@ from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.estimation.ekf._common import CovarianceError
 from vinkit.estimation.ekf.full import FullState, FullStateEkf
 from vinkit.estimation.ekf.initialize import (
+    full_prior,
     full_start_from_closed_form,
+    observable_prior,
     observable_start_from_closed_form,
 )
+from vinkit.estimation.ekf.modes import ObservableModes, gravity_direction
 from vinkit.estimation.ekf.observable import ObservableModeEkf
 from vinkit.estimation.ekf.scenarios import Scenario, scenario
 from vinkit.geometry import Exp, Log
@@ -159,25 +162,54 @@ class CompareTrial:
     observable: Track
 
 
-def compare_trial(protocol: str, seed: int, duration: float | None = None) -> CompareTrial:
-    """One ICRA Fig. 5-6 run: both filters from the closed form on the same scenario.
+#: ``init="prior"`` of :func:`compare`: start errors with the closed-form accuracy that ICRA
+#: Sec. VI.B reports (mean errors 3.2 % distance, 2.8 % speed, 0.18 / 0.22 deg roll / pitch), used
+#: as standard deviations; the unobservable yaw of the full state is the true one (std 1e-3 rad).
+ICRA_PRIOR = {"dist": 0.032, "speed": 0.028, "tilt_rad": float(np.deg2rad(0.2)), "yaw_rad": 1e-3}
 
-    For the plot of Fig. 5 the unobservable yaw of the full-state EKF's frame is set to the true
-    one (its std ``1e-3`` rad); with two features (``fnt``) the frame is the one of FnT Sec. 3.4.
+
+def _prior_starts(sc: Scenario, rng: np.random.Generator):
+    """Both filters from the same start, drawn around the truth with the ``ICRA_PRIOR`` accuracy."""
+    truth = sc.truth_state(0)
+    d = float(np.linalg.norm(truth.r - sc.features[0]))
+    sv = max(ICRA_PRIOR["speed"] * float(np.linalg.norm(truth.v)), 0.01)
+    sd = ICRA_PRIOR["dist"] * d
+    fs = full_prior(truth, sd, sv, ICRA_PRIOR["tilt_rad"], ICRA_PRIOR["yaw_rad"], sigma_f=sd)
+    x0 = FullStateEkf(fs.x0, fs.P0, sc.noise).inject(np.linalg.cholesky(fs.P0) @ rng.standard_normal(len(fs.P0)))
+    fs.x0 = x0
+    m0 = ObservableModes(F=(x0.features - x0.r) @ x0.R, V=x0.R.T @ x0.v, z=gravity_direction(x0.R))
+    sigma_F = sd * np.sqrt(1.0 + 2.0 * (np.arange(len(sc.features)) > 0))  # r and f_i both uncertain
+    os_ = observable_prior(m0, sigma_F, sv, ICRA_PRIOR["tilt_rad"])
+    return fs, os_
+
+
+def compare_trial(protocol: str, seed: int, duration: float | None = None, init: str = "prior") -> CompareTrial:
+    """One ICRA Fig. 5-6 run: both filters on the same scenario and from the same start.
+
+    ``init="prior"``: start drawn around the truth with :data:`ICRA_PRIOR`, all images fused.
+    ``init="closed-form"``: both from :mod:`vinkit.init` on the first ``WINDOW_IMAGES`` images,
+    fusing only the later ones; the full state's unobservable yaw is set to the true one (std
+    ``1e-3`` rad) so that its trajectory can be drawn with the truth (Fig. 5).
     """
     sc = scenario(protocol, seed, duration)
-    n_img = WINDOW_IMAGES[protocol]
-    res = closed_form(sc, n_img)
-    t_fin = sc.frame_t[n_img - 1]
-    fs = full_start_from_closed_form(res, sc.sigma_bearing, yaw=_yaw(sc.R_WB[0]))
+    if init == "prior":
+        fs, os_ = _prior_starts(sc, np.random.default_rng([seed, 11]))
+        t_fuse = -np.inf
+    elif init == "closed-form":
+        n_img = WINDOW_IMAGES[protocol]
+        res = closed_form(sc, n_img)
+        t_fuse = sc.frame_t[n_img - 1]
+        fs = full_start_from_closed_form(res, sc.sigma_bearing, yaw=_yaw(sc.R_WB[0]))
+        os_ = observable_start_from_closed_form(res, sc.sigma_bearing)
+    else:
+        raise VinkitError(f"init must be 'prior' or 'closed-form', got {init!r}", source="--init")
     full = FullStateEkf(fs.x0, fs.P0, sc.noise, gravity=sc.gravity)
-    os_ = observable_start_from_closed_form(res, sc.sigma_bearing)
     obs = ObservableModeEkf(os_.modes, os_.P0, sc.noise, gravity=sc.gravity, P0_chart=os_.P0_chart)
-    return CompareTrial(sc, run_filter(full, sc, t_fin), run_filter(obs, sc, t_fin))
+    return CompareTrial(sc, run_filter(full, sc, t_fuse), run_filter(obs, sc, t_fuse))
 
 
 def compare(protocol: str = "icra", trials: int = 10, seed: int = 0, duration: float | None = None,
-            quiet: bool = True) -> tuple[dict, list[CompareTrial], dict]:
+            init: str = "prior", quiet: bool = True) -> tuple[dict, list[CompareTrial], dict]:
     """ICRA Sec. VI.C over ``trials`` runs: mean metrics per filter, the trials, and run counts.
 
     Returns ``(summary, trials, info)``: ``summary`` has the keys of ``vinkit ekf compare --json``
@@ -189,7 +221,7 @@ def compare(protocol: str = "icra", trials: int = 10, seed: int = 0, duration: f
     runs, failed = [], 0
     for i in progress(range(trials), total=trials, desc=f"ekf compare ({protocol})", quiet=quiet):
         try:
-            runs.append(compare_trial(protocol, seed + i, duration))
+            runs.append(compare_trial(protocol, seed + i, duration, init))
         except DegenerateProblemError:
             failed += 1
     if not runs:
@@ -267,6 +299,9 @@ def init_trial(seed: int, cases: list[tuple[float, float]], duration: float = 10
                     scenario=sc if keep_tracks else None)
     if keep_tracks:
         out.tracks["closed_form"] = cf_track
+        dr = FullStateEkf(FullState(truth0.r, truth0.v, truth0.R, truth0.features), np.eye(17) * 1e-6,
+                          sc.noise, gravity=sc.gravity, estimate_bias=True)
+        out.tracks["imu_only"] = run_filter(dr, sc, fuse_after=np.inf)
     for s, a in cases:
         x0 = perturbed_start(truth0, s, np.deg2rad(a))
         ekf = FullStateEkf(x0, np.eye(17), sc.noise, gravity=sc.gravity, estimate_bias=True)
