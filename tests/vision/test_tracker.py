@@ -10,6 +10,7 @@ from vinkit.datasets import load_euroc
 from vinkit.errors import VinkitError
 from vinkit.geometry import make_T
 from vinkit.vision.camera import CameraModel, relative_pose
+from vinkit.vision.frontend import stereo_epipolar_errors
 from vinkit.vision.tracker import StereoTracker, TrackerConfig, detect_on_grid
 
 W, H = 640, 480
@@ -120,6 +121,9 @@ def test_bad_images_raise():
         tracker.process(0, img.astype(float), img)
     with pytest.raises(VinkitError, match="needs img1"):
         tracker.process(0, img)
+    tracker.process(5, img, img)
+    with pytest.raises(VinkitError, match="timestamps must increase"):
+        tracker.process(5, img, img)
 
 
 # ----------------------------------------------------------------------------- real EuRoC frames
@@ -157,6 +161,9 @@ def test_real_stereo_matches_satisfy_the_calibrated_epipolar_constraint(euroc_tr
     assert len(d_px) > 95 * 60
     assert np.median(d_px) < 0.5 and np.percentile(d_px, 95) < 1.5
     np.testing.assert_allclose(right.xy, x1, atol=1e-6)  # our undistortion agrees with OpenCV's
+    cam0, cam1 = CameraModel.from_calibration(calib0), CameraModel.from_calibration(calib1)
+    ours = stereo_epipolar_errors(obs, cam0, cam1)  # what `vinkit track` reports
+    np.testing.assert_allclose(ours, d_px * cam1.focal / calib1.K[0, 0], atol=1e-4)
 
 
 def test_real_tracks_persist_on_the_static_segment(euroc_tracks):

@@ -137,6 +137,7 @@ class StereoTracker:
         self._xy1 = np.zeros((0, 2))
         self._age = np.zeros(0, np.int64)
         self._prev0: np.ndarray | None = None
+        self._last_t: int | None = None
         self._rows: list[FeatureTracks] = []
 
     # ------------------------------------------------------------------------------ public
@@ -161,7 +162,11 @@ class StereoTracker:
                 IMU-aided 2-point RANSAC and rotation-predicted KLT.
         """
         start = time.perf_counter()
+        if self._last_t is not None and timestamp_ns <= self._last_t:
+            raise VinkitError(f"frame timestamps must increase: {timestamp_ns} ns after "
+                              f"{self._last_t} ns")
         img0, img1 = self._prepare(img0, img1)
+        self._last_t = int(timestamp_ns)
         n_before = len(self._ids)
         inlier_ratio, method = float("nan"), ""
         if self._prev0 is not None and n_before:
