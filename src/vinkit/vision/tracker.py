@@ -111,7 +111,9 @@ class StereoTracker:
     """KLT tracker for a calibrated stereo (or monocular, ``cam1=None``) camera.
 
     Call :meth:`process` once per frame in time order; :meth:`tracks` returns every observation so
-    far; :attr:`ages` maps each live feature id to the number of frames it has been seen.
+    far; :attr:`ages` maps each live feature id to the number of frames it has been seen;
+    :attr:`last_ransac` is the temporal RANSAC of the last frame (its ``t`` is the translation
+    direction between the two left cameras when the motion was not a pure rotation).
     """
 
     def __init__(self, cam0: CameraModel, cam1: CameraModel | None = None,
@@ -138,6 +140,7 @@ class StereoTracker:
         self._age = np.zeros(0, np.int64)
         self._prev0: np.ndarray | None = None
         self._last_t: int | None = None
+        self.last_ransac: RansacResult | None = None
         self._rows: list[FeatureTracks] = []
 
     # ------------------------------------------------------------------------------ public
@@ -169,8 +172,9 @@ class StereoTracker:
         self._last_t = int(timestamp_ns)
         n_before = len(self._ids)
         inlier_ratio, method = float("nan"), ""
+        self.last_ransac = None
         if self._prev0 is not None and n_before:
-            res = self._track_temporal(img0, R_cur_prev)
+            self.last_ransac = res = self._track_temporal(img0, R_cur_prev)
             if res is not None:
                 inlier_ratio, method = res.inlier_ratio, res.method
         n_lost = n_before - len(self._ids)
