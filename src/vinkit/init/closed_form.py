@@ -274,7 +274,7 @@ def imu_terms(
             ``R_lin^T g_W`` CPI Model 2 puts inside its integrals; it is taken out again here
             (``alpha = Delta p - R_lin^T g_W t^2 / 2``, CPI eq. 79) so all models give FnT's ``S_j``.
     """
-    from vinkit.imu import preintegrate
+    from vinkit.imu import Preintegrator, window_segments
 
     t_images = np.asarray(t_images, dtype=float)
     if t_images.ndim != 1 or t_images.size < 1 or not np.all(np.isfinite(t_images)):
@@ -283,7 +283,7 @@ def imu_terms(
         raise VinkitError("t_images must increase strictly (zero-length or unordered window)")
     bg = np.zeros(3) if bg is None else np.asarray(bg, dtype=float)
     ba = np.zeros(3) if ba is None else np.asarray(ba, dtype=float)
-    kwargs = {"model": model, "bg": bg, "ba": ba, "gravity": gravity}
+    kwargs = {"bg": bg, "ba": ba, "gravity": gravity}
     if noise is not None:
         kwargs["noise"] = noise
     g_k = np.zeros(3)
@@ -294,8 +294,11 @@ def imu_terms(
     n = t_images.size
     R, alpha = np.tile(np.eye(3), (n, 1, 1)), np.zeros((n, 3))
     J_R, J_a, H_a = np.zeros((n, 3, 3)), np.zeros((n, 3, 3)), np.zeros((n, 3, 3))
+    # One incremental integration over the window, read out at every image time.
+    integ = Preintegrator(model, **kwargs)
     for j in range(1, n):
-        pre = preintegrate(t, gyro, accel, t_images[0], t_images[j], **kwargs)
+        integ.integrate_batch(*window_segments(t, gyro, accel, t_images[j - 1], t_images[j]))
+        pre = integ.result()
         dt = t_images[j] - t_images[0]
         R[j], alpha[j] = pre.dR, pre.alpha - 0.5 * dt * dt * g_k
         # CPI eq. 75 sign: dR(b) = dR Exp(-J_q (b - b_lin)).

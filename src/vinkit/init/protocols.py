@@ -26,7 +26,7 @@ import numpy as np
 from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.geometry import Exp
 from vinkit.geometry.so3 import Array
-from vinkit.init.closed_form import ClosedFormSolver, roll_pitch_from_rotation
+from vinkit.init.closed_form import ClosedFormSolver, imu_terms, roll_pitch_from_rotation
 from vinkit.init.system import tangent_basis
 from vinkit.sensors import ImuNoise
 
@@ -43,7 +43,7 @@ class ProtocolSpec:
     imu_rate_hz: float = 100.0
 
 
-SPECS = {"fnt": ProtocolSpec(cam_period=0.1, n_images=6), "icra": ProtocolSpec(cam_period=0.2, n_images=5)}
+SPECS = {"fnt": ProtocolSpec(cam_period=0.1, n_images=31), "icra": ProtocolSpec(cam_period=0.2, n_images=5)}
 
 
 def noisy_bearings(P_C: Array, sigma: float, rng: np.random.Generator) -> Array:
@@ -65,13 +65,34 @@ def bearings_from_trajectory(traj, t_images: Array, f_W: Array, T_BS: Array) -> 
     return np.einsum("jba,jib->jia", R_WC, f_W[None] - p_WC[:, None])
 
 
-def _fnt_setup(n_features: int, rng: np.random.Generator, seed: int):
+def _knot_safe(traj):
+    """Evaluate ``traj`` 1 ns late so IMU samples that fall exactly on a 100 Hz knot see that step.
+
+    Private adapter: ``RandomMotionTrajectory._state`` locates the step with ``floor(t / h)``,
+    which for ``t = k / rate`` sometimes yields ``k - 1`` (e.g. ``0.29 / 0.01 = 28.999...``), so ~10 %
+    of the simulated gyro samples carry the previous step's rate and the integrated attitude
+    drifts by ~1 deg in 3 s. Shifting by 1 ns (far below every time scale here) avoids it.
+    """
+    from vinkit.sim import Trajectory
+
+    class _Shifted(Trajectory):
+        def __init__(self, inner):
+            self.inner = inner
+            self.t_start, self.t_end, self.t_origin_ns = inner.t_start, inner.t_end - 2e-9, inner.t_origin_ns
+
+        def _state(self, t):
+            return self.inner._state(t + 1e-9)
+
+    return _Shifted(traj)
+
+
+def _fnt_setup(n_features: int, rng: np.random.Generator, seed: int, n_images: int):
     from vinkit.sim import RandomMotionTrajectory
     from vinkit.sim.presets import FNT_EXTRINSIC_ERROR, XSENS_MTX_BA, XSENS_MTX_BG, XSENS_MTX_NOISE
 
     spec = SPECS["fnt"]
-    duration = spec.cam_period * (spec.n_images - 1) + 0.02
-    traj = RandomMotionTrajectory.fnt(duration=duration, seed=seed)
+    duration = spec.cam_period * (n_images - 1) + 0.02
+    traj = _knot_safe(RandomMotionTrajectory.fnt(duration=duration, seed=seed))
     f_W = np.array([0.5, 0.5, 0.5]) + rng.uniform(-0.5, 0.5, (n_features, 3))
     return traj, f_W, XSENS_MTX_NOISE, XSENS_MTX_BG, XSENS_MTX_BA, FNT_EXTRINSIC_ERROR
 
@@ -80,19 +101,21 @@ def _fnt_setup(n_features: int, rng: np.random.Generator, seed: int):
 ICRA_NOISE = ImuNoise(float(np.deg2rad(1.0)) * 0.1, 0.1 * 0.1, 0.0, 0.0)
 
 
-def _icra_setup(n_features: int, rng: np.random.Generator, seed: int):
+def _icra_setup(n_features: int, rng: np.random.Generator, seed: int, n_images: int):
     from vinkit.sim import RandomMotionTrajectory
 
     spec = SPECS["icra"]
-    duration = spec.cam_period * (spec.n_images - 1) + 0.02
+    duration = spec.cam_period * (n_images - 1) + 0.02
     direction = rng.standard_normal(3)
     p0 = rng.uniform(1.0, 3.0) * direction / np.linalg.norm(direction)
-    traj = RandomMotionTrajectory.icra(
-        duration=duration,
-        seed=seed,
-        p0=p0,
-        v0=0.5 * rng.standard_normal(3),
-        omega0=np.deg2rad(10.0) * rng.standard_normal(3),
+    traj = _knot_safe(
+        RandomMotionTrajectory.icra(
+            duration=duration,
+            seed=seed,
+            p0=p0,
+            v0=0.5 * rng.standard_normal(3),
+            omega0=np.deg2rad(10.0) * rng.standard_normal(3),
+        )
     )
     f_W = np.zeros((n_features, 3)) + 0.2 * rng.standard_normal((n_features, 3)) * (np.arange(n_features) > 0)[:, None]
     return traj, f_W, ICRA_NOISE, np.zeros(3), np.zeros(3), np.eye(4)
@@ -112,8 +135,8 @@ def simulate_trial(protocol: str, n_features: int, seed: int):
         raise VinkitError(f"n_features must be >= 1, got {n_features!r}")
     rng = np.random.default_rng([int(seed), 7])
     setup = _fnt_setup if protocol == "fnt" else _icra_setup
-    traj, f_W, noise, bg, ba, T_BS_true = setup(int(n_features), rng, int(seed))
     spec = SPECS[protocol]
+    traj, f_W, noise, bg, ba, T_BS_true = setup(int(n_features), rng, int(seed), spec.n_images)
     imu, _, _ = simulate_imu(traj, spec.imu_rate_hz, noise, bg0=bg, ba0=ba, random_walk=False, seed=rng)
     t_images = spec.cam_period * np.arange(spec.n_images)
     P_C = bearings_from_trajectory(traj, t_images, f_W, T_BS_true)
@@ -152,14 +175,15 @@ def _wrap(a: float) -> float:
     return float((a + np.pi) % (2.0 * np.pi) - np.pi)
 
 
-def run_trial(protocol: str, n_features: int, seed: int) -> dict:
+def run_trial(protocol: str, n_features: int, seed: int, refine: bool = True) -> dict:
     """One Monte Carlo trial: errors (:func:`trial_errors`) plus ``failed`` (0/1) and ``solvability``.
 
-    The solver is the plain closed form of the papers (``|G| = g`` enforced, nominal ``T_BS = I``,
-    no bias estimation, CPI Model 1). A problem classified infinite counts as failed.
+    The solver is the closed form of the papers (``|G| = g`` enforced, nominal ``T_BS = I``, no
+    bias estimation, CPI Model 1), followed by the bearing refinement unless ``refine`` is False.
+    A problem classified infinite counts as failed.
     """
     imu, t_images, bearings, truth = simulate_trial(protocol, n_features, seed)
-    solver = ClosedFormSolver(bearing_sigma=np.deg2rad(SPECS[protocol].bearing_sigma_deg))
+    solver = ClosedFormSolver(bearing_sigma=np.deg2rad(SPECS[protocol].bearing_sigma_deg), refine=refine)
     try:
         res = solver.solve(imu.t, imu.gyro, imu.accel, t_images, bearings)
     except DegenerateProblemError as exc:
@@ -167,3 +191,48 @@ def run_trial(protocol: str, n_features: int, seed: int) -> dict:
         out = dict.fromkeys(("E_v", "E_scale_pct", "E_roll_deg", "E_pitch_deg", "E_dist_pct", "E_speed_pct"), nan)
         return out | {"failed": 1, "solvability": "infinite", "reason": str(exc)[:200]}
     return trial_errors(res, truth) | {"failed": 0, "solvability": res.solvability, "reason": ""}
+
+
+def outlier_trial(fraction: float, seed: int, n_features: int = 50, n_images: int = 8) -> dict:
+    """FnT Table 4.1 analogue: ``N_f = 50`` features in ``n_i = 8`` images, a ``fraction`` of wrong
+    associations in the last image (each replaced by another feature's bearing), histogram voting.
+
+    Returns missed inliers ``MI_*`` and false inliers ``FI_*`` [%] for the speed histograms
+    (``V``), the attitude ones (``rp``) and all five (``all``).
+    """
+    from vinkit.init.outliers import (
+        ATTITUDE,
+        QUANTITIES,
+        SPEED,
+        histogram_vote,
+        single_feature_values,
+    )
+    from vinkit.sim import simulate_imu
+
+    if not 0.0 <= fraction < 1.0:
+        raise VinkitError(f"fraction must be in [0, 1), got {fraction!r}")
+    rng = np.random.default_rng([int(seed), 11])
+    traj, f_W, noise, bg, ba, T_BS_true = _fnt_setup(n_features, rng, int(seed), n_images)
+    spec = SPECS["fnt"]
+    t_images = spec.cam_period * np.arange(n_images)
+    imu, _, _ = simulate_imu(traj, spec.imu_rate_hz, noise, bg0=bg, ba0=ba, random_walk=False, seed=rng)
+    P_C = bearings_from_trajectory(traj, t_images, f_W, T_BS_true)
+    bearings = noisy_bearings(P_C, np.deg2rad(spec.bearing_sigma_deg), rng)
+    n_out = int(round(fraction * n_features))
+    outliers = np.zeros(n_features, dtype=bool)
+    outliers[rng.choice(n_features, n_out, replace=False)] = True
+    last = bearings[-1].copy()
+    for i in np.flatnonzero(outliers):
+        other = rng.choice(np.delete(np.arange(n_features), i))
+        last[i] = bearings[-1, other]
+    bearings[-1] = last
+    solver = ClosedFormSolver(bearing_sigma=np.deg2rad(spec.bearing_sigma_deg))
+    terms = imu_terms(imu.t, imu.gyro, imu.accel, t_images)
+    values, solved = single_feature_values(solver, terms, bearings)
+    out = {}
+    for name, use in (("V", SPEED), ("rp", ATTITUDE), ("all", QUANTITIES)):
+        vote = histogram_vote(values, solved, use)
+        inl = ~outliers
+        out[f"MI_{name}"] = 100.0 * float(np.mean(~vote.inliers[inl])) if inl.any() else np.nan
+        out[f"FI_{name}"] = 100.0 * float(np.mean(vote.inliers[outliers])) if outliers.any() else np.nan
+    return out

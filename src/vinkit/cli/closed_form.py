@@ -1,0 +1,221 @@
+"""``vinkit closed-form``: Martinelli's closed-form VI-SfM on a dataset window, and the papers' Monte Carlo.
+
+* ``vinkit closed-form solve DIR --t0 SEC --duration SEC [--json]``: solve one window of an
+  EuRoC-layout folder with ``mav0/features.csv`` (the simulator's layout).
+* ``vinkit closed-form mc --protocol fnt|icra --features 1,2,5 --trials N [--json]``: FnT Table 3.2
+  / ICRA Sec. VI.B protocols (:mod:`vinkit.init.protocols`) through :mod:`vinkit.sim.montecarlo`,
+  with a figure like FnT Fig. 3.1.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+ERROR_KEYS = ("E_v", "E_scale_pct", "E_roll_deg", "E_pitch_deg")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "closed-form",
+        help="closed-form VI-SfM (Martinelli): solve a window, or run the papers' Monte Carlo",
+        description="Closed-form visual-inertial structure from motion (Martinelli ICRA 2011, FnT "
+        "2013): speed and gravity in the IMU frame, roll, pitch and feature positions from a "
+        "short window of IMU samples and bearing tracks, with no initial guess.",
+    )
+    cmds = p.add_subparsers(dest="closed_form_command", metavar="SUBCOMMAND")
+
+    s = cmds.add_parser("solve", help="solve one window of a dataset with feature tracks",
+                        description="Solve one window of an EuRoC-layout folder that has "
+                        "mav0/features.csv (e.g. written by 'vinkit simulate').")
+    s.add_argument("dataset", help="dataset folder (mav0/imu0, mav0/cam0/sensor.yaml, mav0/features.csv)")
+    s.add_argument("--t0", type=float, required=True, help="window start [s] from the first IMU sample")
+    s.add_argument("--duration", type=float, required=True, help="window length [s]")
+    s.add_argument("--max-images", type=int, default=None, help="use at most this many frames, evenly spread")
+    s.add_argument("--max-features", type=int, default=None, help="use at most this many (longest) tracks")
+    s.add_argument("--model", choices=("cpi1", "cpi2", "discrete"), default="cpi1", help="preintegration model")
+    s.add_argument("--gyro-bias", action="store_true", help="estimate the gyroscope bias (refinement)")
+    s.add_argument("--accel-bias", action="store_true", help="add the accelerometer bias as unknowns")
+    s.add_argument("--no-refine", action="store_true", help="return the papers' closed form without refinement")
+    s.add_argument("--bearing-sigma-deg", type=float, default=None,
+                   help="bearing noise [deg] (rank tolerance, covariance scale)")
+    s.add_argument("--json", action="store_true", help="print JSON")
+    s.set_defaults(func=run_solve)
+
+    m = cmds.add_parser("mc", help="Monte Carlo of FnT Table 3.2 / ICRA Sec. VI.B",
+                        description="Run the papers' Monte Carlo protocols (vinkit.init.protocols) and "
+                        "print the mean errors per number of features.")
+    m.add_argument("--protocol", choices=("fnt", "icra"), default="fnt")
+    m.add_argument("--features", default="1,2,5", help="comma-separated numbers of features (default 1,2,5)")
+    m.add_argument("--trials", type=int, default=100, help="trials per number of features")
+    m.add_argument("--seed", type=int, default=0, help="first seed (trials use seed, seed+1, ...)")
+    m.add_argument("--workers", type=int, default=2, help="local worker processes")
+    m.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:port)")
+    m.add_argument("--no-refine", action="store_true", help="plain closed form (no bearing refinement)")
+    m.add_argument("--figure", default=None, help="write the error plot (like FnT Fig. 3.1) to this file")
+    m.add_argument("--json", action="store_true", help="print JSON")
+    m.set_defaults(func=run_mc)
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+
+
+def _solution_dict(sol) -> dict:
+    import numpy as np
+
+    return {
+        "v_body": sol.V,
+        "gravity_body": sol.G,
+        "roll_deg": float(np.degrees(sol.roll)),
+        "pitch_deg": float(np.degrees(sol.pitch)),
+        "features": sol.features,
+        "bias_gyro": sol.bg,
+        "bias_accel": sol.ba,
+        "cost_rad2": sol.cost,
+    }
+
+
+def run_solve(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from vinkit.cli._common import emit_json
+    from vinkit.datasets import load_euroc
+    from vinkit.errors import VinkitError
+    from vinkit.init import ClosedFormSolver, InfiniteSolutionsError, roll_pitch_from_rotation
+    from vinkit.init.windows import track_window
+
+    data = load_euroc(args.dataset, load_features=True)
+    if data.features is None:
+        raise VinkitError("no mav0/features.csv: 'solve' needs feature tracks", source=args.dataset)
+    if not data.cameras:
+        raise VinkitError("no camera folder (mav0/cam0)", source=args.dataset)
+    t0 = float(data.imu.t[0]) + args.t0
+    win = track_window(data.features, data.t_origin_ns, t0, args.duration, args.max_images, args.max_features)
+    sigma = None if args.bearing_sigma_deg is None else np.deg2rad(args.bearing_sigma_deg)
+    solver = ClosedFormSolver(
+        T_BS=data.cameras[0].calib.T_BS, model=args.model, refine=not args.no_refine,
+        estimate_gyro_bias=args.gyro_bias, estimate_accel_bias=args.accel_bias,
+        bearing_sigma=sigma, noise=data.imu_noise,
+    )
+    report: dict = {
+        "dataset": str(args.dataset), "t0": float(win.t_images[0] - data.imu.t[0]),
+        "t_end": float(win.t_images[-1] - data.imu.t[0]), "n_images": int(win.t_images.size),
+        "n_features": int(win.feature_ids.size), "feature_ids": win.feature_ids,
+    }
+    try:
+        res = solver.solve(data.imu.t, data.imu.gyro, data.imu.accel, win.t_images, win.xy)
+    except InfiniteSolutionsError as exc:
+        report |= {"solvability": "infinite", "explanation": exc.solvability.explanation, "solutions": []}
+        if args.json:
+            emit_json(report)
+        else:
+            print(f"infinitely many solutions: {exc.solvability.explanation}")
+        return 1
+    report |= _solution_dict(res.solutions[0])
+    report |= {
+        "solvability": res.solvability, "explanation": res.explanation,
+        "solutions": [_solution_dict(s) for s in res.solutions],
+        "residual_rms_deg": float(np.degrees(res.residual_rms)),
+    }
+    gt = data.ground_truth
+    if gt is not None and gt.t[0] <= win.t_images[0] <= gt.t[-1]:
+        k = int(np.argmin(np.abs(gt.t - win.t_images[0])))
+        R = gt.R[k]
+        roll, pitch = roll_pitch_from_rotation(R)
+        report["ground_truth"] = {
+            "t_offset_s": float(gt.t[k] - win.t_images[0]), "v_body": R.T @ gt.v[k],
+            "roll_deg": float(np.degrees(roll)), "pitch_deg": float(np.degrees(pitch)), "bias_gyro": gt.bg[k],
+        }
+    if args.json:
+        emit_json(report)
+        return 0
+    print(f"window       {report['t0']:.3f} - {report['t_end']:.3f} s, {report['n_images']} images, "
+          f"{report['n_features']} features")
+    print(f"solvability  {res.solvability}: {res.explanation}")
+    for k, s in enumerate(report["solutions"]):
+        v = np.asarray(s["v_body"])
+        print(f"solution {k}   v_body [{v[0]:+.4f} {v[1]:+.4f} {v[2]:+.4f}] m/s  |v| {np.linalg.norm(v):.4f}  "
+              f"roll {s['roll_deg']:+.3f} deg  pitch {s['pitch_deg']:+.3f} deg")
+    if res.bias_gyro is not None:
+        print(f"bias_gyro    {np.array2string(res.bias_gyro, precision=5)} rad/s")
+    print(f"residual     {report['residual_rms_deg']:.4f} deg RMS")
+    if "ground_truth" in report:
+        g = report["ground_truth"]
+        print(f"truth        |v| {np.linalg.norm(g['v_body']):.4f} m/s  roll {g['roll_deg']:+.3f}  pitch {g['pitch_deg']:+.3f} deg")
+    return 0
+
+
+def mc_results(table, feature_counts: list[int]) -> dict:
+    """``{"results": {"N_f": {E_v, E_scale_pct, E_roll_deg, E_pitch_deg, trials, failed}}}`` from a trials table."""
+    import numpy as np
+
+    out = {}
+    for nf in feature_counts:
+        rows = table[table["n_features"] == nf]
+        failed = rows["error"].notna() | (rows.get("failed", 0) == 1)
+        ok = rows[~failed]
+        entry = {k: float(np.nanmean(ok[k])) if len(ok) else None for k in ERROR_KEYS}
+        entry |= {"trials": int(len(rows)), "failed": int(failed.sum())}
+        for k in ("E_dist_pct", "E_speed_pct"):
+            if k in ok:
+                entry[k] = float(np.nanmean(ok[k])) if len(ok) else None
+        out[str(nf)] = entry
+    return {"results": out}
+
+
+def mc_figure(table, feature_counts: list[int], path: str) -> None:
+    """Per-trial errors, one row of panels per number of features (like FnT Fig. 3.1)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(feature_counts), 4, figsize=(14, 2.6 * len(feature_counts)), squeeze=False)
+    labels = ("E_v [m/s]", "E_scale [%]", "|E_roll| [deg]", "|E_pitch| [deg]")
+    for r, nf in enumerate(feature_counts):
+        rows = table[(table["n_features"] == nf) & table["error"].isna()]
+        for c, (key, lab) in enumerate(zip(ERROR_KEYS, labels, strict=True)):
+            ax = axes[r, c]
+            ax.plot(rows["seed"].to_numpy(), rows[key].to_numpy(), ".", ms=2)
+            ax.set_title(f"N_f = {nf}: {lab}", fontsize=9)
+            ax.set_xlabel("trial", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def run_mc(args: argparse.Namespace) -> int:
+    from functools import partial
+
+    from vinkit.cli._common import emit_json
+    from vinkit.errors import VinkitError
+    from vinkit.init.protocols import run_trial
+    from vinkit.sim.montecarlo import run_trials
+
+    try:
+        counts = [int(v) for v in args.features.split(",")]
+    except ValueError:
+        raise VinkitError(f"--features expects comma-separated integers, got {args.features!r}") from None
+    if not counts or min(counts) < 1:
+        raise VinkitError(f"--features must list numbers >= 1, got {args.features!r}")
+    if args.trials < 1:
+        raise VinkitError(f"--trials must be >= 1, got {args.trials}")
+    fn = partial(run_trial, refine=not args.no_refine)
+    result = run_trials(
+        fn, params={"protocol": [args.protocol], "n_features": counts},
+        seeds=range(args.seed, args.seed + args.trials), workers=args.workers,
+        scheduler=args.scheduler, progress=not args.json,
+    )
+    doc = mc_results(result.table, counts)
+    doc |= {"protocol": args.protocol, "seed": args.seed, "refine": not args.no_refine}
+    if args.figure:
+        mc_figure(result.table, counts, args.figure)
+    if args.json:
+        emit_json(doc)
+        return 0
+    print(f"protocol {args.protocol}, {args.trials} trials per row, seeds {args.seed}..{args.seed + args.trials - 1}"
+          f", {'refined' if not args.no_refine else 'plain closed form'}")
+    print(f"{'N_f':>4} {'E_v [m/s]':>10} {'E_scale %':>10} {'E_roll deg':>11} {'E_pitch deg':>12} {'failed':>7}")
+    for nf, e in doc["results"].items():
+        def f(x, w, p):
+            return f"{x:>{w}.{p}f}" if x is not None else f"{'-':>{w}}"
+        print(f"{nf:>4} {f(e['E_v'], 10, 4)} {f(e['E_scale_pct'], 10, 3)} {f(e['E_roll_deg'], 11, 4)} "
+              f"{f(e['E_pitch_deg'], 12, 4)} {e['failed']:>7}")
+    return 0
