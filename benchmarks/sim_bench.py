@@ -58,7 +58,7 @@ def generation(duration: float) -> None:
 
 
 def throughput(trials: int, dask: bool) -> None:
-    params = [{"trajectory": "figure-eight", "duration": 5.0, "n_features": 100}]
+    params = [{"trajectory": "figure-eight", "duration": 20.0, "n_features": 100}]
     rates = {}
     for workers in (1, 2):
         t0 = time.perf_counter()
@@ -91,7 +91,7 @@ def main() -> None:
     parser.add_argument("--dask", action="store_true", help="also time a 2-worker Dask LocalCluster")
     args = parser.parse_args()
     generation(args.duration)
-    print("Monte Carlo (simulation_trial, 5 s figure-eight, 100 stereo features):")
+    print("Monte Carlo (simulation_trial, 20 s figure-eight, 100 stereo features):")
     throughput(args.trials, args.dask)
 
 

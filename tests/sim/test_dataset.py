@@ -50,8 +50,10 @@ def test_sim_yaml_reproduces_the_run_bit_for_bit(tmp_path):
 
 def test_xsens_preset_and_extrinsic_error():
     cfg = SimConfig(trajectory="random-fnt", duration=2.0, noise="xsens", extrinsic_error=True,
-                    stereo=False, n_features=20, pixel_noise=None, angular_noise_deg=1.0, seed=1)
+                    cameras="body", n_features=20, pixel_noise=None, angular_noise_deg=1.0, seed=1)
     data = simulate_dataset(cfg)
+    assert len(data.calibs) == 1 and np.all(np.eye(4) == data.calibs[0].T_BS)
+    assert np.all(np.unique(data.tracks.t_ns, return_counts=True)[1] == 20)
     np.testing.assert_array_equal(data.ground_truth.bg, np.tile(XSENS_MTX_BG, (len(data.imu), 1)))
     nominal, true = data.calibs[0].T_BS, data.true_calibs[0].T_BS
     err = np.linalg.inv(nominal) @ true
@@ -63,6 +65,7 @@ def test_xsens_preset_and_extrinsic_error():
 @pytest.mark.parametrize("kwargs, name", [
     ({"noise": "adis"}, "noise"),
     ({"landmarks": "forest"}, "landmarks"),
+    ({"cameras": "kinect"}, "cameras"),
     ({"trajectory": "spiral"}, "trajectory"),
     ({"imu_rate": -100.0}, "imu_rate"),
     ({"cam_rate": 0.0}, "cam_rate"),

@@ -17,7 +17,7 @@ _FIELDS = {
     "cam_rate": "cam_rate", "noise": "noise", "seed": "seed", "stereo": "stereo",
     "features": "n_features", "track_length": "max_track_length", "pixel_noise": "pixel_noise",
     "angular_noise": "angular_noise_deg", "outlier_rate": "outlier_rate", "landmarks": "landmarks",
-    "n_landmarks": "n_landmarks", "extrinsic_error": "extrinsic_error", "gravity": "gravity",
+    "n_landmarks": "n_landmarks", "cameras": "cameras", "extrinsic_error": "extrinsic_error", "gravity": "gravity",
     "random_walk": "random_walk",
 }
 
@@ -41,6 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="bias random walk (default on)")
     p.add_argument("--gravity", type=float, help="gravity magnitude [m/s^2]")
     p.add_argument("--seed", type=int, help="root random seed")
+    p.add_argument("--cameras", help="camera rig: euroc (VI-Sensor cam0/cam1) or body (camera = IMU frame)")
     p.add_argument("--stereo", action=argparse.BooleanOptionalAction, default=None,
                    help="EuRoC cam0 + cam1 (default) or cam0 only (--no-stereo)")
     p.add_argument("--features", type=int, help="features per frame")

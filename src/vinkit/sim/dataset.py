@@ -42,11 +42,10 @@ from vinkit.sim.camera import simulate_features
 from vinkit.sim.imu import simulate_imu
 from vinkit.sim.landmarks import LANDMARK_GENERATORS
 from vinkit.sim.presets import (
-    EUROC_CAM0,
-    EUROC_CAM1,
     FNT_EXTRINSIC_ERROR,
     XSENS_MTX_BA,
     XSENS_MTX_BG,
+    camera_preset,
     imu_noise_preset,
 )
 from vinkit.sim.random_motion import RandomMotionTrajectory
@@ -69,7 +68,8 @@ class SimConfig:
         bg0, ba0: initial biases [rad/s], [m/s^2]; None: the preset's (FnT's constant biases for
             ``xsens``, zero otherwise).
         gravity: ``|g|`` [m/s^2].
-        stereo: EuRoC cam0 + cam1 (else cam0 only).
+        cameras: camera rig preset, ``euroc`` (VI-Sensor cam0/cam1) or ``body`` (one distortion-free
+            camera at the IMU frame, FnT Sec. 3.3.2); ``stereo`` keeps the rig's second camera.
         n_features: features per frame (None: all visible); ``max_track_length`` [frames].
         pixel_noise [px] or ``angular_noise_deg`` [deg]; ``outlier_rate`` in [0, 1].
         landmarks: ``walls`` | ``box`` | ``frustum``; ``n_landmarks``, ``landmark_margin`` [m];
@@ -91,6 +91,7 @@ class SimConfig:
     bg0: tuple[float, float, float] | None = None
     ba0: tuple[float, float, float] | None = None
     gravity: float = 9.81
+    cameras: str = "euroc"
     stereo: bool = True
     n_features: int | None = 100
     max_track_length: int | None = None
@@ -110,6 +111,7 @@ class SimConfig:
         for name in ("duration", "imu_rate", "cam_rate", "knot_dt", "gravity"):
             check_positive(getattr(self, name), name)
         imu_noise_preset(self.noise)
+        camera_preset(self.cameras)
         if self.landmarks not in LANDMARK_GENERATORS:
             raise VinkitError(f"unknown landmark layout {self.landmarks!r}; expected one of "
                               f"{sorted(LANDMARK_GENERATORS)}", source="landmarks")
@@ -194,7 +196,8 @@ def simulate_dataset(config: SimConfig, out_dir: str | Path | None = None) -> Si
     st = traj.state(imu.t)
     gt = GroundTruth(imu.t, st.p_W, st.R_WB, st.v_W, bg, ba, traj.t_origin_ns)
 
-    calibs = [EUROC_CAM0, EUROC_CAM1] if config.stereo else [EUROC_CAM0]
+    rig = camera_preset(config.cameras)
+    calibs = list(rig if config.stereo else rig[:1])
     calibs = [dataclasses.replace(c, rate_hz=float(config.cam_rate)) for c in calibs]
     true_calibs = ([_with_T_BS(c, c.T_BS @ FNT_EXTRINSIC_ERROR) for c in calibs]
                    if config.extrinsic_error else calibs)
@@ -231,7 +234,7 @@ def write_dataset(data: SimulatedDataset, out_dir: str | Path) -> Path:
     for c, calib in enumerate(data.calibs):
         cam = mav0 / f"cam{c}"
         cam.mkdir(parents=True, exist_ok=True)
-        write_camera_yaml(cam / "sensor.yaml", calib, comment="vinkit sim (EuRoC calibration)")
+        write_camera_yaml(cam / "sensor.yaml", calib, comment=f"vinkit sim ({cfg.cameras} camera)")
         # EuRoC lists frames as "timestamp,filename"; a simulation has no image files.
         (cam / "data.csv").write_text("#timestamp [ns],filename\n"
                                       + "".join(f"{t},{t}.png\n" for t in frame_ns))

@@ -9,7 +9,7 @@
 
 ``fn(seed=seed, **params)`` returns a mapping of scalars (or one scalar, stored as ``value``). A
 trial that raises is kept, with ``error = "ExceptionType: message"`` and NaN results. Trials run
-on a local process pool (``workers`` processes, ``spawn`` start method) or, with ``scheduler``
+on a local process pool (``workers`` processes, ``forkserver`` start method) or, with ``scheduler``
 (a ``tcp://host:port`` address or a ``distributed.Client``), on a Dask cluster; each trial
 depends only on its seed and parameters, so both executors give the same numbers. ``fn`` must be
 importable by the workers (a module-level function or a ``functools.partial`` of one).
@@ -193,6 +193,21 @@ def run_trials(
     return MonteCarloResult(table, names)
 
 
+def _mp_context(fn: Callable):
+    """``forkserver`` context whose server pre-imports vinkit.sim (and ``fn``'s module) once.
+
+    Unlike ``fork`` it is safe with the threads of OpenCV/numba/tqdm in this process; unlike
+    ``spawn`` later pools start in milliseconds because the server keeps the imports.
+    """
+    ctx = get_context("forkserver")
+    module = getattr(fn, "__module__", None) or getattr(getattr(fn, "func", None), "__module__", None)
+    preload = ["vinkit.sim", "vinkit.sim.montecarlo"]
+    if module and module != "__main__":
+        preload.append(module)
+    ctx.set_forkserver_preload(preload)  # takes effect when the server first starts
+    return ctx
+
+
 def _execute(fn: Callable, trials: list[Trial], workers: int, scheduler: Any):
     if scheduler is not None:
         yield from _execute_dask(fn, trials, scheduler)
@@ -200,7 +215,7 @@ def _execute(fn: Callable, trials: list[Trial], workers: int, scheduler: Any):
         for trial in trials:
             yield run_trial(fn, trial)
     else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=_mp_context(fn)) as pool:
             futures = [pool.submit(run_trial, fn, t) for t in trials]
             for future in as_completed(futures):
                 yield future.result()

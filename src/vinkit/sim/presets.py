@@ -62,6 +62,19 @@ EUROC_CAM1 = CameraCalibration(
     rate_hz=20.0,
 )
 
+#: FnT Sec. 3.3.2's camera: its frame coincides with the IMU frame (``T_BS = I``); EuRoC cam0
+#: intrinsics and image size without distortion.
+BODY_CAMERA = CameraCalibration(
+    intrinsics=EUROC_CAM0.intrinsics, distortion_model="none", distortion=(), resolution=(752, 480),
+    T_BS=np.eye(4), rate_hz=10.0,
+)
+
+#: Camera rigs by name: ``euroc`` (cam0, cam1) and ``body`` (one camera at the IMU frame).
+CAMERA_PRESETS: dict[str, tuple[CameraCalibration, ...]] = {
+    "euroc": (EUROC_CAM0, EUROC_CAM1),
+    "body": (BODY_CAMERA,),
+}
+
 IMU_NOISE_PRESETS: dict[str, ImuNoise | None] = {
     "euroc": EUROC_IMU_NOISE,
     "xsens": XSENS_MTX_NOISE,
@@ -78,7 +91,18 @@ def imu_noise_preset(name: str) -> ImuNoise | None:
                           f"{sorted(IMU_NOISE_PRESETS)}", source="noise") from None
 
 
+def camera_preset(name: str) -> tuple[CameraCalibration, ...]:
+    """Camera rig preset by name (``euroc``, ``body``)."""
+    try:
+        return CAMERA_PRESETS[name]
+    except KeyError:
+        raise VinkitError(f"unknown camera preset {name!r}; expected one of {sorted(CAMERA_PRESETS)}",
+                          source="cameras") from None
+
+
 __all__ = [
+    "BODY_CAMERA",
+    "CAMERA_PRESETS",
     "EUROC_CAM0",
     "EUROC_CAM1",
     "EUROC_IMU_NOISE",
@@ -88,5 +112,6 @@ __all__ = [
     "XSENS_MTX_BG",
     "XSENS_MTX_NOISE",
     "ZERO_IMU_NOISE",
+    "camera_preset",
     "imu_noise_preset",
 ]
