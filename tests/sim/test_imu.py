@@ -86,9 +86,9 @@ def _imu_from_state(st):
 ], ids=["icra", "fnt", "circle", "figure-eight"])
 def test_rk4_on_synthetic_trajectories(make):
     # The random protocols hold inputs constant over 10 ms steps, so the IMU values jump at step
-    # boundaries: RK4 steps (8 per protocol step) take their end values just inside the step.
+    # boundaries: RK4 steps (4 per protocol step) take their end values just inside the step.
     traj = make()
-    h = 1.0 / 800.0
+    h = 1.0 / 400.0
     t = np.arange(int(round(traj.t_end / h))) * h
     eps = 1e-9
     ends = np.stack([_imu_from_state(traj.state(t + eps)),

@@ -143,10 +143,10 @@ def _streams(seed: int | np.random.Generator | None, n: int) -> list[np.random.G
     return [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(n)]
 
 
-def _check_rate(value: float, name: str, lo: float, hi: float) -> float:
+def _check_fraction(value: float, name: str) -> float:
     v = float(value)
-    if not lo <= v <= hi:
-        raise VinkitError(f"expected a value in [{lo}, {hi}], got {value!r}", source=name)
+    if not 0.0 <= v <= 1.0:
+        raise VinkitError(f"expected a value in [0, 1], got {value!r}", source=name)
     return v
 
 
@@ -205,63 +205,38 @@ def simulate_features(
     min_depth = check_positive(min_depth, "min_depth")
     if not max_depth > min_depth:
         raise VinkitError(f"must exceed min_depth={min_depth} m, got {max_depth!r}", source="max_depth")
-    _check_rate(outlier_rate, "outlier_rate", 0.0, 1.0)
+    _check_fraction(outlier_rate, "outlier_rate")
     for name, value in (("n_features", n_features), ("max_track_length", max_track_length)):
         if value is not None and (int(value) != value or value < 1):
             raise VinkitError(f"expected a whole number >= 1 or None, got {value!r}", source=name)
     # Independent streams: the tracks chosen do not depend on the noise or outlier settings.
     rng, noise_rng, outlier_rng = _streams(seed, 3)
-
     if hasattr(landmarks, "initial"):
-        points = [landmarks.initial(traj, rng)]
-        spawn_depth = landmarks.spawn_depth
+        book = _TrackBook(landmarks.initial(traj, rng), landmarks.spawn_depth)
     else:
-        points = [np.asarray(landmarks, dtype=float).reshape(-1, 3)]
-        spawn_depth = None
-    P_W = points[0]
+        book = _TrackBook(np.asarray(landmarks, dtype=float).reshape(-1, 3), None)
+    depth_range = (None if book.spawn_depth is None else
+                   (max(book.spawn_depth[0], min_depth), min(book.spawn_depth[1], max_depth)))
     st = traj.state(cam_times)
     poses = [camera_poses(st.R_WB, st.p_W, c) for c in calibs]
     t_ns = s_to_ns(cam_times, traj.t_origin_ns)
-
-    track_fid = np.full(len(P_W), -1, dtype=np.int64)
-    track_age = np.zeros(len(P_W), dtype=np.int64)
-    fid_landmark: list[int] = []
     rows: list[tuple] = []
     for k in range(len(cam_times)):
         R0, p0 = poses[0][0][k], poses[0][1][k]
-        vis0, _ = visible(calibs[0], (P_W - p0) @ R0, min_depth, max_depth)
-        track_age[track_fid >= 0] += 1
-        ended = (track_fid >= 0) & (~vis0 | ((max_track_length is not None)
-                                             & (track_age >= (max_track_length or 0))))
-        track_fid[ended] = -1
-        active = track_fid >= 0
-        want = len(P_W) if n_features is None else int(n_features)
-        need = want - int(active.sum())
-        if need > 0:
-            cand = np.flatnonzero(vis0 & ~active & ~ended)
-            pick = cand if n_features is None else rng.permutation(cand)[:need]
-            need -= len(pick)
-            if need > 0 and spawn_depth is not None and n_features is not None:
-                lo = max(spawn_depth[0], min_depth)
-                hi = min(spawn_depth[1], max_depth)
-                new = _spawn(calibs[0], R0, p0, need, (lo, hi), rng)
-                P_W = np.vstack([P_W, new])
-                track_fid = np.concatenate([track_fid, np.full(need, -1, dtype=np.int64)])
-                track_age = np.concatenate([track_age, np.zeros(need, dtype=np.int64)])
-                pick = np.concatenate([pick, np.arange(len(P_W) - need, len(P_W))])
-            track_fid[pick] = len(fid_landmark) + np.arange(len(pick))
-            track_age[pick] = 0
-            fid_landmark.extend(pick.tolist())
-        tracked = np.flatnonzero(track_fid >= 0)
-        tracked = tracked[np.argsort(track_fid[tracked])]
+        vis0, _ = visible(calibs[0], (book.P_W - p0) @ R0, min_depth, max_depth)
+        book.end_tracks(vis0, max_track_length)
+        if n_features is None:
+            book.start_tracks(np.flatnonzero(vis0 & (book.fid < 0) & ~book.just_ended))
+        else:
+            book.fill(vis0, int(n_features), rng, functools.partial(
+                _spawn, calibs[0], R0, p0, depth=depth_range, rng=rng))
+        tracked = book.tracked()
         for c, calib in enumerate(calibs):
             R_WC, p_WC = poses[c][0][k], poses[c][1][k]
-            P_C = (P_W[tracked] - p_WC) @ R_WC
-            if c == 0:
-                ok = np.ones(len(tracked), dtype=bool)
-            else:
-                ok, _ = visible(calib, P_C, min_depth, max_depth)
-            rows.append((c, k, track_fid[tracked[ok]],
+            P_C = (book.P_W[tracked] - p_WC) @ R_WC
+            ok = (np.ones(len(tracked), dtype=bool) if c == 0
+                  else visible(calib, P_C, min_depth, max_depth)[0])
+            rows.append((c, k, book.fid[tracked[ok]],
                          *_measure(calib, P_C[ok], sigma_px, sigma_ang, outlier_rate, noise_rng,
                                    outlier_rng)))
 
@@ -272,11 +247,59 @@ def simulate_features(
     ])
     order = np.lexsort((tracks.cam_id, tracks.t_ns))
     tracks = tracks.select(order)
-    landmarks_by_id = P_W[np.asarray(fid_landmark, dtype=int)].reshape(-1, 3)
+    landmarks_by_id = book.P_W[np.asarray(book.fid_landmark, dtype=int)].reshape(-1, 3)
     if return_outliers:
         outliers = np.concatenate([r[-1] for r in rows])[order] if rows else np.zeros(0, bool)
         return tracks, landmarks_by_id, outliers
     return tracks, landmarks_by_id
+
+
+class _TrackBook:
+    """Landmarks, which of them are tracked (``fid >= 0``: their feature id) and for how long."""
+
+    def __init__(self, P_W: Array, spawn_depth: tuple[float, float] | None):
+        self.P_W = P_W
+        self.spawn_depth = spawn_depth
+        self.fid = np.full(len(P_W), -1, dtype=np.int64)
+        self.age = np.zeros(len(P_W), dtype=np.int64)
+        self.just_ended = np.zeros(len(P_W), dtype=bool)
+        self.fid_landmark: list[int] = []
+
+    def end_tracks(self, visible0: Array, max_length: int | None) -> None:
+        """Age the tracks; end those out of cam0's view or ``max_length`` frames old."""
+        active = self.fid >= 0
+        self.age[active] += 1
+        too_old = self.age >= max_length if max_length is not None else False
+        self.just_ended = active & (~visible0 | too_old)
+        self.fid[self.just_ended] = -1
+
+    def start_tracks(self, landmarks: Array) -> None:
+        """New feature ids for ``landmarks`` (indices), in order."""
+        self.fid[landmarks] = len(self.fid_landmark) + np.arange(len(landmarks))
+        self.age[landmarks] = 0
+        self.fid_landmark.extend(landmarks.tolist())
+
+    def fill(self, visible0: Array, n: int, rng: np.random.Generator, spawn) -> None:
+        """Top up to ``n`` tracks: random visible free landmarks, then ``spawn(k)`` new points."""
+        need = n - int(np.sum(self.fid >= 0))
+        if need <= 0:
+            return
+        free = np.flatnonzero(visible0 & (self.fid < 0) & ~self.just_ended)
+        pick = rng.permutation(free)[:need]
+        short = need - len(pick)
+        if short > 0 and self.spawn_depth is not None:
+            first = len(self.P_W)
+            self.P_W = np.vstack([self.P_W, spawn(short)])
+            self.fid = np.concatenate([self.fid, np.full(short, -1, dtype=np.int64)])
+            self.age = np.concatenate([self.age, np.zeros(short, dtype=np.int64)])
+            self.just_ended = np.concatenate([self.just_ended, np.zeros(short, dtype=bool)])
+            pick = np.concatenate([pick, np.arange(first, first + short)])
+        self.start_tracks(pick)
+
+    def tracked(self) -> Array:
+        """Indices of tracked landmarks, ordered by feature id."""
+        idx = np.flatnonzero(self.fid >= 0)
+        return idx[np.argsort(self.fid[idx])]
 
 
 def _measure(calib: CameraCalibration, P_C: Array, sigma_px: float, sigma_ang: float,
