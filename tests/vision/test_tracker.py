@@ -109,24 +109,43 @@ def test_fisheye_pixels_without_a_ray_are_not_tracked():
     np.testing.assert_allclose(cam.undistort(obs.uv), obs.xy, atol=1e-12)
 
 
-def test_two_point_ransac_finds_the_translation_of_a_moving_camera():
+R_STEP = cv2.Rodrigues(np.array([0.002, -0.004, 0.003]))[0]
+T_STEP = np.array([0.03, -0.01, 0.02])  # per frame, in the new camera frame
+
+
+def plane_sequence(n_frames: int):
     """Camera moving over a textured plane 2 m ahead (plane homography K (R + t n^T / d) K^-1)."""
     K, n, d = PINHOLE.K, np.array([0.0, 0.0, 1.0]), 2.0
     base = texture(7)[30:30 + H, 30:30 + W]
-    tracker = StereoTracker(PINHOLE, config=TrackerConfig(n_features=150))
-    tracker.process(0, base)
-    R_step = cv2.Rodrigues(np.array([0.002, -0.004, 0.003]))[0]
-    t_step = np.array([0.03, -0.01, 0.02])  # per frame, in the new camera frame
-    M = np.eye(4)  # pose of camera k relative to camera 0: P_k = R P_0 + t
-    for k in range(1, 5):
-        M = np.vstack([np.hstack([R_step, t_step[:, None]]), [0, 0, 0, 1]]) @ M
+    frames, M = [base], np.eye(4)  # M: pose of camera k relative to camera 0, P_k = R P_0 + t
+    for _ in range(1, n_frames):
+        M = np.vstack([np.hstack([R_STEP, T_STEP[:, None]]), [0, 0, 0, 1]]) @ M
         H_k = K @ (M[:3, :3] + np.outer(M[:3, 3], n) / d) @ np.linalg.inv(K)
-        stats = tracker.process(k, cv2.warpPerspective(base, H_k, (W, H)), R_cur_prev=R_step)
+        frames.append(cv2.warpPerspective(base, H_k, (W, H)))
+    return frames
+
+
+def test_two_point_ransac_finds_the_translation_of_a_moving_camera():
+    frames = plane_sequence(5)
+    tracker = StereoTracker(PINHOLE, config=TrackerConfig(n_features=150))
+    tracker.process(0, frames[0])
+    for k in range(1, len(frames)):
+        stats = tracker.process(k, frames[k], R_cur_prev=R_STEP)
         res = tracker.last_ransac
         assert stats.ransac_method == "2pt" and res.inlier_ratio > 0.95
-        angle = np.arccos(min(1.0, abs(res.t @ t_step) / np.linalg.norm(t_step)))
+        angle = np.arccos(min(1.0, abs(res.t @ T_STEP) / np.linalg.norm(T_STEP)))
         assert angle < np.deg2rad(1.0)
     assert stats.n_tracks >= 120
+
+
+def test_a_wrong_gyro_rotation_falls_back_to_eight_point():
+    frames = plane_sequence(3)
+    wrong = R_STEP @ cv2.Rodrigues(np.array([0.0, 0.0, np.deg2rad(2.0)]))[0]  # about the axis
+    tracker = StereoTracker(PINHOLE, config=TrackerConfig(n_features=150))
+    tracker.process(0, frames[0])
+    for k in range(1, len(frames)):
+        stats = tracker.process(k, frames[k], R_cur_prev=wrong)
+        assert stats.ransac_method == "8pt" and stats.inlier_ratio > 0.9
 
 
 def test_bad_images_raise():

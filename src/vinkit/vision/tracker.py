@@ -5,7 +5,8 @@ Per stereo frame:
 1. image checks (size against the calibration and between the two cameras), optional CLAHE;
 2. temporal KLT of the active left tracks (initial guess rotated by the gyroscope when given), a
    forward-backward check, then outlier rejection between the two frames: IMU-aided 2-point RANSAC
-   (FnT eq. 4.5-4.6) with the given rotation, OpenCV 8-point RANSAC (as in CPI Sec. 7.1) without;
+   (FnT eq. 4.5-4.6) with the given rotation, OpenCV 8-point RANSAC (as in CPI Sec. 7.1) without
+   one or when the 2-point consensus is poor;
 3. re-detection when fewer than ``redetect_ratio * n_features`` tracks survive: FAST corners on a
    uniform grid, at least ``min_distance`` px from each other and from the live tracks, new ids;
 4. left-to-right KLT, forward-backward and calibrated epipolar checks: tracks matched in the last
@@ -59,6 +60,8 @@ class TrackerConfig:
         disparity_tolerance: a stereo match may lie at most this far [px, approximately] beyond
             the infinity point of its epipolar line (negative depth) before it is rejected.
         ransac_threshold: temporal RANSAC Sampson-distance limit [px].
+        fallback_inlier_ratio: below this 2-point inlier fraction the 8-point RANSAC is tried too
+            and the larger consensus kept (guards against a wrong gyro rotation).
         border: keep features this far from the image edge [px].
         equalize: apply CLAHE before detection and tracking.
         seed: RANSAC sampling seed.
@@ -77,6 +80,7 @@ class TrackerConfig:
     epipolar_threshold: float = 2.0
     disparity_tolerance: float = 1.0
     ransac_threshold: float = 1.5
+    fallback_inlier_ratio: float = 0.5
     border: int = 8
     equalize: bool = False
     seed: int = 0
@@ -263,13 +267,19 @@ class StereoTracker:
         return res
 
     def _ransac(self, x_prev: Array, x_cur: Array, R_cur_prev: Array | None) -> RansacResult | None:
+        """Gyro-aided 2-point RANSAC; the 8-point one without a rotation or when it explains
+        fewer than ``fallback_inlier_ratio`` of the tracks (a wrong gyro rotation or bias)."""
         thr = self.config.ransac_threshold / self.cam0.focal
+        res = None
         if R_cur_prev is not None:
-            return ransac_2pt(x_prev, x_cur, R_cur_prev, thr, seed=self.config.seed)
+            res = ransac_2pt(x_prev, x_cur, R_cur_prev, thr, seed=self.config.seed)
+            if res.inlier_ratio >= self.config.fallback_inlier_ratio:
+                return res
         try:
-            return ransac_8pt(x_prev, x_cur, thr)
+            alt = ransac_8pt(x_prev, x_cur, thr)
         except DegenerateProblemError:
-            return None
+            return res
+        return alt if res is None or alt.inliers.sum() > res.inliers.sum() else res
 
     def _detect(self, img0: np.ndarray) -> int:
         c = self.config
