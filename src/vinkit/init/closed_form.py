@@ -310,6 +310,10 @@ def imu_terms(
 # Solver
 
 
+#: Maximum re-integrations of the IMU terms at the refined gyro bias (:meth:`ClosedFormSolver.solve`).
+_REINTEGRATIONS = 4
+
+
 class ClosedFormSolver:
     """Closed-form VI-SfM solver (module docstring). Construct once, call :meth:`solve` per window.
 
@@ -403,14 +407,17 @@ class ClosedFormSolver:
         result = self.solve_terms(terms, mu)
         if self.model != "cpi2" and not self.estimate_gyro_bias:
             return result
-        # Re-integrate once at the estimate: the bias steps used first-order corrected terms, and
-        # CPI Model 2 needs the orientation w.r.t. gravity (roll, pitch; yaw is irrelevant).
-        bg_final = result.bias_gyro if self.estimate_gyro_bias else bg
-        R_lin = _rotation_from_roll_pitch(result.roll, result.pitch)
-        terms = imu_terms(
-            t, gyro, accel, t_images, self.model, bg_final, ba, self.noise, self.gravity, R_lin
-        )
-        return self.solve_terms(terms, mu)
+        # Re-integrate at the estimate: the bias steps use the first-order model of CPI eq. 75,
+        # whose error (~|J_q db|^2) is comparable to bearing noise for biases of 0.01 rad/s over
+        # seconds; CPI Model 2 needs the orientation w.r.t. gravity (roll, pitch; yaw irrelevant).
+        for _ in range(_REINTEGRATIONS):
+            bg_k = result.bias_gyro if self.estimate_gyro_bias else bg
+            R_lin = _rotation_from_roll_pitch(result.roll, result.pitch)
+            terms = imu_terms(t, gyro, accel, t_images, self.model, bg_k, ba, self.noise, self.gravity, R_lin)
+            result = self.solve_terms(terms, mu)
+            if not self.estimate_gyro_bias or np.linalg.norm(result.bias_gyro - bg_k) < 1e-7:
+                break
+        return result
 
     def solve_terms(self, terms: ImuTerms, bearings: Array) -> ClosedFormResult:
         """Solve from precomputed IMU terms (``R_0j``, ``alpha_j``) and bearings (see :meth:`solve`)."""
