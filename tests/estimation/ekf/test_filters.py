@@ -7,7 +7,6 @@ import warnings
 import numpy as np
 import pytest
 
-from vinkit.datasets import ImuData
 from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.estimation.ekf import (
     CovarianceError,
@@ -18,39 +17,13 @@ from vinkit.estimation.ekf import (
     ObservableModes,
 )
 from vinkit.estimation.ekf.modes import gravity_direction
-from vinkit.estimation.ekf.scenarios import Scenario, _look_at
+from vinkit.estimation.ekf.scenarios import _look_at
 from vinkit.estimation.ekf.studies import errors, run_filter
 from vinkit.geometry import GRAVITY, Exp, Log
 from vinkit.sensors import ImuNoise
 from vinkit.sim import RandomMotionTrajectory
 
 TINY = ImuNoise(1e-7, 1e-6, 1e-9, 1e-8)
-
-
-def readings(traj, rate_hz: float = 100.0):
-    """Noise-free, unbiased IMU readings of ``traj`` just after each sample time.
-
-    The papers' inputs are piecewise constant over each 100 Hz step; the reading of step ``k`` is
-    the right limit at ``t_k`` (see ``vinkit.estimation.ekf.scenarios._RightLimit``).
-    """
-    t = traj.sample_times(rate_hz)
-    st = traj.state(np.minimum(t + 1e-9, traj.t_end))
-    return t, st.omega_B, st.specific_force_B(GRAVITY)
-
-
-def _scenario(traj, features, frame_rate=10.0, pinhole=False) -> Scenario:
-    """Noise-free scenario (IMU at 100 Hz, bearings at ``frame_rate``) from a trajectory."""
-    t, gyro, accel = readings(traj)
-    frame_t = t[:: int(round(100.0 / frame_rate))]
-    st = traj.state(frame_t)
-    F = np.einsum("mji,mnj->mni", st.R_WB, features[None] - st.p_W[:, None])
-    if pinhole:
-        b = F[..., :2] / F[..., 2:3]
-        b[F[..., 2] <= 0] = np.nan
-    else:
-        b = F / np.linalg.norm(F, axis=-1, keepdims=True)
-    return Scenario(ImuData(t, gyro, accel), frame_t, b, st.R_WB, st.p_W, st.v_W, features,
-                    np.zeros(3), np.zeros(3), TINY, 1e-4, GRAVITY, "test")
 
 
 def _fnt_like(seed: int, duration: float = 4.0):
@@ -65,9 +38,9 @@ def _full_ekf(x: FullState, sigmas: np.ndarray) -> FullStateEkf:
     return FullStateEkf(x, np.diag(sigmas**2), TINY, estimate_bias=True)
 
 
-def test_noise_free_propagation_is_exact():
+def test_noise_free_propagation_is_exact(make_scenario):
     """Held-sample integration of piecewise-constant inputs reproduces the truth to round-off."""
-    sc = _scenario(_fnt_like(1), FEATURES, frame_rate=1.0)
+    sc = make_scenario(_fnt_like(1), FEATURES, frame_rate=1.0)
     full = _full_ekf(sc.truth_state(0), np.full(20, 1e-3))
     with pytest.raises(DegenerateProblemError):  # FnT starts level: m_1, m_2 are 0/0 there
         ObservableModeEkf(sc.truth_modes(0), 1e-6 * np.eye(14), TINY)
@@ -79,10 +52,10 @@ def test_noise_free_propagation_is_exact():
     assert np.max(errors(tf, sc)["position"]) < 1e-8  # readings are taken 1 ns after the knots
 
 
-def test_noise_free_tracking_converges_to_the_truth():
+def test_noise_free_tracking_converges_to_the_truth(make_scenario):
     rng = np.random.default_rng(12)
     """Started off the truth, both filters converge on exact bearings (errors shrink > 100x)."""
-    sc = _scenario(_fnt_like(2, 8.0), FEATURES)
+    sc = make_scenario(_fnt_like(2, 8.0), FEATURES)
     truth = sc.truth_state(0)
     sig = np.array([0.05] * 3 + [0.05] * 3 + [np.deg2rad(1.0)] * 3 + [0.05] * 2 + [1e-3] * 6 + [0.05] * 3)
     full = _full_ekf(truth, sig)
@@ -109,8 +82,8 @@ def _rolling_through_level(duration: float = 4.0) -> RandomMotionTrajectory:
                                   p0=(0.2, -0.1, -3.0), v0=(0.05, 0.0, 0.0), R0=R0)
 
 
-def test_observable_ekf_crosses_the_singularity_of_m():
-    sc = _scenario(_rolling_through_level(), FEATURES[:1], pinhole=True)
+def test_observable_ekf_crosses_the_singularity_of_m(make_scenario):
+    sc = make_scenario(_rolling_through_level(), FEATURES[:1], pinhole=True)
     obs = ObservableModeEkf(sc.truth_modes(0), 1e-6 * np.eye(8), TINY)
     assert obs.chart.name == "m"
     tr = run_filter(obs, sc)

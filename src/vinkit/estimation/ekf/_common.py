@@ -145,11 +145,20 @@ class Screening:
             )
 
 
-def check_covariance(P: Array, where: str) -> Array:
-    """Symmetrize ``P`` and verify it is finite and positive definite, else raise ``CovarianceError``."""
+def check_covariance(P: Array, where: str, full: bool = True) -> Array:
+    """Symmetrize ``P`` and verify it is finite and positive definite, else raise ``CovarianceError``.
+
+    ``full=False`` (after propagations, which keep ``P`` positive definite up to round-off) only
+    checks finiteness and a positive diagonal; the Cholesky test runs at initialization and after
+    every update, where a loss of definiteness would show.
+    """
     P = 0.5 * (P + P.T)
     if not np.all(np.isfinite(P)):
         raise CovarianceError(f"covariance became non-finite {where}")
+    if not full:
+        if np.min(np.diag(P)) <= 0.0:
+            raise CovarianceError(f"covariance stopped being positive definite {where} (diagonal <= 0)")
+        return P
     try:
         np.linalg.cholesky(P)
     except np.linalg.LinAlgError:

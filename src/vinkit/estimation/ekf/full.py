@@ -187,7 +187,7 @@ class FullStateEkf:
 
     def _process_noise(self, Phi: Array, G: Array, dt: float) -> Array:
         sg2, sa2 = self.noise.sigma_g**2 / dt, self.noise.sigma_a**2 / dt
-        Q = G @ np.diag([sg2] * 3 + [sa2] * 3) @ G.T
+        Q = (G * np.repeat([sg2, sa2], 3)) @ G.T
         if self.estimate_bias:
             Q[self._ba, self._ba] += self.noise.sigma_ba**2 * dt * np.eye(3)
             Q[self._bg, self._bg] += self.noise.sigma_bg**2 * dt * np.eye(3)
@@ -209,7 +209,7 @@ class FullStateEkf:
         self.P = Phi @ self.P @ Phi.T + self._process_noise(Phi, G, dt)
         self.x = self.predict_state(s)
         self.t += dt
-        self.P = check_covariance(self.P, f"after propagation at t={self.t:.3f}s")
+        self.P = check_covariance(self.P, f"after propagation at t={self.t:.3f}s", full=False)
         return True
 
     # -- camera update ---------------------------------------------------------------------

@@ -1,16 +1,15 @@
 """Start either EKF from the closed-form VI-SfM solution (ICRA Sec. IV, FnT Sec. 3.1, 3.4).
 
 The closed form (:class:`vinkit.init.ClosedFormSolver`) gives, in the body frame at the first image
-``T_in``: gravity ``G``, velocity ``V``, the feature ranges ``lambda_0`` along the unit bearings
-``mu_0`` (``F^i = lambda_0^i mu_0^i``) and the covariance of ``[G, V, (b_a), lambda_0]``. The
-bearings themselves carry noise ``sigma_bearing`` orthogonal to ``mu_0``, which that covariance
-does not contain; it is added (two tangent angles per feature) before mapping to the filter state.
+``T_in``: gravity ``G``, velocity ``V``, the features ``F^i`` and the covariance of
+``[G, V, F^1..F^N, (b_g), (b_a)]`` (``vinkit.init.ClosedFormResult.covariance``; the bias blocks
+are dropped: the filters start with zero biases, FnT Sec. 3.4, with their own prior).
 
 * Observable-mode EKF: ``S = [F^i, V, m_1, m_2]`` with ``z = -G/|G|`` (ICRA eq. 17 via the chart).
 * Full-state EKF, FnT Sec. 3.4 frame: origin at feature 1, ``z`` up, feature 2 in the ``xz``
   plane; ``r = -R F^1``, ``v = R V``, ``p = R (F^2 - F^1)``, further features ``r + R F^i``.
   With one feature (ICRA) the yaw is unobservable and is set to the value given (default 0, the
-  "zero yaw" of ICRA App. A). Biases start at zero as in FnT Sec. 3.4 with the prior std given.
+  "zero yaw" of ICRA App. A) with a small prior std.
 
 The covariance of the full state is ``J C J^T`` with ``J`` from central differences of that
 (smooth, closed-form) map on the manifold; exact data give a zero closed-form covariance, so a
@@ -22,7 +21,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import block_diag
 
 from vinkit.errors import VinkitError
 from vinkit.estimation.ekf._common import tangent_basis
@@ -50,33 +48,17 @@ class FullStart:
     P0: Array
 
 
-def _closed_form_parts(result) -> tuple[Array, Array, Array, Array, Array]:
-    """``G``, ``V``, ranges ``lambda_0``, unit bearings ``mu_0`` and the covariance of ``[G, V, lambda_0]``."""
-    feats = np.atleast_2d(np.asarray(result.features, dtype=float))
-    lam = np.linalg.norm(feats, axis=1)
+def _closed_form_parts(result) -> tuple[Array, Array, Array, Array]:
+    """``G``, ``V``, features ``F`` (N, 3) and the covariance of ``[G, V, F^1..F^N]``."""
+    F = np.atleast_2d(np.asarray(result.features, dtype=float))
+    m = 6 + 3 * F.shape[0]
     C = np.asarray(result.covariance, dtype=float)
-    n = feats.shape[0]
-    if C.shape[0] == 9 + n:  # [G, V, b_a, lambda_0]: drop the bias block (biases start at zero)
-        keep = np.r_[0:6, 9 : 9 + n]
-        C = C[np.ix_(keep, keep)]
-    if C.shape != (6 + n, 6 + n) or not np.all(np.isfinite(C)):
+    if C.ndim != 2 or C.shape[0] < m or C.shape[0] != C.shape[1] or not np.all(np.isfinite(C[:m, :m])):
         raise VinkitError(
-            "the closed-form covariance is missing or not finite (no redundant equations: use "
-            "more images)", source="result.covariance"
+            "the closed-form covariance of [G, V, features] is missing or not finite (no redundant "
+            "equations: use more images)", source="result.covariance"
         )
-    return np.asarray(result.G, float), np.asarray(result.V, float), lam, feats / lam[:, None], C
-
-
-def _input_covariance(C: Array, n: int, sigma_bearing: float) -> Array:
-    return block_diag(C, sigma_bearing**2 * np.eye(2 * n))
-
-
-def _perturbed_local(G, V, lam, mu, u: Array) -> tuple[Array, Array, Array]:
-    """Apply an input perturbation ``u = [dG, dV, dlambda, dtheta (2 per feature)]``."""
-    n = len(lam)
-    th = u[6 + n :].reshape(n, 2)
-    F = np.array([(lam[i] + u[6 + i]) * (Exp(tangent_basis(mu[i]) @ th[i]) @ mu[i]) for i in range(n)])
-    return G + u[0:3], V + u[3:6], F
+    return np.asarray(result.G, float), np.asarray(result.V, float), F, C[:m, :m]
 
 
 def _best_chart(z: Array, m_enter: float = 0.05) -> Chart:
@@ -85,29 +67,24 @@ def _best_chart(z: Array, m_enter: float = 0.05) -> Chart:
     return SOUTH_CHART if z[2] >= 0.0 else NORTH_CHART
 
 
-def observable_start_from_closed_form(result, sigma_bearing: float, floor_std: float = 1e-4) -> ObservableStart:
+def observable_start_from_closed_form(result, floor_std: float = 1e-4) -> ObservableStart:
     """Initial mean and covariance of the observable-mode EKF from a ``ClosedFormResult``.
 
     Args:
         result: closed-form solution at the first image (``G``, ``V``, ``features``, ``covariance``).
-        sigma_bearing: bearing noise [rad] of the images the closed form used.
         floor_std: minimal standard deviation added on every state entry (units of the entry).
     """
-    G, V, lam, mu, C = _closed_form_parts(result)
-    n = len(lam)
+    G, V, F, C = _closed_form_parts(result)
+    n = len(F)
     z = -G / np.linalg.norm(G)
     chart = _best_chart(z)
     J = np.zeros((3 * n + 5, 6 + 3 * n))
-    for i in range(n):
-        J[3 * i : 3 * i + 3, 6 + i] = mu[i]
-        J[3 * i : 3 * i + 3, 6 + n + 2 * i : 6 + n + 2 * i + 2] = -lam[i] * np.cross(
-            mu[i][:, None], tangent_basis(mu[i]), axis=0
-        )
+    J[: 3 * n, 6:] = np.eye(3 * n)
     J[3 * n : 3 * n + 3, 3:6] = np.eye(3)
     _, ds_dz = chart.from_z(z)
     J[3 * n + 3 :, 0:3] = ds_dz @ (-(np.eye(3) - np.outer(z, z)) / np.linalg.norm(G))
-    P0 = J @ _input_covariance(C, n, sigma_bearing) @ J.T + floor_std**2 * np.eye(3 * n + 5)
-    return ObservableStart(ObservableModes(F=lam[:, None] * mu, V=V, z=z), P0, chart.name)
+    P0 = J @ C @ J.T + floor_std**2 * np.eye(3 * n + 5)
+    return ObservableStart(ObservableModes(F=F, V=V, z=z), P0, chart.name)
 
 
 def full_state_from_local(G: Array, V: Array, F: Array, yaw: float = 0.0) -> FullState:
@@ -137,7 +114,6 @@ def full_state_from_local(G: Array, V: Array, F: Array, yaw: float = 0.0) -> Ful
 
 def full_start_from_closed_form(
     result,
-    sigma_bearing: float,
     *,
     estimate_bias: bool = False,
     sigma_ba: float = 0.01,
@@ -151,27 +127,25 @@ def full_start_from_closed_form(
 
     Args:
         result: closed-form solution at the first image.
-        sigma_bearing: bearing noise [rad].
         estimate_bias: the filter estimates ``A_bias, W_bias`` (they start at zero).
         sigma_ba, sigma_bg: prior std of the biases [m/s^2], [rad/s].
         yaw: yaw [rad] of the single-feature frame (ignored with two or more features).
         sigma_yaw: prior std [rad] of that unobservable yaw (one feature only).
         floor_std: minimal std on every entry; step: finite-difference step.
     """
-    G, V, lam, mu, C = _closed_form_parts(result)
-    n = len(lam)
-    x0 = full_state_from_local(G, V, lam[:, None] * mu, yaw)
+    G, V, F, C = _closed_form_parts(result)
+    n = len(F)
+    x0 = full_state_from_local(G, V, F, yaw)
     template = FullStateEkf(x0, np.eye(9 + 2 * (n >= 2) + 6 * estimate_bias + 3 * max(n - 2, 0)),
                             ZERO_IMU_NOISE, estimate_bias=estimate_bias)
-    m = 6 + 3 * n
-    J = np.zeros((template.dim, m))
-    for k in range(m):
-        e = np.zeros(m)
+    u0 = np.concatenate([G, V, F.ravel()])
+    J = np.zeros((template.dim, len(u0)))
+    for k in range(len(u0)):
+        e = np.zeros(len(u0))
         e[k] = step
-        xp = full_state_from_local(*_perturbed_local(G, V, lam, mu, e), yaw)
-        xm = full_state_from_local(*_perturbed_local(G, V, lam, mu, -e), yaw)
-        J[:, k] = (template.error(xp, x0) - template.error(xm, x0)) / (2 * step)
-    P0 = J @ _input_covariance(C, n, sigma_bearing) @ J.T
+        xs = [full_state_from_local(u[0:3], u[3:6], u[6:].reshape(n, 3), yaw) for u in (u0 + e, u0 - e)]
+        J[:, k] = (template.error(xs[0], x0) - template.error(xs[1], x0)) / (2 * step)
+    P0 = J @ C @ J.T
     if n == 1:
         P0[6:9, 6:9] += sigma_yaw**2 * np.outer(x0.R[2], x0.R[2])  # yaw about world z, in body axes
     if estimate_bias:

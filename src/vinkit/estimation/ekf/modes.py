@@ -147,7 +147,7 @@ class Chart:
             return _stereo_inv(s, 1.0)
         m1, m2 = s
         z, J = _stereo_inv(np.array([-1.0 / m1, 1.0 / m2]), 1.0)
-        return z, J @ np.diag([1.0 / (m1 * m1), -1.0 / (m2 * m2)])
+        return z, J * np.array([1.0 / (m1 * m1), -1.0 / (m2 * m2)])
 
     def from_z(self, z: ArrayLike) -> tuple[Array, Array]:
         """``s(z)`` and ``ds/dz`` (2x3); ``z`` must be a unit vector off the chart's singular set."""
@@ -160,7 +160,7 @@ class Chart:
         if min(abs(X[0]), abs(X[1])) < 1e-12:
             raise DegenerateProblemError(f"m_1, m_2 (ICRA eq. 17) are singular at z = {z.tolist()}")
         m = np.array([-1.0 / X[0], 1.0 / X[1]])
-        return m, np.diag([1.0 / (X[0] * X[0]), -1.0 / (X[1] * X[1])]) @ J
+        return m, np.array([[1.0 / (X[0] * X[0])], [-1.0 / (X[1] * X[1])]]) * J
 
     def conditioning(self, z: ArrayLike) -> float:
         """Distance-like margin of ``z`` from the chart's singular set (larger is safer)."""

@@ -174,44 +174,45 @@ class ObservableModeEkf:
         return ObservableModes(F=self.F.copy(), V=self.V.copy(), z=self.z)
 
     # -- propagation -----------------------------------------------------------------------
-    def predict(self, st: ImuStep) -> tuple[Array, Array, Array]:
-        """Propagated ``(F', V', s')`` over one IMU interval (in the current chart)."""
-        z = self.z
-        b = st.a - self.g * z
-        V1 = st.E.T @ (self.V + b * st.dt)
-        F1 = (self.F - self.V * st.dt - 0.5 * b * st.dt**2) @ st.E  # rows E^T (...)
-        s1, _ = self.chart.from_z(st.E.T @ z)
-        return F1, V1, s1
+    def _step(self, st: ImuStep) -> tuple[Array, Array, Array, Array, Array]:
+        """Propagated ``(F', V', s')`` and the Jacobians ``(Phi, G)`` of one IMU interval.
 
-    def linearize(self, st: ImuStep) -> tuple[Array, Array]:
-        """Transition ``Phi`` (dim x dim) and noise Jacobian ``G`` (dim x 6, ``[n_g, n_a]``).
-
-        ``d b/d s = -g dz/ds``, ``d b/d n_a = -I``; the gyro noise ``n_g`` turns every ``E^T x``
-        into ``E^T x - [E^T x]x J n_g``.
+        ``b = A - g z``, ``d b/d s = -g dz/ds``, ``d b/d n_a = -I``; the gyro noise ``n_g`` turns
+        every ``E^T x`` into ``E^T x - [E^T x]x J n_g``.
         """
         dt, Et = st.dt, st.E.T
         z, dz_ds = self.chart.to_z(self.s)
+        b = st.a - self.g * z
+        V1 = Et @ (self.V + b * dt)
+        F1 = (self.F - self.V * dt - 0.5 * b * dt**2) @ st.E  # rows E^T (...)
         z1 = Et @ z
-        _, ds1_dz1 = self.chart.from_z(z1)
-        F1, V1, _ = self.predict(st)
-        db_ds = -self.g * dz_ds
+        s1, ds1_dz1 = self.chart.from_z(z1)
+        Et_db_ds = -self.g * (Et @ dz_ds)
         Phi = np.zeros((self.dim, self.dim))
         G = np.zeros((self.dim, 6))
         v, s = self._v, self._s
         Phi[v, v] = Et
-        Phi[v, s] = dt * Et @ db_ds
+        Phi[v, s] = dt * Et_db_ds
         G[v, 0:3] = -skew(V1) @ st.J
         G[v, 3:6] = -dt * Et
         for i in range(self.n_features):
             f = slice(3 * i, 3 * i + 3)
             Phi[f, f] = Et
             Phi[f, v] = -dt * Et
-            Phi[f, s] = -0.5 * dt**2 * Et @ db_ds
+            Phi[f, s] = -0.5 * dt**2 * Et_db_ds
             G[f, 0:3] = -skew(F1[i]) @ st.J
             G[f, 3:6] = 0.5 * dt**2 * Et
         Phi[s, s] = ds1_dz1 @ Et @ dz_ds
         G[s, 0:3] = -ds1_dz1 @ skew(z1) @ st.J
-        return Phi, G
+        return F1, V1, s1, Phi, G
+
+    def predict(self, st: ImuStep) -> tuple[Array, Array, Array]:
+        """Propagated ``(F', V', s')`` over one IMU interval (in the current chart)."""
+        return self._step(st)[:3]
+
+    def linearize(self, st: ImuStep) -> tuple[Array, Array]:
+        """Transition ``Phi`` (dim x dim) and noise Jacobian ``G`` (dim x 6, ``[n_g, n_a]``)."""
+        return self._step(st)[3:]
 
     def propagate(self, dt: float, gyro: ArrayLike, accel: ArrayLike) -> bool:
         """Propagate over ``dt`` [s] holding one raw IMU reading (unbiased model, ICRA Sec. II).
@@ -223,13 +224,16 @@ class ObservableModeEkf:
             self._screen.skip("imu", f"IMU reading at t={self.t:.3f}s (dt={dt}, non-finite or dt<=0)")
             return False
         st = imu_step(dt, w, a)
-        Phi, G = self.linearize(st)
-        Q = G @ np.diag([self.noise.sigma_g**2 / dt] * 3 + [self.noise.sigma_a**2 / dt] * 3) @ G.T
-        self.P = check_covariance(Phi @ self.P @ Phi.T + Q, f"after propagation at t={self.t + dt:.3f}s")
-        self.F, self.V, self.s = self.predict(st)
+        self.F, self.V, self.s, Phi, G = self._step(st)
+        Q = (G * self._noise_diag(dt)) @ G.T
+        self.P = check_covariance(Phi @ self.P @ Phi.T + Q, f"after propagation at t={self.t + dt:.3f}s", full=False)
         self.t += dt
         self._select_chart()
         return True
+
+    def _noise_diag(self, dt: float) -> Array:
+        """Per-step variances of ``[n_g, n_a]`` (``sigma^2 / dt``)."""
+        return np.repeat([self.noise.sigma_g**2 / dt, self.noise.sigma_a**2 / dt], 3)
 
     # -- camera update ---------------------------------------------------------------------
     def measurement(self, i: int) -> tuple[Array, Array]:

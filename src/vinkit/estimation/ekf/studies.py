@@ -199,8 +199,8 @@ def compare_trial(protocol: str, seed: int, duration: float | None = None, init:
         n_img = WINDOW_IMAGES[protocol]
         res = closed_form(sc, n_img)
         t_fuse = sc.frame_t[n_img - 1]
-        fs = full_start_from_closed_form(res, sc.sigma_bearing, yaw=_yaw(sc.R_WB[0]))
-        os_ = observable_start_from_closed_form(res, sc.sigma_bearing)
+        fs = full_start_from_closed_form(res, yaw=_yaw(sc.R_WB[0]))
+        os_ = observable_start_from_closed_form(res)
     else:
         raise VinkitError(f"init must be 'prior' or 'closed-form', got {init!r}", source="--init")
     full = FullStateEkf(fs.x0, fs.P0, sc.noise, gravity=sc.gravity)
@@ -289,7 +289,7 @@ def init_trial(seed: int, cases: list[tuple[float, float]], duration: float = 10
     sc = scenario("fnt", seed, duration)
     n_img = WINDOW_IMAGES["fnt"]
     res = closed_form(sc, n_img)
-    fs = full_start_from_closed_form(res, sc.sigma_bearing, estimate_bias=True)
+    fs = full_start_from_closed_form(res, estimate_bias=True)
     truth0 = sc.truth_state(0)
     scale = np.linalg.norm(res.features, axis=1) / np.linalg.norm(sc.features - sc.p_W[0], axis=1)
     att = np.degrees(np.linalg.norm(Log(fs.x0.R.T @ truth0.R)))
