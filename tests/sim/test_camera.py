@@ -84,6 +84,9 @@ def test_feature_count_track_length_and_stereo_ids(traj):
     _, length = np.unique(tracks.feature_id[cam0], return_counts=True)
     assert length.max() == 10
     assert lm.shape == (tracks.feature_id.max() + 1, 3)
+    # Re-detection: a landmark still in view after its track ended gets a new feature id.
+    _, uses = np.unique(lm, axis=0, return_counts=True)
+    assert uses.max() > 1
     # A cam1 row always pairs with the cam0 row of the same feature at the same time.
     pairs0 = set(zip(tracks.t_ns[cam0].tolist(), tracks.feature_id[cam0].tolist(), strict=True))
     pairs1 = set(zip(tracks.t_ns[~cam0].tolist(), tracks.feature_id[~cam0].tolist(), strict=True))

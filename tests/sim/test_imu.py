@@ -156,3 +156,33 @@ def test_same_seed_same_samples():
 def test_invalid_parameters_name_the_argument(kwargs, name):
     with pytest.raises(VinkitError, match=name):
         simulate_imu(circle(duration=1.0), **kwargs)
+
+
+def test_simulated_imu_matches_the_real_euroc_imu(euroc_start):
+    """Spline through EuRoC V1_01's ground truth -> simulated IMU vs the real ADIS16448 recording.
+
+    Independent of any vinkit convention choice: a sign or frame error in the specific force or
+    angular velocity would destroy the agreement. Compared after a 0.2 s moving average because
+    the real IMU also sees rotor vibration that the 20 Hz ground truth cannot contain.
+    """
+    from vinkit.datasets import load_euroc
+
+    ds = load_euroc(euroc_start, load_features=False)
+    gt = ds.ground_truth
+    traj = SplineTrajectory.fit(gt.t, gt.R, gt.p, knot_dt=0.1, t_origin_ns=ds.t_origin_ns)
+    t_imu = ds.imu.t - (traj.t_origin_ns - ds.t_origin_ns) * 1e-9  # IMU times on the spline clock
+    sel = (t_imu >= 10.0) & (t_imu <= traj.t_end)  # moving part
+    st = traj.state(t_imu[sel])
+    bias = {k: np.column_stack([np.interp(ds.imu.t[sel], gt.t, getattr(gt, k)[:, i]) for i in range(3)])
+            for k in ("bg", "ba")}
+
+    def smooth(x, n=40):
+        return np.column_stack([np.convolve(x[:, i], np.ones(n) / n, "valid") for i in range(3)])
+
+    for sim, real, rms_tol, corr_tol in [
+        (st.omega_B + bias["bg"], ds.imu.gyro[sel], 0.01, 0.99),
+        (st.specific_force_B(9.81) + bias["ba"], ds.imu.accel[sel], 0.1, 0.9),
+    ]:
+        s, r = smooth(sim), smooth(real)
+        assert np.all(np.sqrt(np.mean((s - r) ** 2, axis=0)) < rms_tol)
+        assert all(np.corrcoef(s[:, i], r[:, i])[0, 1] > corr_tol for i in range(3))
