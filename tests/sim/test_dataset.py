@@ -48,6 +48,16 @@ def test_sim_yaml_reproduces_the_run_bit_for_bit(tmp_path):
     assert not np.array_equal(other.imu.gyro, simulate_dataset(cfg).imu.gyro)
 
 
+def test_ready_made_trajectory(tmp_path):
+    from vinkit.sim import RandomMotionTrajectory
+
+    traj = RandomMotionTrajectory.icra(1.5, seed=4, v0=(1.0, 0.0, 0.0))
+    data = simulate_dataset(SimConfig(n_features=10), tmp_path, trajectory=traj)
+    assert data.trajectory is traj and data.imu.t[-1] == pytest.approx(1.5)
+    np.testing.assert_allclose(data.ground_truth.v[0], [1.0, 0.0, 0.0])
+    assert "RandomMotionTrajectory" in (tmp_path / "sim.yaml").read_text()
+
+
 def test_xsens_preset_and_extrinsic_error():
     cfg = SimConfig(trajectory="random-fnt", duration=2.0, noise="xsens", extrinsic_error=True,
                     cameras="body", n_features=20, pixel_noise=None, angular_noise_deg=1.0, seed=1)

@@ -182,12 +182,18 @@ def _with_T_BS(calib: CameraCalibration, T_BS: Array) -> CameraCalibration:
     return dataclasses.replace(calib, T_BS=T_BS)
 
 
-def simulate_dataset(config: SimConfig, out_dir: str | Path | None = None) -> SimulatedDataset:
-    """Simulate the recording ``config`` describes; write it under ``out_dir`` when given."""
+def simulate_dataset(config: SimConfig, out_dir: str | Path | None = None,
+                     trajectory: Trajectory | None = None) -> SimulatedDataset:
+    """Simulate the recording ``config`` describes; write it under ``out_dir`` when given.
+
+    ``trajectory`` replaces ``config.trajectory`` / ``config.duration`` with a ready-made motion
+    (e.g. ``RandomMotionTrajectory.icra(v0=...)``); ``sim.yaml`` then records its type and span
+    but cannot rebuild it.
+    """
     noise = imu_noise_preset(config.noise)
     generator_cls = LANDMARK_GENERATORS[config.landmarks]
     traj_seed, imu_seed, feat_seed = np.random.SeedSequence(config.seed).spawn(3)
-    traj = make_trajectory(config, traj_seed)
+    traj = make_trajectory(config, traj_seed) if trajectory is None else trajectory
     preset_bias = config.noise == "xsens"
     bg0 = config.bg0 if config.bg0 is not None else (XSENS_MTX_BG if preset_bias else np.zeros(3))
     ba0 = config.ba0 if config.ba0 is not None else (XSENS_MTX_BA if preset_bias else np.zeros(3))
@@ -245,6 +251,7 @@ def write_dataset(data: SimulatedDataset, out_dir: str | Path) -> Path:
             fh.write(f"{i},{x:.17g},{y:.17g},{z:.17g}\n")
     summary = {
         "config": cfg.to_dict(),
+        "trajectory_type": type(data.trajectory).__name__,
         "t_origin_ns": int(data.trajectory.t_origin_ns),
         "t_start": float(data.trajectory.t_start), "t_end": float(data.trajectory.t_end),
         "imu_samples": len(data.imu), "camera_frames": len(frame_ns),
