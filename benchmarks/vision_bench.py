@@ -53,31 +53,34 @@ def bench_tracker(path: str, repeats: int) -> None:
     for _ in range(repeats):
         tracker = StereoTracker(cam0, cam1)
         for (a, b), k, R in zip(imgs, frames, rots, strict=True):
-            t0 = time.perf_counter()
+            t0, cpu0 = time.perf_counter(), time.thread_time()
             tracker.process(int(c0.t_ns[k]), a, b, R)
-            ours.append(time.perf_counter() - t0)
+            ours.append((time.perf_counter() - t0, time.thread_time() - cpu0))
         base += _bare_opencv(imgs)
     ours_ms, base_ms = 1e3 * np.array(ours), 1e3 * np.array(base)
-    print(f"tracker  {len(imgs)} stereo frames x {repeats}, 752x480, 1 thread")
-    print(f"  vinkit StereoTracker     median {np.median(ours_ms):6.2f} ms  "
-          f"p90 {np.percentile(ours_ms, 90):6.2f} ms  (target < 15 ms)")
-    print(f"  bare OpenCV KLT baseline median {np.median(base_ms):6.2f} ms  "
-          f"p90 {np.percentile(base_ms, 90):6.2f} ms")
-    print(f"  ratio vinkit / bare      {np.median(ours_ms) / np.median(base_ms):6.2f}")
+    print(f"tracker  {len(imgs)} stereo frames x {repeats}, 752x480, 1 thread "
+          "(wall; CPU time of this thread in brackets, less disturbed by a busy machine)")
+    for name, ms in (("vinkit StereoTracker    ", ours_ms), ("bare OpenCV KLT baseline", base_ms)):
+        print(f"  {name} median {np.median(ms[:, 0]):6.2f} ms [{np.median(ms[:, 1]):6.2f}]  "
+              f"p90 {np.percentile(ms[:, 0], 90):6.2f} ms [{np.percentile(ms[:, 1], 90):6.2f}]")
+    print("  target < 15 ms median;  ratio vinkit / bare "
+          f"{np.median(ours_ms[:, 0]) / np.median(base_ms[:, 0]):5.2f} "
+          f"[{np.median(ours_ms[:, 1]) / np.median(base_ms[:, 1]):5.2f}]")
 
 
-def _bare_opencv(imgs: list[tuple[np.ndarray, np.ndarray]]) -> list[float]:
+def _bare_opencv(imgs: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[float, float]]:
+    """(wall, thread CPU) seconds per frame of the minimum OpenCV work, no checks."""
     lk = {"winSize": (21, 21), "maxLevel": 3}
     out, prev, pts = [], None, None
     for a, b in imgs:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         if prev is None:
             pts = cv2.goodFeaturesToTrack(a, 200, 0.01, 15)
         else:
             pts, _, _ = cv2.calcOpticalFlowPyrLK(prev, a, pts, None, **lk)
         cv2.calcOpticalFlowPyrLK(a, b, pts, None, **lk)
         prev = a
-        out.append(time.perf_counter() - t0)
+        out.append((time.perf_counter() - t0, time.thread_time() - c0))
     return out
 
 
