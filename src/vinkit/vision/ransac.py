@@ -241,9 +241,8 @@ def ransac_2pt(x1: ArrayLike, x2: ArrayLike, R_21: ArrayLike, threshold: float,
 
     Args:
         x1, x2: (N, 2) undistorted normalized coordinates in views 1 and 2.
-        R_21: rotation from view 1 to view 2 (camera frames), e.g. ``R_CB dR R_BC`` from the
-            gyroscope preintegration ``dR = R_{k,k+1}`` mapped into the camera (transpose of the
-            body rotation of view 2 in view 1).
+        R_21: rotation from camera frame 1 to camera frame 2 (``P_2 = R_21 P_1 + t``); from the
+            gyroscope: ``camera_rotation(preintegrate(...).dR, T_BC)`` = ``R_BC^T dR^T R_BC``.
         threshold: Sampson distance threshold [normalized units = pixels / focal length].
         confidence: probability of drawing at least one all-inlier sample (adaptive stopping).
         max_iterations: cap on hypotheses.
