@@ -38,6 +38,8 @@ def run(args: argparse.Namespace) -> int:
     from vinkit.vision.frontend import draw_tracks, track_euroc
     from vinkit.vision.tracker import TrackerConfig
 
+    if args.start < 0:
+        raise VinkitError(f"--start must be >= 0 s, got {args.start}")
     if args.duration is not None and args.duration <= 0:
         raise VinkitError(f"--duration must be > 0 s, got {args.duration}")
     if args.features < 1:
