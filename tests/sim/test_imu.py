@@ -90,13 +90,22 @@ def test_rk4_on_synthetic_trajectories(make):
     traj = make()
     h = 1.0 / 400.0
     t = np.arange(int(round(traj.t_end / h))) * h
-    eps = 1e-9
+    eps = 1e-7  # [s]; above the 1e-6-step boundary snap of RandomMotionTrajectory
     ends = np.stack([_imu_from_state(traj.state(t + eps)),
                      _imu_from_state(traj.state(t + h - eps))], axis=1)
     mids = _imu_from_state(traj.state(t + h / 2))
     s0 = traj.state(0.0)
     R, p, _ = rk4_dead_reckoning(h, ends, mids, s0.R_WB[0], s0.p_W[0], s0.v_W[0])
     _check_pose(traj, t[-1] + h, R, p)
+
+
+@pytest.mark.parametrize("rate", [100.0, 200.0, 400.0])
+def test_samples_on_step_boundaries_see_their_own_step(rate):
+    # FnT protocol: noise-free gyro sample at t_i = i / 100 s equals the angular speed drawn for step i.
+    traj = RandomMotionTrajectory.fnt(3.0, seed=8)
+    imu, _, _ = simulate_imu(traj, rate, None)
+    per_step = int(rate // 100)
+    np.testing.assert_array_equal(imu.gyro[:-1:per_step], traj.omega)
 
 
 def test_noise_statistics_match_densities():

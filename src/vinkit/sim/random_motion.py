@@ -26,6 +26,9 @@ from vinkit.errors import VinkitError
 from vinkit.geometry.so3 import Array, is_rotation
 from vinkit.sim.trajectory import Trajectory, TrajectoryState, check_positive
 
+#: Snap tolerance at step boundaries, in steps (10 ns at 100 Hz).
+_BOUNDARY_TOL = 1e-6
+
 
 def _magnus(omega: Array, alpha: Array, tau: Array) -> Array:
     tt = tau[:, None]
@@ -71,7 +74,11 @@ class RandomMotionTrajectory(Trajectory):
 
     def _state(self, t: Array) -> TrajectoryState:
         h = 1.0 / self.rate_hz
-        k = np.clip(np.floor(t / h).astype(int), 0, len(self.accel) - 1)
+        # A time on a step boundary belongs to the step it starts (the protocol's sample i sees
+        # input i). Times within 1e-6 steps of a boundary are snapped to it, because t = k / rate
+        # in floating point may land just below (0.29 * 100 = 28.999...); p, v, R are continuous
+        # there, so only the jumping inputs (a, omega, alpha) are affected, and correctly.
+        k = np.clip(np.floor(t * self.rate_hz + _BOUNDARY_TOL).astype(int), 0, len(self.accel) - 1)
         tau = t - k * h
         a, w, al = self.accel[k], self.omega[k], self.alpha[k]
         tt = tau[:, None]
