@@ -6,9 +6,15 @@ import numpy as np
 import pytest
 from scipy.integrate import quad_vec
 
-from vinkit.geometry import Exp, Jl, Jr
+from vinkit.geometry import Exp, Jl, Jr, skew
 from vinkit.imu import preintegrate
-from vinkit.imu.closed_form import interval_integrals, rate_coefficients
+from vinkit.imu.closed_form import (
+    cross_cols_into,
+    d_series_vec_into,
+    rate_coefficients,
+    series_into,
+    series_vec_into,
+)
 from vinkit.sensors import ZERO_IMU_NOISE
 
 
@@ -46,19 +52,36 @@ def test_zero_rotation_reduces_to_polynomials(model: str) -> None:
     np.testing.assert_allclose(pim.alpha, 0.5 * a * T * T, atol=1e-12)
 
 
-@pytest.mark.parametrize("theta", [0.0, 1e-6, 0.3, 0.99, 1.01, 2.5])
-def test_interval_integrals_match_geometry_and_quadrature(theta: float) -> None:
+def _coefficients(wn: float, v: float) -> np.ndarray:
+    out = np.zeros(8)
+    rate_coefficients(wn, v, out)
+    return out
+
+
+def _series(c0: float, c1: float, c2: float, w: np.ndarray) -> np.ndarray:
+    out = np.zeros((3, 3))
+    series_into(c0, c1, c2, w, out)
+    return out
+
+
+@pytest.mark.parametrize("theta", [0.0, 1e-6, 0.05, 0.3, 0.99, 1.01, 2.5])
+def test_closed_form_integrals_match_geometry_and_quadrature(theta: float) -> None:
     rng = np.random.default_rng(int(theta * 100))
     dt = 0.02
     w = rng.normal(size=3)
     w *= theta / dt / np.linalg.norm(w)
-    dR, G1, G2, _ = interval_integrals(w, dt)
-    np.testing.assert_allclose(dR, Exp(w * dt), atol=1e-15)
-    np.testing.assert_allclose(G1, dt * Jl(w * dt), atol=1e-15)
-    G1_neg = interval_integrals(-w, dt)[1]
-    np.testing.assert_allclose(G1_neg, dt * Jr(w * dt), atol=1e-15)
+    e1, e2, e3, e4, e5 = _coefficients(np.linalg.norm(w), dt)[:5]
+    np.testing.assert_allclose(_series(1.0, e1, e2, w), Exp(w * dt), atol=1e-15)
+    np.testing.assert_allclose(_series(dt, e2, e3, w), dt * Jl(w * dt), atol=1e-15)
+    np.testing.assert_allclose(_series(dt, -e2, e3, w), dt * Jr(w * dt), atol=1e-15)
     G2q = quad_vec(lambda s: (dt - s) * Exp(w * s), 0.0, dt, epsabs=1e-18, epsrel=1e-13)[0]
-    np.testing.assert_allclose(G2, G2q, atol=1e-16)
+    G3q = quad_vec(lambda s: 0.5 * (dt - s) ** 2 * Exp(w * s), 0.0, dt, epsabs=1e-20, epsrel=1e-13)[0]
+    np.testing.assert_allclose(_series(dt**2 / 2, e3, e4, w), G2q, atol=1e-16)
+    np.testing.assert_allclose(_series(dt**3 / 6, e4, e5, w), G3q, atol=1e-18)
+    a = rng.normal(size=3)
+    out = np.zeros(3)
+    series_vec_into(dt**2 / 2, e3, e4, w, a, out)
+    np.testing.assert_allclose(out, G2q @ a, atol=1e-16)
 
 
 @pytest.mark.parametrize("theta", [0.05, 0.4, 0.999, 1.001, 2.0])
@@ -66,13 +89,34 @@ def test_rate_coefficient_derivatives(theta: float) -> None:
     dt = 0.01
     wn = theta / dt
     h = wn * 1e-4
-    c = rate_coefficients(wn, dt)
-    fd = (rate_coefficients(wn + h, dt)[1:4] - rate_coefficients(wn - h, dt)[1:4]) / (2 * h * wn)
-    np.testing.assert_allclose(c[4:7], fd, rtol=1e-6)
+    c = _coefficients(wn, dt)
+    fd = (_coefficients(wn + h, dt)[1:4] - _coefficients(wn - h, dt)[1:4]) / (2 * h * wn)
+    np.testing.assert_allclose(c[5:8], fd, rtol=1e-6)
 
 
 def test_rate_coefficient_small_angle_limits() -> None:
     dt = 0.01
-    c = rate_coefficients(0.0, dt)
-    expected = [dt, dt**2 / 2, dt**3 / 6, dt**4 / 24, -(dt**4) / 12, -(dt**5) / 60, -(dt**6) / 360]
+    c = _coefficients(0.0, dt)
+    expected = [dt, dt**2 / 2, dt**3 / 6, dt**4 / 24, dt**5 / 120, -(dt**4) / 12, -(dt**5) / 60, -(dt**6) / 360]
     np.testing.assert_allclose(c, expected, rtol=1e-15)
+
+
+def test_derivative_of_series_vector_and_cross_columns() -> None:
+    rng = np.random.default_rng(4)
+    dt = 0.01
+    w, a = 30.0 * rng.normal(size=3), rng.normal(size=3)
+
+    def g2a(wv):
+        c = _coefficients(np.linalg.norm(wv), dt)
+        return _series(0.0, c[2], c[3], wv) @ a
+
+    c = _coefficients(np.linalg.norm(w), dt)
+    D = np.zeros((3, 3))
+    d_series_vec_into(c[2], c[3], c[6], c[7], w, a, D)
+    h = 1e-5
+    fd = np.column_stack([(g2a(w + h * e) - g2a(w - h * e)) / (2 * h) for e in np.eye(3)])
+    np.testing.assert_allclose(D, fd, rtol=1e-6, atol=1e-14)
+    R = Exp(rng.normal(size=3))
+    out = np.zeros((3, 3))
+    cross_cols_into(R, a, out, -2.0)
+    np.testing.assert_allclose(out, -2.0 * R @ skew(a), atol=1e-15)
