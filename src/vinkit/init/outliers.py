@@ -8,7 +8,7 @@ values away. One histogram per quantity votes: a feature is an inlier for that q
 value falls in the most populated bin, and the combined decision requires every histogram used.
 
 Bins: the bin of width ``w`` is placed where it holds the most values (a sliding-window mode, so the
-answer does not depend on an arbitrary bin origin). ``w`` defaults to ``width_factor`` robust
+answer does not depend on an arbitrary bin origin). ``w`` defaults to ``width_factor`` (4, i.e. +-2 sigma) robust
 standard deviations (``1.4826 MAD``) of the values, floored at ``min_widths``.
 """
 
@@ -86,7 +86,7 @@ def histogram_vote(
     solved: Array | None = None,
     use: tuple[str, ...] = QUANTITIES,
     widths: Array | None = None,
-    width_factor: float = 2.0,
+    width_factor: float = 4.0,
     min_widths: Array = MIN_WIDTHS,
 ) -> VoteResult:
     """Histogram voting on single-feature values (FnT Sec. 4.1).
@@ -132,7 +132,7 @@ def detect_outliers(
     bearings: Array,
     use: tuple[str, ...] = QUANTITIES,
     widths: Array | None = None,
-    width_factor: float = 2.0,
+    width_factor: float = 4.0,
 ) -> VoteResult:
     """Flag wrong associations (FnT Sec. 4.1): single-feature closed forms + :func:`histogram_vote`.
 

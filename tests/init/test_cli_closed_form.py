@@ -1,0 +1,60 @@
+"""``vinkit closed-form solve`` on a simulated dataset folder and ``mc`` with a few trials."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from vinkit.cli.main import main
+from vinkit.init import roll_pitch_from_rotation
+
+
+@pytest.fixture(scope="module")
+def sim_dir(tmp_path_factory):
+    from vinkit.sim.dataset import SimConfig, simulate_dataset
+
+    out = tmp_path_factory.mktemp("sim")
+    cfg = SimConfig(duration=4.0, noise="none", random_walk=False, stereo=False, pixel_noise=0.0,
+                    n_features=60, seed=3)
+    data = simulate_dataset(cfg, out)
+    return out, data
+
+
+def test_solve_json_matches_simulated_truth(sim_dir, capsys):
+    out, data = sim_dir
+    rc = main(["closed-form", "solve", str(out), "--t0", "1.0", "--duration", "1.5",
+               "--max-images", "16", "--max-features", "12", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    assert doc["solvability"] == "unique"
+    for key in ("v_body", "gravity_body", "roll_deg", "pitch_deg", "solutions", "features"):
+        assert key in doc
+    gt = data.ground_truth
+    t_abs = data.imu.t[0] + doc["t0"]
+    k = int(np.argmin(np.abs(gt.t - t_abs)))
+    assert abs(gt.t[k] - t_abs) < 1e-3
+    v_true = gt.R[k].T @ gt.v[k]
+    roll, pitch = np.degrees(roll_pitch_from_rotation(gt.R[k]))
+    assert np.linalg.norm(np.array(doc["v_body"]) - v_true) < 0.02 * max(1.0, np.linalg.norm(v_true))
+    assert abs(doc["roll_deg"] - roll) < 0.2 and abs(doc["pitch_deg"] - pitch) < 0.2
+    assert abs(np.linalg.norm(doc["gravity_body"]) - 9.81) < 1e-9
+
+
+def test_solve_bad_window_is_a_clear_error(sim_dir, capsys):
+    out, _ = sim_dir
+    assert main(["closed-form", "solve", str(out), "--t0", "100", "--duration", "1", "--json"]) == 2
+    assert "frame" in capsys.readouterr().err
+
+
+def test_mc_json_keys(capsys):
+    rc = main(["closed-form", "mc", "--protocol", "fnt", "--features", "2", "--trials", "2",
+               "--workers", "1", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    entry = doc["results"]["2"]
+    for key in ("E_v", "E_scale_pct", "E_roll_deg", "E_pitch_deg", "trials", "failed"):
+        assert key in entry
+    assert entry["trials"] == 2
+    assert main(["closed-form", "mc", "--features", "0", "--trials", "1"]) == 2
