@@ -81,14 +81,14 @@ def _init_study(args: argparse.Namespace) -> int:
 
     from vinkit.cli._common import emit_json
     from vinkit.estimation.ekf import EkfInputWarning
-    from vinkit.estimation.ekf.studies import CONVERGED_M, DIVERGED_M, init_study
+    from vinkit.estimation.ekf.studies import CONVERGED_REL, DIVERGED_REL, init_study
 
     scales = _float_list(args.scale_error, "--scale-error")
     attitudes = _float_list(args.attitude_error, "--attitude-error")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", EkfInputWarning)
         summary, runs, info = init_study(scales, attitudes, args.trials, args.seed, args.duration,
-                                         quiet=args.json or args.quiet)
+                                         args.window, quiet=args.json or args.quiet)
     if args.plot:
         from vinkit.estimation.ekf.plots import plot_init_study
 
@@ -99,16 +99,19 @@ def _init_study(args: argparse.Namespace) -> int:
     cf = summary["closed_form_initial_error"]
     print(f"ekf init-study (FnT Sec. 3.4), {info['trials']} trials, {args.duration:g} s each "
           f"(closed form failed in {info['closed_form_failed']})")
-    print(f"diverged: final position error > {DIVERGED_M} m or stopped; converged: < {CONVERGED_M} m")
-    print(f"closed-form start: max scale error {cf['scale_pct_max']:.3g} %, max attitude error "
-          f"{cf['attitude_deg_max']:.3g} deg; converged in "
+    print(f"e = position error / distance to feature 1; diverged: stopped or e(end) > max(e(0), "
+          f"{DIVERGED_REL}); converged: e(end) < {CONVERGED_REL}")
+    print(f"closed-form start ({args.window or 7} images): no usable start in {info['closed_form_failed']} "
+          f"trials; scale error median {info['closed_form_scale_pct_median']:.3g} %, max "
+          f"{cf['scale_pct_max']:.3g} %; attitude error median {info['closed_form_attitude_deg_median']:.3g} deg, "
+          f"max {cf['attitude_deg_max']:.3g} deg; converged in "
           f"{100 * summary['cases'][0]['converged_fraction_closed_form']:.0f} % "
-          f"(median final error {info['closed_form_median_final_error_m']:.3g} m)")
-    print(f"{'scale err':>10}{'attitude deg':>14}{'diverged %':>12}{'median final err m':>20}")
+          f"(median e(end) {info['closed_form_median_final_rel_error']:.3g})")
+    print(f"{'scale err':>10}{'attitude deg':>14}{'diverged %':>12}{'median e(end)':>15}")
     for c in summary["cases"]:
         key = f"{c['scale_error']},{c['attitude_error_deg']}"
         print(f"{c['scale_error']:>10.3g}{c['attitude_error_deg']:>14.3g}"
-              f"{100 * c['diverged_fraction_full']:>12.1f}{info['median_final_error_m'][key]:>20.3g}")
+              f"{100 * c['diverged_fraction_full']:>12.1f}{info['median_final_rel_error'][key]:>15.3g}")
     if args.plot:
         print(f"figure: {args.plot}")
     return 0
@@ -144,6 +147,8 @@ def register(subparsers) -> None:
     ini.add_argument("--trials", type=_positive_int, default=20, help="Monte Carlo trials (default 20)")
     ini.add_argument("--seed", type=int, default=0, help="seed of the first trial (default 0)")
     ini.add_argument("--duration", type=_positive_float, default=10.0, help="run length [s] (default 10)")
+    ini.add_argument("--window", type=_positive_int, default=None,
+                     help="images of the closed-form window (default 7: [0, 0.6] s as in FnT Sec. 3.4.1)")
     ini.add_argument("--json", action="store_true", help="print the summary as JSON")
     ini.add_argument("--plot", metavar="PNG", help="write the Fig. 3.2 figure here")
     ini.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -53,3 +53,17 @@ def test_help_lists_both_subcommands(capsys):
         main(["ekf", "--help"])
     out = capsys.readouterr().out
     assert "compare" in out and "init-study" in out
+
+
+def test_init_study_json_has_exactly_the_issue_keys(capsys, tmp_path):
+    png = tmp_path / "fig.png"
+    assert main(["ekf", "init-study", "--scale-error", "0.2", "--attitude-error", "4", "--trials", "1",
+                 "--duration", "1.5", "--json", "--plot", str(png)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"cases", "closed_form_initial_error"}
+    assert [(c["scale_error"], c["attitude_error_deg"]) for c in out["cases"]] == [(0.0, 4.0), (0.2, 0.0), (0.2, 4.0)]
+    for c in out["cases"]:
+        assert set(c) == {"scale_error", "attitude_error_deg", "diverged_fraction_full", "converged_fraction_closed_form"}
+        assert 0.0 <= c["diverged_fraction_full"] <= 1.0
+    assert set(out["closed_form_initial_error"]) == {"scale_pct_max", "attitude_deg_max"}
+    assert png.stat().st_size > 10_000

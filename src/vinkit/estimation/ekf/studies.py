@@ -37,10 +37,13 @@ from vinkit.geometry.so3 import Array
 #: Closed-form window: 6 images (ICRA: 1 s at 5 Hz, unique with one feature; FnT Sec. 3.4.1
 #: uses the first camera observations of ``[0, 0.6]`` s: 7 images at 10 Hz).
 WINDOW_IMAGES = {"icra": 6, "fnt": 7}
-#: FnT init study: a run diverged if its final position error exceeds this [m] (the features are
-#: ~1-2 m away) or the filter stopped; it converged if the final error is below ``CONVERGED_M``.
-DIVERGED_M = 0.5
-CONVERGED_M = 0.1
+#: FnT init study, on the position error relative to the distance to feature 1,
+#: ``e(t) = |r_hat - r| / |r - f_1|`` (the random motion carries the body metres away, so an
+#: absolute threshold would mean different things in different trials): a run *diverged* if the
+#: filter stopped or ``e(T) > max(e(0), DIVERGED_REL)`` (its error grew), and *converged* if
+#: ``e(T) < CONVERGED_REL``.
+DIVERGED_REL = 0.10
+CONVERGED_REL = 0.05
 
 
 @dataclass
@@ -253,7 +256,7 @@ def perturbed_start(x: FullState, scale_error: float, attitude_error: float) -> 
     return FullState(r=k * x.r, v=k * x.v, R=R_err, features=k * x.features)
 
 
-def perturbed_covariance(x: FullState, scale_error: float, attitude_error: float, dim: int) -> Array:
+def perturbed_covariance(x: FullState, scale_error: float, attitude_error: float, dim: int = 17) -> Array:
     """Diagonal prior that matches the injected errors (std = the error), biases 0.01 m/s^2 and 0.1 deg/s."""
     s = max(scale_error, 0.01)
     a = max(attitude_error, np.deg2rad(0.1))
@@ -265,49 +268,71 @@ def perturbed_covariance(x: FullState, scale_error: float, attitude_error: float
     return np.diag(d[:dim] ** 2)
 
 
-def _final_position_error(tr: Track, sc: Scenario) -> float:
-    if tr.stopped is not None:
-        return float("inf")
-    return float(np.linalg.norm(tr.r[-1] - sc.p_W[-1]))
+def _relative_position_error(tr: Track, sc: Scenario) -> tuple[float, float]:
+    """``(e(0), e(T))`` of :data:`DIVERGED_REL`; ``e(T) = inf`` when the filter stopped."""
+    e = np.linalg.norm(tr.r - sc.p_W, axis=1) / np.linalg.norm(sc.p_W - sc.features[0], axis=1)
+    return float(e[0]), float("inf") if tr.stopped is not None else float(e[-1])
 
 
 @dataclass
 class InitTrial:
-    """One trial of :func:`init_study`: final position errors per case and of the closed form."""
+    """One trial of :func:`init_study`.
 
-    final_error: dict[tuple[float, float], float]
-    closed_form_final_error: float
-    scale_pct: float
-    attitude_deg: float
+    Attributes:
+        errors: relative position errors ``(e(0), e(T))`` (:data:`DIVERGED_REL`) per perturbed
+            case ``(scale_error, attitude_deg)``; ``e(T) = inf`` when the filter stopped.
+        closed_form_final_error: ``e(T)`` of the closed-form start (``inf`` when the closed form
+            gave no usable start: no solution or a non-finite covariance).
+        scale_pct, attitude_deg: errors of the closed-form start (NaN without one): largest
+            feature-range ratio error [%] and rotation error of the initial ``R_WB`` [deg].
+        closed_form_error: why the closed form gave no start, else None.
+    """
+
+    errors: dict[tuple[float, float], tuple[float, float]]
+    closed_form_final_error: float = float("inf")
+    scale_pct: float = float("nan")
+    attitude_deg: float = float("nan")
+    closed_form_error: str | None = None
     tracks: dict = field(default_factory=dict)
     scenario: Scenario | None = None
 
 
-def init_trial(seed: int, cases: list[tuple[float, float]], duration: float = 10.0,
-               keep_tracks: bool = False) -> InitTrial:
-    """One FnT Sec. 3.4 run: the biased full EKF from the closed form and from each perturbed start."""
-    sc = scenario("fnt", seed, duration)
-    n_img = WINDOW_IMAGES["fnt"]
-    res = closed_form(sc, n_img)
-    fs = full_start_from_closed_form(res, estimate_bias=True)
+def _closed_form_run(sc: Scenario, n_img: int, out: InitTrial, keep: bool) -> None:
+    """Run the biased full EKF from the closed form (FnT Sec. 3.4) and store its errors in ``out``."""
+    try:
+        res = closed_form(sc, n_img)
+        fs = full_start_from_closed_form(res, estimate_bias=True)
+    except VinkitError as exc:  # DegenerateProblemError included
+        out.closed_form_error = str(exc)
+        return
     truth0 = sc.truth_state(0)
     scale = np.linalg.norm(res.features, axis=1) / np.linalg.norm(sc.features - sc.p_W[0], axis=1)
-    att = np.degrees(np.linalg.norm(Log(fs.x0.R.T @ truth0.R)))
+    out.scale_pct = float(100 * np.max(np.abs(scale - 1)))
+    out.attitude_deg = float(np.degrees(np.linalg.norm(Log(fs.x0.R.T @ truth0.R))))
     cf = FullStateEkf(fs.x0, fs.P0, sc.noise, gravity=sc.gravity, estimate_bias=True)
-    cf_track = run_filter(cf, sc, sc.frame_t[n_img - 1])
-    out = InitTrial({}, _final_position_error(cf_track, sc), float(100 * np.max(np.abs(scale - 1))), float(att),
-                    scenario=sc if keep_tracks else None)
+    tr = run_filter(cf, sc, sc.frame_t[n_img - 1])
+    out.closed_form_final_error = _relative_position_error(tr, sc)[1]
+    if keep:
+        out.tracks["closed_form"] = tr
+
+
+def init_trial(seed: int, cases: list[tuple[float, float]], duration: float = 10.0,
+               keep_tracks: bool = False, window_images: int | None = None) -> InitTrial:
+    """One FnT Sec. 3.4 run: the biased full EKF from the closed form and from each perturbed start."""
+    sc = scenario("fnt", seed, duration)
+    out = InitTrial({}, scenario=sc if keep_tracks else None)
+    _closed_form_run(sc, window_images or WINDOW_IMAGES["fnt"], out, keep_tracks)
+    truth0 = sc.truth_state(0)
     if keep_tracks:
-        out.tracks["closed_form"] = cf_track
         dr = FullStateEkf(FullState(truth0.r, truth0.v, truth0.R, truth0.features), np.eye(17) * 1e-6,
                           sc.noise, gravity=sc.gravity, estimate_bias=True)
         out.tracks["imu_only"] = run_filter(dr, sc, fuse_after=np.inf)
     for s, a in cases:
         x0 = perturbed_start(truth0, s, np.deg2rad(a))
-        ekf = FullStateEkf(x0, np.eye(17), sc.noise, gravity=sc.gravity, estimate_bias=True)
-        ekf.P = perturbed_covariance(truth0, s, np.deg2rad(a), ekf.dim)
+        ekf = FullStateEkf(x0, perturbed_covariance(truth0, s, np.deg2rad(a), 17), sc.noise,
+                           gravity=sc.gravity, estimate_bias=True)
         tr = run_filter(ekf, sc)
-        out.final_error[(s, a)] = _final_position_error(tr, sc)
+        out.errors[(s, a)] = _relative_position_error(tr, sc)
         if keep_tracks:
             out.tracks[(s, a)] = tr
     return out
@@ -320,44 +345,48 @@ def init_cases(scale_errors: list[float], attitude_errors_deg: list[float]) -> l
 
 
 def init_study(scale_errors: list[float], attitude_errors_deg: list[float], trials: int = 100, seed: int = 0,
-               duration: float = 10.0, quiet: bool = True) -> tuple[dict, list[InitTrial], dict]:
+               duration: float = 10.0, window_images: int | None = None,
+               quiet: bool = True) -> tuple[dict, list[InitTrial], dict]:
     """FnT Sec. 3.4 over ``trials`` runs; returns ``(summary, trials, info)``.
 
-    ``summary`` has the keys of ``vinkit ekf init-study --json``; ``diverged_fraction_full`` counts
-    runs whose final position error exceeds ``DIVERGED_M`` (or that stopped) and
-    ``converged_fraction_closed_form`` runs of the closed-form start ending below ``CONVERGED_M``.
+    ``summary`` has the keys of ``vinkit ekf init-study --json``: ``diverged_fraction_full`` and
+    ``converged_fraction_closed_form`` follow :data:`DIVERGED_REL` / :data:`CONVERGED_REL` (a
+    closed form without a usable start counts as not converged); the closed-form initial errors
+    are the largest over the trials that had a start.
     """
     from vinkit.cli._common import progress
 
     cases = init_cases(scale_errors, attitude_errors_deg)
-    runs, failed = [], 0
-    for i in progress(range(trials), total=trials, desc="ekf init-study", quiet=quiet):
-        try:
-            runs.append(init_trial(seed + i, cases, duration, keep_tracks=(i == 0)))
-        except DegenerateProblemError:
-            failed += 1
-    if not runs:
-        raise DegenerateProblemError(f"the closed form failed in all {trials} trials")
-    conv_cf = float(np.mean([r.closed_form_final_error < CONVERGED_M for r in runs]))
+    runs = [init_trial(seed + i, cases, duration, keep_tracks=(i == 0), window_images=window_images)
+            for i in progress(range(trials), total=trials, desc="ekf init-study", quiet=quiet)]
+    conv_cf = float(np.mean([r.closed_form_final_error < CONVERGED_REL for r in runs]))
+
+    def diverged(e: tuple[float, float]) -> bool:
+        return e[1] > max(e[0], DIVERGED_REL)
+
+    with_start = [r for r in runs if r.closed_form_error is None]
     summary = {
         "cases": [
             {
                 "scale_error": s,
                 "attitude_error_deg": a,
-                "diverged_fraction_full": float(np.mean([r.final_error[(s, a)] > DIVERGED_M for r in runs])),
+                "diverged_fraction_full": float(np.mean([diverged(r.errors[(s, a)]) for r in runs])),
                 "converged_fraction_closed_form": conv_cf,
             }
             for s, a in cases
         ],
         "closed_form_initial_error": {
-            "scale_pct_max": float(max(r.scale_pct for r in runs)),
-            "attitude_deg_max": float(max(r.attitude_deg for r in runs)),
+            "scale_pct_max": float(max((r.scale_pct for r in with_start), default=float("nan"))),
+            "attitude_deg_max": float(max((r.attitude_deg for r in with_start), default=float("nan"))),
         },
     }
     info = {
         "trials": len(runs),
-        "closed_form_failed": failed,
-        "median_final_error_m": {f"{s},{a}": float(np.median([r.final_error[(s, a)] for r in runs])) for s, a in cases},
-        "closed_form_median_final_error_m": float(np.median([r.closed_form_final_error for r in runs])),
+        "closed_form_failed": len(runs) - len(with_start),
+        "closed_form_scale_pct_median": float(np.median([r.scale_pct for r in with_start])) if with_start else float("nan"),
+        "closed_form_attitude_deg_median": float(np.median([r.attitude_deg for r in with_start])) if with_start else float("nan"),
+        "median_final_rel_error": {f"{s},{a}": float(np.median([r.errors[(s, a)][1] for r in runs]))
+                                   for s, a in cases},
+        "closed_form_median_final_rel_error": float(np.median([r.closed_form_final_error for r in runs])),
     }
     return summary, runs, info
