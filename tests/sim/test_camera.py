@@ -93,6 +93,16 @@ def test_feature_count_track_length_and_stereo_ids(traj):
     assert pairs1 <= pairs0 and len(pairs1) > 0.8 * len(pairs0)
 
 
+def test_random_track_loss_gives_geometric_lengths(traj):
+    times = np.arange(0, 6.0, 0.02)
+    tracks, _ = simulate_features(traj, times, CAMS[:1], FrustumLandmarks((1.0, 5.0)), n_features=50,
+                                  track_loss_rate=0.1, seed=4)
+    fid, start, length = np.unique(tracks.feature_id, return_index=True, return_counts=True)
+    # Tracks that began early enough to end before the last frame: mean length 1 / 0.1 frames.
+    done = tracks.t_ns[start] < tracks.t_ns[-1] - int(3e9)
+    assert np.mean(length[done]) == pytest.approx(10.0, rel=0.08)
+
+
 def test_pixel_noise_statistics_and_reproducibility(traj):
     times = np.arange(0, 6.0, 0.05)
     kw = dict(landmarks=WallLandmarks(n=3000, margin=3.0), n_features=100, seed=5)
@@ -143,6 +153,7 @@ def test_real_path_with_camera_extrinsics(shared_dir):
 
 @pytest.mark.parametrize("kwargs, name", [
     ({"outlier_rate": 1.5}, "outlier_rate"),
+    ({"track_loss_rate": -0.1}, "track_loss_rate"),
     ({"min_depth": -1.0}, "min_depth"),
     ({"min_depth": 2.0, "max_depth": 1.0}, "max_depth"),
     ({"n_features": 0}, "n_features"),

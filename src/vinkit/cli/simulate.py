@@ -15,7 +15,7 @@ _TRAJ_HELP = ("a TUM-like pose file (t tx ty tz qx qy qz qw) or random-icra, ran
 _FIELDS = {
     "trajectory": "trajectory", "duration": "duration", "t_offset": "t_offset", "imu_rate": "imu_rate",
     "cam_rate": "cam_rate", "noise": "noise", "seed": "seed", "stereo": "stereo",
-    "features": "n_features", "track_length": "max_track_length", "pixel_noise": "pixel_noise",
+    "features": "n_features", "track_length": "max_track_length", "track_loss": "track_loss_rate", "pixel_noise": "pixel_noise",
     "angular_noise": "angular_noise_deg", "outlier_rate": "outlier_rate", "landmarks": "landmarks",
     "n_landmarks": "n_landmarks", "cameras": "cameras", "extrinsic_error": "extrinsic_error", "gravity": "gravity",
     "random_walk": "random_walk",
@@ -46,6 +46,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="EuRoC cam0 + cam1 (default) or cam0 only (--no-stereo)")
     p.add_argument("--features", type=int, help="features per frame")
     p.add_argument("--track-length", type=int, help="maximum track length [frames]")
+    p.add_argument("--track-loss", type=float, help="per-frame probability that a track is lost")
     p.add_argument("--pixel-noise", type=float, help="pixel noise std [px]")
     p.add_argument("--angular-noise", type=float, help="bearing noise std [deg] (instead of pixels)")
     p.add_argument("--outlier-rate", type=float, help="fraction of wrong associations")

@@ -159,6 +159,7 @@ def simulate_features(
     angular_noise_deg: float | None = None,
     n_features: int | None = None,
     max_track_length: int | None = None,
+    track_loss_rate: float = 0.0,
     min_depth: float = 0.2,
     max_depth: float = 40.0,
     outlier_rate: float = 0.0,
@@ -168,7 +169,8 @@ def simulate_features(
     """Feature tracks of landmarks seen by one (mono) or more (stereo) cameras at ``cam_times``.
 
     Camera 0 drives tracking: a track continues while its landmark stays in cam0's view and is
-    younger than ``max_track_length`` frames; when fewer than ``n_features`` tracks remain, new
+    younger than ``max_track_length`` frames, and is lost at random with probability
+    ``track_loss_rate`` per frame (geometric track lengths, like a real tracker); when fewer than ``n_features`` tracks remain, new
     ones start on random visible landmarks (a landmark seen again later gets a new ``feature_id``:
     re-detection), and generators with ``spawn_depth`` create new points in view if still short.
     Other cameras observe the tracked landmarks they see, with the same ``feature_id`` (stereo match).
@@ -181,6 +183,7 @@ def simulate_features(
         angular_noise_deg: bearing noise [deg] per axis instead of pixel noise.
         n_features: features tracked per frame (None: every visible landmark).
         max_track_length: frames after which a track ends (None: unlimited).
+        track_loss_rate: probability in [0, 1] that a track ends at a frame.
         min_depth, max_depth: depth limits [m] in the camera frame.
         outlier_rate: probability that an observation is a wrong association (random pixel).
         seed: seed or generator (landmark draws, selection, noise, outliers in a fixed order).
@@ -206,6 +209,7 @@ def simulate_features(
     if not max_depth > min_depth:
         raise VinkitError(f"must exceed min_depth={min_depth} m, got {max_depth!r}", source="max_depth")
     _check_fraction(outlier_rate, "outlier_rate")
+    _check_fraction(track_loss_rate, "track_loss_rate")
     for name, value in (("n_features", n_features), ("max_track_length", max_track_length)):
         if value is not None and (int(value) != value or value < 1):
             raise VinkitError(f"expected a whole number >= 1 or None, got {value!r}", source=name)
@@ -224,7 +228,8 @@ def simulate_features(
     for k in range(len(cam_times)):
         R0, p0 = poses[0][0][k], poses[0][1][k]
         vis0, _ = visible(calibs[0], (book.P_W - p0) @ R0, min_depth, max_depth)
-        book.end_tracks(vis0, max_track_length)
+        keep = vis0 & (rng.random(len(vis0)) >= track_loss_rate) if track_loss_rate > 0 else vis0
+        book.end_tracks(keep, max_track_length)
         if n_features is None:
             book.start_tracks(np.flatnonzero(vis0 & (book.fid < 0) & ~book.just_ended))
         else:
@@ -265,12 +270,12 @@ class _TrackBook:
         self.just_ended = np.zeros(len(P_W), dtype=bool)
         self.fid_landmark: list[int] = []
 
-    def end_tracks(self, visible0: Array, max_length: int | None) -> None:
-        """Age the tracks; end those out of cam0's view or ``max_length`` frames old."""
+    def end_tracks(self, keep: Array, max_length: int | None) -> None:
+        """Age the tracks; end those not in ``keep`` (out of cam0's view, lost) or too old."""
         active = self.fid >= 0
         self.age[active] += 1
         too_old = self.age >= max_length if max_length is not None else False
-        self.just_ended = active & (~visible0 | too_old)
+        self.just_ended = active & (~keep | too_old)
         self.fid[self.just_ended] = -1
 
     def start_tracks(self, landmarks: Array) -> None:

@@ -70,7 +70,8 @@ class SimConfig:
         gravity: ``|g|`` [m/s^2].
         cameras: camera rig preset, ``euroc`` (VI-Sensor cam0/cam1) or ``body`` (one distortion-free
             camera at the IMU frame, FnT Sec. 3.3.2); ``stereo`` keeps the rig's second camera.
-        n_features: features per frame (None: all visible); ``max_track_length`` [frames].
+        n_features: features per frame (None: all visible); ``max_track_length`` [frames];
+            ``track_loss_rate``: per-frame probability that a track is lost.
         pixel_noise [px] or ``angular_noise_deg`` [deg]; ``outlier_rate`` in [0, 1].
         landmarks: ``walls`` | ``box`` | ``frustum``; ``n_landmarks``, ``landmark_margin`` [m];
             ``spawn_depth`` [m]: spawn points in view when too few are visible (None: never).
@@ -95,6 +96,7 @@ class SimConfig:
     stereo: bool = True
     n_features: int | None = 100
     max_track_length: int | None = None
+    track_loss_rate: float = 0.0
     pixel_noise: float | None = 1.0
     angular_noise_deg: float | None = None
     outlier_rate: float = 0.0
@@ -216,7 +218,8 @@ def simulate_dataset(config: SimConfig, out_dir: str | Path | None = None,
     tracks, landmarks, outliers = simulate_features(
         traj, cam_times, true_calibs, generator, pixel_noise=config.pixel_noise,
         angular_noise_deg=config.angular_noise_deg, n_features=config.n_features,
-        max_track_length=config.max_track_length, min_depth=config.min_depth,
+        max_track_length=config.max_track_length, track_loss_rate=config.track_loss_rate,
+        min_depth=config.min_depth,
         max_depth=config.max_depth, outlier_rate=config.outlier_rate,
         seed=np.random.default_rng(feat_seed), return_outliers=True)
     data = SimulatedDataset(config, traj, imu, gt, tracks, landmarks, outliers, calibs, true_calibs)
