@@ -45,19 +45,23 @@ def test_synthetic_derivatives_match_finite_differences(traj):
     _finite_difference_check(traj, t)
 
 
-def test_spline_follows_the_recorded_poses(shared_dir):
+@pytest.mark.parametrize("name", ["euroc_V1_01_easy", "udel_gore", "tum_corridor1_512_16_okvis",
+                                  "udel_arl_short"])
+@pytest.mark.parametrize("duration, t_offset", [(None, 0.0), (10.0, 30.0)], ids=["whole", "10s"])
+def test_spline_follows_the_recorded_poses(shared_dir, name, duration, t_offset):
     from vinkit.datasets import read_tum
 
-    path = shared_dir / "data/trajectories/euroc_V1_01_easy.txt"
-    traj = SplineTrajectory.from_file(path)
+    path = shared_dir / "data/trajectories" / f"{name}.txt"
+    traj = SplineTrajectory.from_file(path, duration=duration, t_offset=t_offset)
     raw = read_tum(path)
     t = raw.t - traj.t_origin_ns * 1e-9
     m = (t >= traj.t_start) & (t <= traj.t_end)
     st = traj.state(t[m])
     pos_err = np.linalg.norm(st.p_W - raw.p[m], axis=1)
     rot_err = [np.linalg.norm(Log(a.T @ b)) for a, b in zip(st.R_WB, raw.R[m], strict=True)]
-    assert np.median(pos_err) < 5e-3 and pos_err.max() < 0.05
-    assert np.rad2deg(np.median(rot_err)) < 0.05 and np.rad2deg(np.max(rot_err)) < 1.0
+    # Hand-held paths turn faster than 0.1 s knots can follow exactly: mm and sub-degree level.
+    assert np.median(pos_err) < 2e-3 and pos_err.max() < 0.01
+    assert np.rad2deg(np.median(rot_err)) < 0.2 and np.rad2deg(np.max(rot_err)) < 2.0
 
 
 def test_fit_follows_a_smooth_curve():

@@ -245,7 +245,8 @@ class SplineTrajectory(Trajectory):
                               source="poses")
         s = t0 + h * np.arange(m)
         target = Slerp(t, Rotation.from_matrix(R))(s).as_matrix()
-        ctrl_p = _fit_positions(t - t0 - h, p, m, h, smoothing)
+        inside = t <= s[-1] + 1e-9  # samples past the last control point would be extrapolated
+        ctrl_p = _fit_positions(t[inside] - t0 - h, p[inside], m, h, smoothing)
         origin = int(t_origin_ns + round((t0 + h) * 1e9))
         spline = cls(h, target, ctrl_p, t_end=duration, t_origin_ns=origin)
         # Fixed-point interpolation: C_j <- C_j Exp(Log(R(s_j)^T R_data(s_j))). The curve at a knot
