@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from vinkit.errors import VinkitError
-from vinkit.geometry import Exp, Log
+from vinkit.geometry import Exp
 from vinkit.sim import (
     RandomMotionTrajectory,
     SplineTrajectory,
@@ -58,7 +58,7 @@ def test_spline_follows_the_recorded_poses(shared_dir, name, duration, t_offset)
     m = (t >= traj.t_start) & (t <= traj.t_end)
     st = traj.state(t[m])
     pos_err = np.linalg.norm(st.p_W - raw.p[m], axis=1)
-    rot_err = [np.linalg.norm(Log(a.T @ b)) for a, b in zip(st.R_WB, raw.R[m], strict=True)]
+    rot_err = Rotation.from_matrix(np.einsum("nji,njk->nik", st.R_WB, raw.R[m])).magnitude()
     # Hand-held paths turn faster than 0.1 s knots can follow exactly: mm and sub-degree level.
     assert np.median(pos_err) < 2e-3 and pos_err.max() < 0.01
     assert np.rad2deg(np.median(rot_err)) < 0.2 and np.rad2deg(np.max(rot_err)) < 2.0
