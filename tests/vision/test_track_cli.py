@@ -88,7 +88,8 @@ def test_bad_images_give_clear_errors(euroc_start, tmp_path, capsys, damage, mes
         cv2.imwrite(str(path), img[:, :640])
     else:  # frame 2 of 6: a gap in the middle (a truncated end is only a warning)
         path.unlink()
-    assert main(["track", str(ds), "--quiet"]) == 2
+    # --no-imu: these checks concern the images, not the gyroscope (spares the numba kernels).
+    assert main(["track", str(ds), "--quiet", "--no-imu"]) == 2
     err = capsys.readouterr().err
     assert message in err and (path.name in err or "data.csv" in err)
 
@@ -98,11 +99,11 @@ def test_calibration_resolution_must_match_the_images(euroc_start, tmp_path, cap
     yaml = ds / "mav0" / "cam1" / "sensor.yaml"
     text = yaml.read_text().replace("resolution: [752, 480]", "resolution: [640, 480]")
     replace_file(yaml, text.encode())
-    assert main(["track", str(ds), "--quiet"]) == 2
+    assert main(["track", str(ds), "--quiet", "--no-imu"]) == 2
     assert "640x480" in capsys.readouterr().err
 
 
 def test_time_window_outside_the_recording_is_an_error(euroc_start, tmp_path, capsys):
     ds = make_dataset(euroc_start, tmp_path / "ds", 2)
-    assert main(["track", str(ds), "--start", "100", "--quiet"]) == 2
+    assert main(["track", str(ds), "--start", "100", "--quiet", "--no-imu"]) == 2
     assert "select no frame" in capsys.readouterr().err
