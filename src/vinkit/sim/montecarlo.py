@@ -25,6 +25,7 @@ from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from multiprocessing import get_context
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -199,8 +200,15 @@ def _mp_context(fn: Callable):
     Unlike ``fork`` it is safe with the threads of OpenCV/numba/tqdm in this process; unlike
     ``spawn`` later pools start in milliseconds because the server keeps the imports.
     """
+    import sys
+
     ctx = get_context("forkserver")
     module = getattr(fn, "__module__", None) or getattr(getattr(fn, "func", None), "__module__", None)
+    main_file = getattr(sys.modules["__main__"], "__file__", None)
+    if module == "__main__" and not (main_file and Path(main_file).is_file()):
+        raise VinkitError("the trial function is defined interactively (stdin/REPL), so worker "
+                          "processes cannot import it; define it in a module or use workers=1",
+                          source="fn")
     preload = ["vinkit.sim", "vinkit.sim.montecarlo"]
     if module and module != "__main__":
         preload.append(module)
