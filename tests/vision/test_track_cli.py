@@ -61,7 +61,7 @@ def test_track_writes_features_pictures_and_json(euroc_start, tmp_path, capsys):
     first = tracks.select(tracks.t_ns == frames[0]["timestamp_ns"])
     assert np.sum(first.cam_id == 0) == frames[0]["n_new"] == frames[0]["n_tracks"]
     assert np.sum(first.cam_id == 1) == frames[0]["n_stereo"]
-    assert summary["gyro_bias"] == "ground truth"
+    assert summary["gyro_bias"].startswith("rest interval 0.00-")  # bias from the rest, not from ground truth
     assert all(f["ransac"] == "rotation" for f in frames[1:])  # static: no translation to find
 
 

@@ -86,6 +86,30 @@ def detect_static_intervals(
 
 
 @dataclass
+class RestInterval:
+    """A rest interval and the mean IMU readings over its core (edges trimmed)."""
+
+    t0: float
+    t1: float
+    gyro_mean: np.ndarray
+    accel_mean: np.ndarray
+
+
+def rest_at(imu: ImuData, t: float, max_lead_s: float = 0.5, edge_s: float = 0.25) -> RestInterval | None:
+    """The rest interval containing time ``t`` [s] (or starting at most ``max_lead_s`` after it).
+
+    The means are taken ``edge_s`` inside the detected edges (the detector is only block-accurate)
+    except at the very start of the recording. At rest the gyroscope mean is the gyro bias and the
+    accelerometer mean is ``R_WB^T [0, 0, g] + b_a``. Returns None when the IMU is not at rest there.
+    """
+    for t0, t1 in detect_static_intervals(imu):
+        if t0 - max_lead_s <= t <= t1:
+            m = (imu.t >= t0 + edge_s * (t0 > imu.t[0])) & (imu.t <= t1 - edge_s)
+            return RestInterval(t0, t1, imu.gyro[m].mean(axis=0), imu.accel[m].mean(axis=0))
+    return None
+
+
+@dataclass
 class DatasetReport:
     """Summary of a recording, as ``vinkit info`` prints it."""
 

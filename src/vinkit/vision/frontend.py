@@ -15,6 +15,7 @@ import cv2
 import numpy as np
 
 from vinkit.datasets import EurocDataset, FeatureTracks
+from vinkit.datasets.inspect import rest_at
 from vinkit.errors import VinkitError
 from vinkit.geometry.so3 import Array
 from vinkit.vision.camera import CameraModel, epipolar_distance, essential_matrix, relative_pose
@@ -33,7 +34,7 @@ class TrackingRun:
         tracks: every observation (``features.csv`` rows).
         frames: per-frame statistics in time order.
         cam0, cam1: the camera models used (``cam1`` None for monocular data).
-        gyro_bias: bias subtracted from the gyroscope, ``"ground truth"``, ``"zero"`` or
+        gyro_bias: bias subtracted from the gyroscope: ``"rest interval T0-T1 s"``, ``"zero"`` or
             ``"none"`` (rotation not used).
         warnings: e.g. left frames without a right frame at the same timestamp.
     """
@@ -118,8 +119,10 @@ def track_euroc(dataset: EurocDataset, start: float = 0.0, duration: float | Non
     """Track ``dataset`` from ``start`` [s after the first cam0 frame] for ``duration`` [s].
 
     Stereo when the dataset has cam1 (frames paired by identical timestamps; unpaired left frames
-    are skipped with a warning). With ``use_imu`` the gyroscope rotation between frames (bias
-    from the ground truth when present, else zero) drives the 2-point RANSAC and KLT prediction.
+    are skipped with a warning). With ``use_imu`` the gyroscope rotation between frames drives the
+    2-point RANSAC and KLT prediction; the gyro bias is the mean rate over the rest interval that
+    contains the first frame (:func:`vinkit.datasets.inspect.rest_at`), else zero. Ground truth is
+    never used.
     """
     if not dataset.cameras:
         raise VinkitError("dataset has no camera (expected mav0/cam0)", dataset.root)
@@ -146,12 +149,12 @@ def track_euroc(dataset: EurocDataset, start: float = 0.0, duration: float | Non
             frames = np.array([k for k in frames if int(c0.t_ns[k]) in right], dtype=int)
     bias_name, rotations = "none", [None] * len(frames)
     if use_imu:
-        gt = dataset.ground_truth
         bias = None
         bias_name = "zero"
-        if gt is not None and np.all(np.isfinite(gt.bg)):
-            bias = np.column_stack([np.interp(c0.t[frames], gt.t, gt.bg[:, i]) for i in range(3)])
-            bias_name = "ground truth"
+        rest = rest_at(dataset.imu, float(c0.t[frames[0]]))
+        if rest is not None:
+            bias = np.tile(rest.gyro_mean, (len(frames), 1))
+            bias_name = f"rest interval {rest.t0:.2f}-{rest.t1:.2f} s"
         rotations = gyro_camera_rotations(dataset, c0.t[frames], bias, cam0.T_BC)
     tracker = StereoTracker(cam0, cam1, config)
     stats: list[FrameStats] = []
