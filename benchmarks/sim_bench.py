@@ -58,6 +58,9 @@ def generation(duration: float) -> None:
 
 
 def throughput(trials: int, dask: bool) -> None:
+    import os
+
+    print(f"  load average before: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     params = [{"trajectory": "figure-eight", "duration": 20.0, "n_features": 100}]
     rates = {}
     for workers in (1, 2):
@@ -66,7 +69,11 @@ def throughput(trials: int, dask: bool) -> None:
         wall = time.perf_counter() - t0
         assert result.failures.empty, result.failures["error"].tolist()
         rates[workers] = trials / wall
-        print(f"  local workers={workers}: {rates[workers]:6.2f} trials/s ({wall:.1f} s for {trials})")
+        # Trials in flight on average; below `workers` when process start-up or a busy machine
+        # (other users' load) dominates.
+        concurrency = result.table["wall_s"].sum() / wall
+        print(f"  local workers={workers}: {rates[workers]:6.2f} trials/s ({wall:.1f} s for {trials}), "
+              f"{concurrency:.2f} trials in flight on average")
     print(f"  speed-up 2 vs 1 workers: {rates[2] / rates[1]:.2f}x (includes process start-up)")
     if dask:
         from distributed import LocalCluster
