@@ -1,8 +1,10 @@
 """Per-sample cost of vinkit's preintegration vs GTSAM's integrateMeasurement loop from Python.
 
-Every number is measured in this run on the same samples (2000 at 200 Hz, random motion); the
+Every number is measured in this run on the same samples (N at 200 Hz, random motion); the
 printed ratio is ``vinkit time / GTSAM PreintegratedImuMeasurements time`` (target <= 1.0 for
-Model 1 with covariance and Jacobians). Usage: ``python benchmarks/preintegration_bench.py [N]``.
+Model 1 with covariance and Jacobians). The contenders run interleaved, ``ROUNDS`` times, and
+each keeps its fastest round, so that load from other processes affects all of them alike.
+Usage: ``python benchmarks/preintegration_bench.py [N] [ROUNDS]``.
 """
 
 from __future__ import annotations
@@ -17,18 +19,20 @@ from vinkit.imu import MODELS, Preintegrator, preintegrate
 from vinkit.sensors import EUROC_IMU_NOISE
 
 
-def best_of(fn, repeats: int = 5) -> float:
-    """Smallest wall time [s] of ``repeats`` calls (after one warm-up call)."""
-    fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
+def best_times(contenders: dict, rounds: int) -> dict:
+    """Fastest wall time [s] of each callable over ``rounds`` interleaved rounds (after a warm-up)."""
+    for fn in contenders.values():
         fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+    best = dict.fromkeys(contenders, float("inf"))
+    for _ in range(rounds):
+        for name, fn in contenders.items():
+            t0 = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return best
 
 
-def main(n: int = 2000) -> None:
+def main(n: int = 2000, rounds: int = 15) -> None:
     rng = np.random.default_rng(0)
     t = 0.005 * np.arange(n + 1)
     gyro = rng.normal(0.0, 1.0, (n + 1, 3))
@@ -49,11 +53,11 @@ def main(n: int = 2000) -> None:
 
         return run
 
-    ref = best_of(gtsam_loop(gtsam.PreintegratedImuMeasurements)) / n
-    rows = [("gtsam PreintegratedImuMeasurements (Python loop)", ref)]
-    rows.append(("gtsam ...Manifold (Python loop)", best_of(gtsam_loop(gtsam.PreintegratedImuMeasurementsManifold)) / n))
+    contenders = {
+        "gtsam PreintegratedImuMeasurements (Python loop)": gtsam_loop(gtsam.PreintegratedImuMeasurements),
+        "gtsam ...Manifold (Python loop)": gtsam_loop(gtsam.PreintegratedImuMeasurementsManifold),
+    }
     for model in MODELS:
-        batch = best_of(lambda m=model: preintegrate(t, gyro, accel, t[0], t[-1], m)) / n
 
         def incremental(m=model):
             integ = Preintegrator(m)
@@ -61,12 +65,16 @@ def main(n: int = 2000) -> None:
                 integ.integrate(dts[i], gyro[i], accel[i])
             return integ.result()
 
-        rows.append((f"vinkit {model} batch (numba, cov + Jacobians)", batch))
-        rows.append((f"vinkit {model} incremental (Python loop)", best_of(incremental, 3) / n))
-    print(f"{n} samples; per-sample time and ratio to GTSAM PreintegratedImuMeasurements")
-    for name, sec in rows:
-        print(f"  {name:<52s} {sec * 1e6:8.2f} us   ratio {sec / ref:5.2f}")
+        contenders[f"vinkit {model} batch (numba, cov + Jacobians)"] = (
+            lambda m=model: preintegrate(t, gyro, accel, t[0], t[-1], m)
+        )
+        contenders[f"vinkit {model} incremental (Python loop)"] = incremental
+    best = best_times(contenders, rounds)
+    ref = best["gtsam PreintegratedImuMeasurements (Python loop)"]
+    print(f"{n} samples, best of {rounds} interleaved rounds; per-sample time, ratio to GTSAM")
+    for name, sec in best.items():
+        print(f"  {name:<52s} {sec / n * 1e6:8.2f} us   ratio {sec / ref:5.2f}")
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 2000)
+    main(*(int(a) for a in sys.argv[1:3]))

@@ -59,9 +59,9 @@ def _coefficients(wn: float, v: float) -> np.ndarray:
 
 
 def _series(c0: float, c1: float, c2: float, w: np.ndarray) -> np.ndarray:
-    out = np.zeros((3, 3))
-    series_into(c0, c1, c2, w, out)
-    return out
+    M = np.zeros((1, 3, 3))
+    series_into(c0, c1, c2, np.asarray(w, dtype=float)[None, :], 0, M, 0)
+    return M[0]
 
 
 @pytest.mark.parametrize("theta", [0.0, 1e-6, 0.05, 0.3, 0.99, 1.01, 2.5])
@@ -79,9 +79,9 @@ def test_closed_form_integrals_match_geometry_and_quadrature(theta: float) -> No
     np.testing.assert_allclose(_series(dt**2 / 2, e3, e4, w), G2q, atol=1e-16)
     np.testing.assert_allclose(_series(dt**3 / 6, e4, e5, w), G3q, atol=1e-18)
     a = rng.normal(size=3)
-    out = np.zeros(3)
-    series_vec_into(dt**2 / 2, e3, e4, w, a, out)
-    np.testing.assert_allclose(out, G2q @ a, atol=1e-16)
+    V = np.stack([w, a, np.zeros(3)])
+    series_vec_into(dt**2 / 2, e3, e4, V, 0, 1, 2)
+    np.testing.assert_allclose(V[2], G2q @ a, atol=1e-16)
 
 
 @pytest.mark.parametrize("theta", [0.05, 0.4, 0.999, 1.001, 2.0])
@@ -111,12 +111,13 @@ def test_derivative_of_series_vector_and_cross_columns() -> None:
         return _series(0.0, c[2], c[3], wv) @ a
 
     c = _coefficients(np.linalg.norm(w), dt)
-    D = np.zeros((3, 3))
-    d_series_vec_into(c[2], c[3], c[6], c[7], w, a, D)
+    M = np.zeros((3, 3, 3))
+    V = np.stack([w, a])
+    d_series_vec_into(c[2], c[3], c[6], c[7], V, 0, 1, M, 0)
+    D = M[0]
     h = 1e-5
     fd = np.column_stack([(g2a(w + h * e) - g2a(w - h * e)) / (2 * h) for e in np.eye(3)])
     np.testing.assert_allclose(D, fd, rtol=1e-6, atol=1e-14)
-    R = Exp(rng.normal(size=3))
-    out = np.zeros((3, 3))
-    cross_cols_into(R, a, out, -2.0)
-    np.testing.assert_allclose(out, -2.0 * R @ skew(a), atol=1e-15)
+    M[1] = Exp(rng.normal(size=3))
+    cross_cols_into(M, 1, V, 1, 2, -2.0)
+    np.testing.assert_allclose(M[2], -2.0 * M[1] @ skew(a), atol=1e-15)

@@ -20,9 +20,11 @@ Below ``theta = 1`` every coefficient comes from its alternating Taylor series
 the cancellation of the closed forms at small angles; above it the closed forms are accurate to
 ~1e-13 relative.
 
-These are numba kernels on preallocated 3-vectors and 3x3 arrays (``out`` arguments), because
-they run once or a few times per IMU sample; ``vinkit.geometry`` holds the NumPy reference
-``skew``/``Exp``/``Jr``, and the tests check these kernels against it.
+These are numba kernels that run once or a few times per IMU sample. They work on slots of two
+preallocated stacks, ``M`` (n, 3, 3) and ``V`` (m, 3), addressed by index: in numba every array
+view costs an atomic reference count (~40 ns, more than a 3x3 product), so the hot loop creates
+none. ``vinkit.geometry`` holds the NumPy reference ``skew``/``Exp``/``Jr``; the tests check
+these kernels against it.
 """
 
 from __future__ import annotations
@@ -97,94 +99,83 @@ def rate_coefficients(wn: float, v: float, out: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def skew_into(v: np.ndarray, out: np.ndarray) -> None:
-    """``out = [v]_x`` (numba twin of :func:`vinkit.geometry.skew`)."""
-    out[0, 0] = 0.0
-    out[0, 1] = -v[2]
-    out[0, 2] = v[1]
-    out[1, 0] = v[2]
-    out[1, 1] = 0.0
-    out[1, 2] = -v[0]
-    out[2, 0] = -v[1]
-    out[2, 1] = v[0]
-    out[2, 2] = 0.0
-
-
-@njit(cache=True)
-def series_into(c0: float, c1: float, c2: float, w: np.ndarray, out: np.ndarray) -> None:
-    """``out = c0 I + c1 [w]_x + c2 [w]_x^2`` (uses ``[w]^2 = w w^T - |w|^2 I``)."""
-    ww = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
+def series_into(c0: float, c1: float, c2: float, V: np.ndarray, iw: int, M: np.ndarray, o: int) -> None:
+    """``M[o] = c0 I + c1 [w]_x + c2 [w]_x^2`` with ``w = V[iw]`` (``[w]^2 = w w^T - |w|^2 I``)."""
+    w0, w1, w2 = V[iw, 0], V[iw, 1], V[iw, 2]
+    ww = w0 * w0 + w1 * w1 + w2 * w2
     for i in range(3):
         for j in range(3):
-            out[i, j] = c2 * w[i] * w[j]
-        out[i, i] += c0 - c2 * ww
-    out[0, 1] -= c1 * w[2]
-    out[0, 2] += c1 * w[1]
-    out[1, 0] += c1 * w[2]
-    out[1, 2] -= c1 * w[0]
-    out[2, 0] -= c1 * w[1]
-    out[2, 1] += c1 * w[0]
+            M[o, i, j] = c2 * V[iw, i] * V[iw, j]
+        M[o, i, i] += c0 - c2 * ww
+    M[o, 0, 1] -= c1 * w2
+    M[o, 0, 2] += c1 * w1
+    M[o, 1, 0] += c1 * w2
+    M[o, 1, 2] -= c1 * w0
+    M[o, 2, 0] -= c1 * w1
+    M[o, 2, 1] += c1 * w0
 
 
 @njit(cache=True)
-def series_vec_into(c0: float, c1: float, c2: float, w: np.ndarray, a: np.ndarray, out: np.ndarray) -> None:
-    """``out = (c0 I + c1 [w]_x + c2 [w]_x^2) a`` without forming the matrix."""
-    wa = w[0] * a[0] + w[1] * a[1] + w[2] * a[2]
-    ww = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-    cx = w[1] * a[2] - w[2] * a[1]
-    cy = w[2] * a[0] - w[0] * a[2]
-    cz = w[0] * a[1] - w[1] * a[0]
-    out[0] = c0 * a[0] + c1 * cx + c2 * (w[0] * wa - a[0] * ww)
-    out[1] = c0 * a[1] + c1 * cy + c2 * (w[1] * wa - a[1] * ww)
-    out[2] = c0 * a[2] + c1 * cz + c2 * (w[2] * wa - a[2] * ww)
+def series_vec_into(c0: float, c1: float, c2: float, V: np.ndarray, iw: int, ia: int, io: int) -> None:
+    """``V[io] = (c0 I + c1 [w]_x + c2 [w]_x^2) a`` for ``w = V[iw]``, ``a = V[ia]``."""
+    w0, w1, w2 = V[iw, 0], V[iw, 1], V[iw, 2]
+    a0, a1, a2 = V[ia, 0], V[ia, 1], V[ia, 2]
+    wa = w0 * a0 + w1 * a1 + w2 * a2
+    ww = w0 * w0 + w1 * w1 + w2 * w2
+    V[io, 0] = c0 * a0 + c1 * (w1 * a2 - w2 * a1) + c2 * (w0 * wa - a0 * ww)
+    V[io, 1] = c0 * a1 + c1 * (w2 * a0 - w0 * a2) + c2 * (w1 * wa - a1 * ww)
+    V[io, 2] = c0 * a2 + c1 * (w0 * a1 - w1 * a0) + c2 * (w2 * wa - a2 * ww)
 
 
 @njit(cache=True)
 def d_series_vec_into(
-    cA: float, cB: float, fA: float, fB: float, w: np.ndarray, a: np.ndarray, out: np.ndarray
+    cA: float, cB: float, fA: float, fB: float, V: np.ndarray, iw: int, ia: int, M: np.ndarray, o: int
 ) -> None:
-    """``out = d/dw [(cA(|w|) [w] + cB(|w|) [w]^2) a]`` (3x3), ``f = (1/|w|) dc/d|w|``.
+    """``M[o] = d/dw [(cA(|w|) [w] + cB(|w|) [w]^2) a]`` (3x3), ``f = (1/|w|) dc/d|w|``.
 
     Uses ``d([w] a)/dw = -[a]`` and ``d([w]^2 a)/dw = (w.a) I + w a^T - 2 a w^T``.
     """
-    wa = w[0] * a[0] + w[1] * a[1] + w[2] * a[2]
-    ww = w[0] * w[0] + w[1] * w[1] + w[2] * w[2]
-    Ka0 = w[1] * a[2] - w[2] * a[1]
-    Ka1 = w[2] * a[0] - w[0] * a[2]
-    Ka2 = w[0] * a[1] - w[1] * a[0]
+    w0, w1, w2 = V[iw, 0], V[iw, 1], V[iw, 2]
+    a0, a1, a2 = V[ia, 0], V[ia, 1], V[ia, 2]
+    wa = w0 * a0 + w1 * a1 + w2 * a2
+    ww = w0 * w0 + w1 * w1 + w2 * w2
+    Ka = (w1 * a2 - w2 * a1, w2 * a0 - w0 * a2, w0 * a1 - w1 * a0)
     for i in range(3):
-        Ka = Ka0 if i == 0 else (Ka1 if i == 1 else Ka2)
-        K2a = w[i] * wa - a[i] * ww
+        K2a = V[iw, i] * wa - V[ia, i] * ww
+        g = fA * Ka[i] + fB * K2a
         for j in range(3):
-            out[i, j] = (fA * Ka + fB * K2a) * w[j] + cB * (w[i] * a[j] - 2.0 * a[i] * w[j])
-        out[i, i] += cB * wa
-    out[0, 1] += cA * a[2]
-    out[0, 2] -= cA * a[1]
-    out[1, 0] -= cA * a[2]
-    out[1, 2] += cA * a[0]
-    out[2, 0] += cA * a[1]
-    out[2, 1] -= cA * a[0]
+            M[o, i, j] = g * V[iw, j] + cB * (V[iw, i] * V[ia, j] - 2.0 * V[ia, i] * V[iw, j])
+        M[o, i, i] += cB * wa
+    M[o, 0, 1] += cA * a2
+    M[o, 0, 2] -= cA * a1
+    M[o, 1, 0] -= cA * a2
+    M[o, 1, 2] += cA * a0
+    M[o, 2, 0] += cA * a1
+    M[o, 2, 1] -= cA * a0
 
 
 @njit(cache=True)
-def mm_into(A: np.ndarray, B: np.ndarray, out: np.ndarray, scale: float) -> None:
-    """``out = scale A @ B`` for 3x3 arrays (``out`` must not alias ``A`` or ``B``)."""
+def mm_into(M: np.ndarray, ia: int, ib: int, o: int, scale: float) -> None:
+    """``M[o] = scale M[ia] @ M[ib]`` (``o`` must differ from ``ia`` and ``ib``)."""
     for i in range(3):
         for j in range(3):
-            out[i, j] = scale * (A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j])
+            M[o, i, j] = scale * (M[ia, i, 0] * M[ib, 0, j] + M[ia, i, 1] * M[ib, 1, j] + M[ia, i, 2] * M[ib, 2, j])
 
 
 @njit(cache=True)
-def mv_into(A: np.ndarray, x: np.ndarray, out: np.ndarray) -> None:
-    """``out = A @ x`` for a 3x3 ``A``."""
+def mmt_into(M: np.ndarray, ia: int, ib: int, o: int, scale: float) -> None:
+    """``M[o] = scale M[ia] @ M[ib]^T`` (``o`` must differ from ``ia`` and ``ib``)."""
     for i in range(3):
-        out[i] = A[i, 0] * x[0] + A[i, 1] * x[1] + A[i, 2] * x[2]
+        for j in range(3):
+            M[o, i, j] = scale * (M[ia, i, 0] * M[ib, j, 0] + M[ia, i, 1] * M[ib, j, 1] + M[ia, i, 2] * M[ib, j, 2])
 
 
 @njit(cache=True)
-def cross_cols_into(R: np.ndarray, v: np.ndarray, out: np.ndarray, scale: float) -> None:
-    """``out = scale R @ [v]_x`` for a 3x3 ``R`` (18 products instead of a 3x3 matmul)."""
+def cross_cols_into(M: np.ndarray, ir: int, V: np.ndarray, iv: int, o: int, scale: float) -> None:
+    """``M[o] = scale M[ir] @ [V[iv]]_x`` (18 products instead of a 3x3 matmul)."""
+    v0, v1, v2 = V[iv, 0], V[iv, 1], V[iv, 2]
     for i in range(3):
-        out[i, 0] = scale * (R[i, 1] * v[2] - R[i, 2] * v[1])
-        out[i, 1] = scale * (R[i, 2] * v[0] - R[i, 0] * v[2])
-        out[i, 2] = scale * (R[i, 0] * v[1] - R[i, 1] * v[0])
+        r0, r1, r2 = M[ir, i, 0], M[ir, i, 1], M[ir, i, 2]
+        M[o, i, 0] = scale * (r1 * v2 - r2 * v1)
+        M[o, i, 1] = scale * (r2 * v0 - r0 * v2)
+        M[o, i, 2] = scale * (r0 * v1 - r1 * v0)

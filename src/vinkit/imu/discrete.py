@@ -31,10 +31,35 @@ from vinkit.imu.closed_form import (
     E3,
     cross_cols_into,
     mm_into,
+    mmt_into,
     rate_coefficients,
     series_into,
 )
-from vinkit.imu.model1 import AL, BA, BE, BG, DR, R1, RG1, RG2, TH, TMP
+from vinkit.imu.layout import (
+    AL,
+    AV,
+    BA,
+    BE,
+    BG,
+    DR,
+    F_AA,
+    F_AG,
+    F_AT,
+    F_BA,
+    F_BG,
+    F_BT,
+    F_TG,
+    F_TT,
+    QB,
+    R1,
+    RG1,
+    RG2,
+    RK,
+    TH,
+    WV,
+    blk,
+)
+from vinkit.imu.model1 import add_eye, zero_slots
 
 PATTERN_D = np.zeros((6, 6), dtype=np.int64)
 for _i, _j, _k in [(TH, TH, 2), (TH, BG, 2), (BG, BG, 1), (BE, TH, 2), (BE, BE, 1), (BE, BA, 2),
@@ -43,46 +68,46 @@ for _i, _j, _k in [(TH, TH, 2), (TH, BG, 2), (BG, BG, 1), (BE, TH, 2), (BE, BE, 
 
 
 @njit(cache=True)
-def fill_discrete(R, PhiB, Q, w, a, dt, sig2, T, c) -> None:
+def fill_discrete(M, V, c, dt, sig2) -> None:
     """Transition blocks and noise of one Forster interval; ``RG1 = R dt``, ``RG2 = R dt^2/2``.
 
-    ``PhiB[BE, BG]``/``PhiB[AL, BG]`` are zeroed so the shared bias-Jacobian update applies.
+    ``Phi_bg``/``Phi_ag`` are zeroed so that the shared bias-Jacobian update applies.
     """
-    wn = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    wn = math.sqrt(V[WV, 0] ** 2 + V[WV, 1] ** 2 + V[WV, 2] ** 2)
     rate_coefficients(wn, dt, c)
-    series_into(1.0, c[E1], c[E2], w, T[DR])
-    mm_into(R, T[DR], T[R1], 1.0)
+    series_into(1.0, c[E1], c[E2], V, WV, M, DR)
+    mm_into(M, RK, DR, R1, 1.0)
     h = 0.5 * dt * dt
-    series_into(-dt, c[E2], -c[E3], w, PhiB[TH, BG])  # -dt Jr(w dt) = -Gamma1(-w)
+    series_into(-dt, c[E2], -c[E3], V, WV, M, F_TG)  # -dt Jr(w dt) = -Gamma1(-w)
     for i in range(3):
         for j in range(3):
-            PhiB[TH, TH, i, j] = T[DR, j, i]
-            T[RG1, i, j] = dt * R[i, j]
-            T[RG2, i, j] = h * R[i, j]
-            PhiB[BE, BA, i, j] = -dt * R[i, j]
-            PhiB[AL, BA, i, j] = -h * R[i, j]
-            PhiB[BE, BG, i, j] = 0.0
-            PhiB[AL, BG, i, j] = 0.0
-    cross_cols_into(R, a, PhiB[BE, TH], -dt)
-    cross_cols_into(R, a, PhiB[AL, TH], -h)
-    Q[:, :, :, :] = 0.0
-    # sigma_g^2/dt * (dt Jr)(dt Jr)^T with PhiB[TH, BG] = -dt Jr.
-    mm_into(PhiB[TH, BG], PhiB[TH, BG].T, T[TMP], sig2[0] / dt)
-    Q[TH, TH] = T[TMP]
-    for i in range(3):
-        Q[BE, BE, i, i] = sig2[1] * dt
-        Q[BE, AL, i, i] = sig2[1] * h
-        Q[AL, AL, i, i] = sig2[1] * h * h / dt
-        Q[BG, BG, i, i] = sig2[2] * dt
-        Q[BA, BA, i, i] = sig2[3] * dt
+            M[F_TT, i, j] = M[DR, j, i]
+            M[RG1, i, j] = dt * M[RK, i, j]
+            M[RG2, i, j] = h * M[RK, i, j]
+            M[F_BA, i, j] = -dt * M[RK, i, j]
+            M[F_AA, i, j] = -h * M[RK, i, j]
+            M[F_BG, i, j] = 0.0
+            M[F_AG, i, j] = 0.0
+    cross_cols_into(M, RK, V, AV, F_BT, -dt)
+    cross_cols_into(M, RK, V, AV, F_AT, -h)
+    zero_slots(M, QB, 36)
+    # sigma_g^2/dt (dt Jr)(dt Jr)^T with Phi_tg = -dt Jr.
+    mmt_into(M, F_TG, F_TG, blk(QB, TH, TH), sig2[0] / dt)
+    add_eye(M, blk(QB, BE, BE), sig2[1] * dt)
+    add_eye(M, blk(QB, BE, AL), sig2[1] * h)
+    add_eye(M, blk(QB, AL, AL), sig2[1] * h * h / dt)
+    add_eye(M, blk(QB, BG, BG), sig2[2] * dt)
+    add_eye(M, blk(QB, BA, BA), sig2[3] * dt)
 
 
 @njit(cache=True)
-def update_mean_discrete(R, alpha, beta, a, dt, T) -> None:
+def update_mean_discrete(M, V, alpha, beta, dt) -> None:
     """Forster's update (uses ``R1`` from :func:`fill_discrete`)."""
     h = 0.5 * dt * dt
     for i in range(3):
-        Ra = R[i, 0] * a[0] + R[i, 1] * a[1] + R[i, 2] * a[2]
+        Ra = M[RK, i, 0] * V[AV, 0] + M[RK, i, 1] * V[AV, 1] + M[RK, i, 2] * V[AV, 2]
         alpha[i] += beta[i] * dt + h * Ra
         beta[i] += dt * Ra
-    R[:, :] = T[R1]
+    for i in range(3):
+        for j in range(3):
+            M[RK, i, j] = M[R1, i, j]

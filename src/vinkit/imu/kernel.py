@@ -1,11 +1,12 @@
 """The per-sample loop shared by the three models (numba), and the state it carries.
 
-State: mean ``(R, alpha, beta)``; covariance ``P`` in block form (6, 6, 3, 3) over the blocks
-``[dtheta, b~_g, dbeta, b~_a, dalpha, clone]`` (the clone is Model 2's, eq. 93); Jacobians
-``J`` (11, 3, 3) with ``J[0] = J_q`` (the paper's sign: ``dR(b) = dR(b*) Exp(-J_q (b - b*))``),
-``J[1] = J_beta``, ``J[2] = H_beta``, ``J[3] = J_alpha``, ``J[4] = H_alpha``, ``J[7] = O_beta``,
-``J[8] = O_alpha`` (5, 6, 9, 10 are scratch). Covariance propagation (eq. 69, 96) exploits the
-block sparsity of the transition: ``P <- Phi P Phi^T + Q`` touches only nonzero blocks.
+State: ``alpha``, ``beta`` and the workspace ``M`` (:mod:`vinkit.imu.layout`) that holds
+``R_{k,tau}`` (slot ``RK``), the covariance ``P`` as a 6x6 grid of 3x3 blocks over
+``[dtheta, b~_g, dbeta, b~_a, dalpha, clone]`` (the clone is Model 2's, eq. 93) and the
+Jacobians (``JQ`` = ``J_q`` with the paper's sign, ``dR(b) = dR(b*) Exp(-J_q (b - b*))``;
+``JBE``, ``HBE``, ``JAL``, ``HAL``, ``OBE``, ``OAL``). Covariance propagation (eq. 69, 96)
+exploits the block sparsity of the transition: ``P <- Phi P Phi^T + Q`` touches only nonzero
+blocks.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import numpy as np
 from numba import njit
 
 from vinkit.imu.discrete import PATTERN_D, fill_discrete, update_mean_discrete
+from vinkit.imu.layout import AV, GK, N_MAT, N_VEC, NB, PB, PHI, QB, RK, WV
 from vinkit.imu.model1 import PATTERN, fill_model1, update_bias_jacobians, update_mean
 from vinkit.imu.model2 import (
     PATTERN2,
@@ -26,107 +28,123 @@ from vinkit.imu.model2 import (
 
 MODEL_IDS = {"cpi1": 0, "cpi2": 1, "discrete": 2}
 _PATTERNS = np.stack([PATTERN, PATTERN2, PATTERN_D])
-_G_TAU = 6  # vector slot of g_tau in the workspace
 
 
-def new_state() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Fresh ``(R, alpha, beta, P, J)`` at the start of a window (eq. 68: ``P_k = 0``)."""
-    return np.eye(3), np.zeros(3), np.zeros(3), np.zeros((6, 6, 3, 3)), np.zeros((11, 3, 3))
+def new_state() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fresh ``(alpha, beta, M)`` at the start of a window (``R = I``; eq. 68: ``P_k = 0``)."""
+    M = np.zeros((N_MAT, 3, 3))
+    M[RK] = np.eye(3)
+    return np.zeros(3), np.zeros(3), M
+
+
+def _compact(pattern: np.ndarray) -> np.ndarray:
+    """Per block row ``i``: ``[count, m_1, kind_1, m_2, kind_2, ...]`` of the nonzero blocks."""
+    out = np.zeros((6, 13), dtype=np.int64)
+    for i in range(6):
+        nz = [(m, int(pattern[i, m])) for m in range(6) if pattern[i, m]]
+        out[i, 0] = len(nz)
+        for n, (m, k) in enumerate(nz):
+            out[i, 1 + 2 * n] = m
+            out[i, 2 + 2 * n] = k
+    return out
+
+
+_ROWS = np.stack([_compact(p) for p in _PATTERNS])
 
 
 @njit(cache=True)
-def propagate(PhiB, kind, dt, nb, P, Q, N) -> None:
-    """``P <- Phi P Phi^T + Q`` on ``nb`` blocks; kinds 1 = I, 2 = general, 3 = ``dt I``."""
+def propagate(M, rows, dt, nb) -> None:
+    """``P <- Phi P Phi^T + Q`` on ``nb`` blocks; ``rows`` from :func:`_compact`.
+
+    Block kinds: 1 = identity, 2 = general, 3 = ``dt I``. Only the upper block triangle of
+    ``Phi P Phi^T`` is formed; the lower one is its transpose.
+    """
     for i in range(nb):
         for j in range(nb):
+            n_ij = NB + 6 * i + j
             for r in range(3):
                 for s in range(3):
-                    N[i, j, r, s] = 0.0
-            for m in range(nb):
-                k = kind[i, m]
-                if k == 0:
-                    continue
-                if k == 1 or k == 3:
+                    M[n_ij, r, s] = 0.0
+            for t in range(rows[i, 0]):
+                m = rows[i, 1 + 2 * t]
+                k = rows[i, 2 + 2 * t]
+                p_mj = PB + 6 * m + j
+                if k == 2:
+                    f_im = PHI + 6 * i + m
+                    for r in range(3):
+                        a0, a1, a2 = M[f_im, r, 0], M[f_im, r, 1], M[f_im, r, 2]
+                        for s in range(3):
+                            M[n_ij, r, s] += a0 * M[p_mj, 0, s] + a1 * M[p_mj, 1, s] + a2 * M[p_mj, 2, s]
+                else:
                     f = 1.0 if k == 1 else dt
                     for r in range(3):
                         for s in range(3):
-                            N[i, j, r, s] += f * P[m, j, r, s]
-                else:
-                    for r in range(3):
-                        for s in range(3):
-                            N[i, j, r, s] += (
-                                PhiB[i, m, r, 0] * P[m, j, 0, s]
-                                + PhiB[i, m, r, 1] * P[m, j, 1, s]
-                                + PhiB[i, m, r, 2] * P[m, j, 2, s]
-                            )
+                            M[n_ij, r, s] += f * M[p_mj, r, s]
     for i in range(nb):
         for j in range(i, nb):
+            p_ij = PB + 6 * i + j
+            q_ij = QB + 6 * i + j
             for r in range(3):
                 for s in range(3):
-                    P[i, j, r, s] = Q[i, j, r, s]
-            for m in range(nb):
-                k = kind[j, m]
-                if k == 0:
-                    continue
-                if k == 1 or k == 3:
+                    M[p_ij, r, s] = M[q_ij, r, s]
+            for t in range(rows[j, 0]):
+                m = rows[j, 1 + 2 * t]
+                k = rows[j, 2 + 2 * t]
+                n_im = NB + 6 * i + m
+                if k == 2:
+                    f_jm = PHI + 6 * j + m
+                    for r in range(3):
+                        a0, a1, a2 = M[n_im, r, 0], M[n_im, r, 1], M[n_im, r, 2]
+                        for s in range(3):
+                            M[p_ij, r, s] += a0 * M[f_jm, s, 0] + a1 * M[f_jm, s, 1] + a2 * M[f_jm, s, 2]
+                else:
                     f = 1.0 if k == 1 else dt
                     for r in range(3):
                         for s in range(3):
-                            P[i, j, r, s] += f * N[i, m, r, s]
-                else:
-                    for r in range(3):
-                        for s in range(3):
-                            P[i, j, r, s] += (
-                                N[i, m, r, 0] * PhiB[j, m, s, 0]
-                                + N[i, m, r, 1] * PhiB[j, m, s, 1]
-                                + N[i, m, r, 2] * PhiB[j, m, s, 2]
-                            )
+                            M[p_ij, r, s] += f * M[n_im, r, s]
             if j > i:
+                p_ji = PB + 6 * j + i
                 for r in range(3):
                     for s in range(3):
-                        P[j, i, s, r] = P[i, j, r, s]
+                        M[p_ji, s, r] = M[p_ij, r, s]
             else:
                 for r in range(3):
                     for s in range(r + 1, 3):
-                        v = 0.5 * (P[i, i, r, s] + P[i, i, s, r])
-                        P[i, i, r, s] = v
-                        P[i, i, s, r] = v
+                        v = 0.5 * (M[p_ij, r, s] + M[p_ij, s, r])
+                        M[p_ij, r, s] = v
+                        M[p_ij, s, r] = v
 
 
 @njit(cache=True)
-def integrate_segments(model, dts, W, A, bg, ba, g_k, sig2, R, alpha, beta, P, J) -> None:
-    """Integrate the held samples ``(dts[i], W[i], A[i])`` into the state arrays in place."""
-    kind = _PATTERNS[model]
+def integrate_segments(model, dts, W, A, bg, ba, g_k, sig2, alpha, beta, M) -> None:
+    """Integrate the held samples ``(dts[i], W[i], A[i])`` into ``alpha``, ``beta``, ``M``."""
+    rows = _ROWS[model]
     nb = 6 if model == 1 else 5
-    PhiB = np.zeros((6, 6, 3, 3))
-    Q = np.zeros((6, 6, 3, 3))
-    N = np.zeros((6, 6, 3, 3))
-    T = np.zeros((11, 3, 3))
-    V = np.zeros((7, 3))
+    V = np.zeros((N_VEC, 3))
     c = np.zeros(8)
     cq = np.zeros(8)
-    w = np.zeros(3)
-    a = np.zeros(3)
+    for i in range(3):
+        V[GK, i] = g_k[i]
     for n in range(dts.shape[0]):
         dt = dts[n]
         for i in range(3):
-            w[i] = W[n, i] - bg[i]
-            a[i] = A[n, i] - ba[i]
+            V[WV, i] = W[n, i] - bg[i]
+            V[AV, i] = A[n, i] - ba[i]
         if model == 2:
-            fill_discrete(R, PhiB, Q, w, a, dt, sig2, T, c)
-            update_bias_jacobians(PhiB, J, dt)
-            update_mean_discrete(R, alpha, beta, a, dt, T)
+            fill_discrete(M, V, c, dt, sig2)
+            update_bias_jacobians(M, dt)
+            update_mean_discrete(M, V, alpha, beta, dt)
         else:
             if model == 1:
-                local_acceleration(R, A[n], ba, g_k, a)
-            fill_model1(R, PhiB, Q, w, a, dt, sig2, T, V, c, cq)
+                local_acceleration(M, V, A, n, ba)
+            fill_model1(M, V, c, cq, dt, sig2)
             if model == 1:
-                fill_clone(R, PhiB, g_k, T, V, _G_TAU)
-                update_orientation_jacobians(R, PhiB, J, g_k, dt, T)
-            update_bias_jacobians(PhiB, J, dt)
+                fill_clone(M, V)
+                update_orientation_jacobians(M, V, dt)
+            update_bias_jacobians(M, dt)
             if model == 1:
-                apply_clone_terms(J)
-            update_mean(R, alpha, beta, a, dt, T)
-        propagate(PhiB, kind, dt, nb, P, Q, N)
+                apply_clone_terms(M)
+            update_mean(M, V, alpha, beta, dt)
+        propagate(M, rows, dt, nb)
         if model == 1:
-            clone_orientation(P)
+            clone_orientation(M)

@@ -6,9 +6,9 @@ One IMU interval of length ``dt`` with bias-corrected rate ``w = w_m - b_g*`` an
 
     alpha += beta dt + R Gamma2 a,   beta += R Gamma1 a,   R_{k,tau+1} = R Exp(w dt)
 
-Error state (eq. 64) ``r = [dtheta, b~_g, dbeta, b~_a, dalpha]`` (blocks 0..4), right
-perturbation ``R_{k,u} = R_hat Exp(dtheta)``. Its transition over the interval is exact, in
-closed form (the solution of eq. 66-67 for constant ``w``, ``a``)::
+Error state (eq. 64) ``r = [dtheta, b~_g, dbeta, b~_a, dalpha]``, right perturbation
+``R_{k,u} = R_hat Exp(dtheta)``. Its transition over the interval is exact, in closed form (the
+solution of eq. 66-67 for constant ``w``, ``a``)::
 
     Phi_tt = Exp(-w dt)          Phi_tg = -Gamma1(-w)        (= -dt Jr(w dt))
     Phi_bt = -R [Gamma1 a]_x     Phi_bg = -R d(Gamma1 a)/dw   Phi_ba = -R Gamma1
@@ -59,15 +59,51 @@ from vinkit.imu.closed_form import (
     series_into,
     series_vec_into,
 )
-
-# Block indices of the error state (Model 2 adds the orientation clone).
-TH, BG, BE, BA, AL, TC = 0, 1, 2, 3, 4, 5
-# Scratch 3x3 slots in the workspace ``T`` and 3-vector slots in ``V``.
-DR, G1, G2, RG1, RG2, R1, TMP, TMP2, S11, S12, S22 = range(11)
-G1A, G2A, U1, U2, Y1, Y2 = range(6)
+from vinkit.imu.layout import (
+    AL,
+    AV,
+    BA,
+    BE,
+    BG,
+    DR,
+    F_AA,
+    F_AG,
+    F_AT,
+    F_BA,
+    F_BG,
+    F_BT,
+    F_TG,
+    F_TT,
+    G1,
+    G1A,
+    G2,
+    G2A,
+    HAL,
+    HBE,
+    JAL,
+    JBE,
+    JQ,
+    JS1,
+    JS2,
+    QB,
+    R1,
+    RG1,
+    RG2,
+    RK,
+    S11,
+    S12,
+    S22,
+    TH,
+    TMP,
+    U1,
+    U2,
+    WV,
+    Y1,
+    Y2,
+    blk,
+)
 
 _GL_X = np.array([-1.0 / math.sqrt(3.0), 1.0 / math.sqrt(3.0)])
-_GL_W = np.array([1.0, 1.0])
 
 #: Nonzero blocks of the Model-1 transition: 1 = identity, 2 = general, 3 = scalar (``dt I``).
 PATTERN = np.zeros((6, 6), dtype=np.int64)
@@ -78,156 +114,166 @@ for _i, _j, _k in [(TH, TH, 2), (TH, BG, 2), (BG, BG, 1), (BE, TH, 2), (BE, BG, 
 
 
 @njit(cache=True)
-def _add_transposed(src: np.ndarray, dst: np.ndarray, scale: float) -> None:
+def add_eye(M, o, value) -> None:
+    """``M[o] += value I``."""
+    for i in range(3):
+        M[o, i, i] += value
+
+
+@njit(cache=True)
+def add_transposed(M, src, dst, scale) -> None:
+    """``M[dst] += scale M[src]^T``."""
     for i in range(3):
         for j in range(3):
-            dst[i, j] += scale * src[j, i]
+            M[dst, i, j] += scale * M[src, j, i]
 
 
 @njit(cache=True)
-def _sandwich_add(R: np.ndarray, S: np.ndarray, tmp: np.ndarray, dst: np.ndarray, scale: float) -> None:
-    """``dst += scale R S R^T``."""
-    mm_into(R, S, tmp, 1.0)
-    for i in range(3):
-        for j in range(3):
-            dst[i, j] += scale * (tmp[i, 0] * R[j, 0] + tmp[i, 1] * R[j, 1] + tmp[i, 2] * R[j, 2])
-
-
-@njit(cache=True)
-def _add_eye(dst: np.ndarray, value: float) -> None:
-    for i in range(3):
-        dst[i, i] += value
-
-
-@njit(cache=True)
-def _quadratic_moments(w, a, dt, wn, T, V, cq) -> None:
-    """``T[S11], T[S12], T[S22] = int [y_i]_x [y_j]_x^T dv`` over ``[0, dt]`` (Gauss-Legendre)."""
-    for s in (S11, S12, S22):
-        T[s, :, :] = 0.0
-    y1 = V[Y1]
-    y2 = V[Y2]
-    for q in range(2):
-        v = 0.5 * dt * (1.0 + _GL_X[q])
-        wq = 0.5 * dt * _GL_W[q]
-        rate_coefficients(wn, v, cq)
-        series_vec_into(v, -cq[E2], cq[E3], w, a, y1)
-        series_vec_into(0.5 * v * v, -cq[E3], cq[E4], w, a, y2)
-        for i in range(3):
-            y2[i] = v * y1[i] - y2[i]
-        d11 = y1[0] * y1[0] + y1[1] * y1[1] + y1[2] * y1[2]
-        d12 = y1[0] * y2[0] + y1[1] * y2[1] + y1[2] * y2[2]
-        d22 = y2[0] * y2[0] + y2[1] * y2[1] + y2[2] * y2[2]
+def zero_slots(M, first, count) -> None:
+    """``M[first:first+count] = 0`` without creating a view."""
+    for s in range(first, first + count):
         for i in range(3):
             for j in range(3):
-                T[S11, i, j] -= wq * y1[i] * y1[j]
-                T[S12, i, j] -= wq * y2[i] * y1[j]
-                T[S22, i, j] -= wq * y2[i] * y2[j]
-            T[S11, i, i] += wq * d11
-            T[S12, i, i] += wq * d12
-            T[S22, i, i] += wq * d22
+                M[s, i, j] = 0.0
 
 
 @njit(cache=True)
-def fill_model1(R, PhiB, Q, w, a, dt, sig2, T, V, c, cq) -> None:
-    """Closed-form transition blocks and discrete noise of one interval (module docstring).
+def _sandwich_add(M, r, s, dst, scale) -> None:
+    """``M[dst] += scale M[r] M[s] M[r]^T`` (uses ``TMP``)."""
+    mm_into(M, r, s, TMP, 1.0)
+    for i in range(3):
+        for j in range(3):
+            M[dst, i, j] += scale * (M[TMP, i, 0] * M[r, j, 0] + M[TMP, i, 1] * M[r, j, 1] + M[TMP, i, 2] * M[r, j, 2])
 
-    ``R`` is ``R_{k,tau}`` (unchanged); fills ``PhiB`` (general blocks of :data:`PATTERN`),
-    ``Q`` (upper blocks) and the workspace slots ``DR, G1, G2, RG1, RG2, R1`` used by the mean.
+
+@njit(cache=True)
+def _quadratic_moments(M, V, dt, wn, cq) -> None:
+    """``M[S11], M[S12], M[S22] = int [y_i]_x [y_j]_x^T dv`` over ``[0, dt]`` (Gauss-Legendre)."""
+    zero_slots(M, S11, 3)
+    for q in range(2):
+        v = 0.5 * dt * (1.0 + _GL_X[q])
+        wq = 0.5 * dt
+        rate_coefficients(wn, v, cq)
+        series_vec_into(v, -cq[E2], cq[E3], V, WV, AV, Y1)
+        series_vec_into(0.5 * v * v, -cq[E3], cq[E4], V, WV, AV, Y2)
+        for i in range(3):
+            V[Y2, i] = v * V[Y1, i] - V[Y2, i]
+        d11 = d12 = d22 = 0.0
+        for i in range(3):
+            d11 += V[Y1, i] * V[Y1, i]
+            d12 += V[Y1, i] * V[Y2, i]
+            d22 += V[Y2, i] * V[Y2, i]
+        for i in range(3):
+            for j in range(3):
+                M[S11, i, j] -= wq * V[Y1, i] * V[Y1, j]
+                M[S12, i, j] -= wq * V[Y2, i] * V[Y1, j]
+                M[S22, i, j] -= wq * V[Y2, i] * V[Y2, j]
+            M[S11, i, i] += wq * d11
+            M[S12, i, i] += wq * d12
+            M[S22, i, i] += wq * d22
+
+
+@njit(cache=True)
+def fill_model1(M, V, c, cq, dt, sig2) -> None:
+    """Closed-form transition and discrete noise of one interval (module docstring).
+
+    Reads ``R = M[RK]``, ``w = V[WV]``, ``a = V[AV]``; fills the general ``Phi`` blocks of
+    :data:`PATTERN`, the upper ``Q`` blocks and ``DR, G1, G2, RG1, RG2, R1`` for the mean.
     """
-    wn = math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    wn = math.sqrt(V[WV, 0] ** 2 + V[WV, 1] ** 2 + V[WV, 2] ** 2)
     rate_coefficients(wn, dt, c)
     e1, e2, e3, e4, e5 = c[E1], c[E2], c[E3], c[E4], c[E5]
-    series_into(1.0, e1, e2, w, T[DR])
-    series_into(dt, e2, e3, w, T[G1])
-    series_into(0.5 * dt * dt, e3, e4, w, T[G2])
-    mm_into(R, T[G1], T[RG1], 1.0)
-    mm_into(R, T[G2], T[RG2], 1.0)
-    mm_into(R, T[DR], T[R1], 1.0)
-    series_vec_into(dt, e2, e3, w, a, V[G1A])
-    series_vec_into(0.5 * dt * dt, e3, e4, w, a, V[G2A])
-
-    for i in range(3):
-        for j in range(3):
-            PhiB[TH, TH, i, j] = T[DR, j, i]
-            PhiB[BE, BA, i, j] = -T[RG1, i, j]
-            PhiB[AL, BA, i, j] = -T[RG2, i, j]
-    series_into(-dt, e2, -e3, w, PhiB[TH, BG])
-    cross_cols_into(R, V[G1A], PhiB[BE, TH], -1.0)
-    cross_cols_into(R, V[G2A], PhiB[AL, TH], -1.0)
-    d_series_vec_into(e2, e3, c[F2], c[F3], w, a, T[TMP])
-    mm_into(R, T[TMP], PhiB[BE, BG], -1.0)
-    d_series_vec_into(e3, e4, c[F3], c[F4], w, a, T[TMP])
-    mm_into(R, T[TMP], PhiB[AL, BG], -1.0)
-
-    sg2, sa2, sbg2, sba2 = sig2[0], sig2[1], sig2[2], sig2[3]
     dt2 = dt * dt
     dt3 = dt2 * dt
-    Q[:, :, :, :] = 0.0
-    # Gyro white noise.
-    _add_eye(Q[TH, TH], sg2 * dt + sbg2 * dt3 / 3.0)
-    series_vec_into(0.5 * dt2, -e3, e4, w, a, V[U1])  # Gamma2(-w) a
-    series_vec_into(dt3 / 6.0, -e4, e5, w, a, V[U2])  # Gamma3(-w) a
-    for i in range(3):
-        V[U2, i] = dt * V[U1, i] - 2.0 * V[U2, i]
-    cross_cols_into(T[R1], V[U1], T[TMP], -sg2)  # (R1 [u]^T) = -R1 [u]
-    _add_transposed(T[TMP], Q[TH, BE], 1.0)
-    cross_cols_into(T[R1], V[U2], T[TMP], -sg2)
-    _add_transposed(T[TMP], Q[TH, AL], 1.0)
-    if sg2 > 0.0:
-        _quadratic_moments(w, a, dt, wn, T, V, cq)
-        _sandwich_add(T[R1], T[S11], T[TMP], Q[BE, BE], sg2)
-        _sandwich_add(T[R1], T[S12], T[TMP], Q[BE, AL], sg2)
-        _sandwich_add(T[R1], T[S22], T[TMP], Q[AL, AL], sg2)
-    # Accelerometer white noise.
-    _add_eye(Q[BE, BE], sa2 * dt + sba2 * dt3 / 3.0)
-    _add_eye(Q[BE, AL], sa2 * dt2 / 2.0)
-    _add_eye(Q[AL, AL], sa2 * dt3 / 3.0)
-    # Bias random walks.
-    _add_eye(Q[BG, BG], sbg2 * dt)
-    _add_eye(Q[BA, BA], sba2 * dt)
-    series_into(0.5 * dt2, -e3, e4, w, T[TMP])
+    series_into(1.0, e1, e2, V, WV, M, DR)
+    series_into(dt, e2, e3, V, WV, M, G1)
+    series_into(0.5 * dt2, e3, e4, V, WV, M, G2)
+    mm_into(M, RK, G1, RG1, 1.0)
+    mm_into(M, RK, G2, RG2, 1.0)
+    mm_into(M, RK, DR, R1, 1.0)
+    series_vec_into(dt, e2, e3, V, WV, AV, G1A)
+    series_vec_into(0.5 * dt2, e3, e4, V, WV, AV, G2A)
+
     for i in range(3):
         for j in range(3):
-            Q[TH, BG, i, j] = -sbg2 * T[TMP, i, j]
-            Q[BE, BA, i, j] = -sba2 * (dt * T[RG1, i, j] - T[RG2, i, j])
-            Q[BA, AL, i, j] = -sba2 * dt3 / 6.0 * R[j, i]
-    cross_cols_into(R, a, T[TMP], sbg2 * dt3 / 6.0)  # g-beta = -c [a]_x R^T = c (R [a]_x)^T
-    _add_transposed(T[TMP], Q[BG, BE], 1.0)
+            M[F_TT, i, j] = M[DR, j, i]
+            M[F_BA, i, j] = -M[RG1, i, j]
+            M[F_AA, i, j] = -M[RG2, i, j]
+    series_into(-dt, e2, -e3, V, WV, M, F_TG)
+    cross_cols_into(M, RK, V, G1A, F_BT, -1.0)
+    cross_cols_into(M, RK, V, G2A, F_AT, -1.0)
+    d_series_vec_into(e2, e3, c[F2], c[F3], V, WV, AV, M, TMP)
+    mm_into(M, RK, TMP, F_BG, -1.0)
+    d_series_vec_into(e3, e4, c[F3], c[F4], V, WV, AV, M, TMP)
+    mm_into(M, RK, TMP, F_AG, -1.0)
+
+    sg2, sa2, sbg2, sba2 = sig2[0], sig2[1], sig2[2], sig2[3]
+    zero_slots(M, QB, 36)
+    q_tt, q_tg, q_tb, q_ta = blk(QB, TH, TH), blk(QB, TH, BG), blk(QB, TH, BE), blk(QB, TH, AL)
+    q_gg, q_gb, q_bb, q_bba = blk(QB, BG, BG), blk(QB, BG, BE), blk(QB, BE, BE), blk(QB, BE, BA)
+    q_ba, q_aa_b, q_bal, q_aa = blk(QB, BE, AL), blk(QB, BA, BA), blk(QB, BA, AL), blk(QB, AL, AL)
+    # Gyro white noise (and the gyro random walk's leading theta-theta term).
+    add_eye(M, q_tt, sg2 * dt + sbg2 * dt3 / 3.0)
+    series_vec_into(0.5 * dt2, -e3, e4, V, WV, AV, U1)  # Gamma2(-w) a
+    series_vec_into(dt3 / 6.0, -e4, e5, V, WV, AV, U2)  # Gamma3(-w) a
+    for i in range(3):
+        V[U2, i] = dt * V[U1, i] - 2.0 * V[U2, i]
+    cross_cols_into(M, R1, V, U1, TMP, -sg2)  # [u]_x R1^T = (-R1 [u]_x)^T
+    add_transposed(M, TMP, q_tb, 1.0)
+    cross_cols_into(M, R1, V, U2, TMP, -sg2)
+    add_transposed(M, TMP, q_ta, 1.0)
+    if sg2 > 0.0:
+        _quadratic_moments(M, V, dt, wn, cq)
+        _sandwich_add(M, R1, S11, q_bb, sg2)
+        _sandwich_add(M, R1, S12, q_ba, sg2)
+        _sandwich_add(M, R1, S22, q_aa, sg2)
+    # Accelerometer white noise (and the accel random walk's leading beta-beta term).
+    add_eye(M, q_bb, sa2 * dt + sba2 * dt3 / 3.0)
+    add_eye(M, q_ba, sa2 * dt2 / 2.0)
+    add_eye(M, q_aa, sa2 * dt3 / 3.0)
+    # Bias random walks.
+    add_eye(M, q_gg, sbg2 * dt)
+    add_eye(M, q_aa_b, sba2 * dt)
+    series_into(0.5 * dt2, -e3, e4, V, WV, M, TMP)  # Gamma2(-w)
+    for i in range(3):
+        for j in range(3):
+            M[q_tg, i, j] = -sbg2 * M[TMP, i, j]
+            M[q_bba, i, j] = -sba2 * (dt * M[RG1, i, j] - M[RG2, i, j])
+            M[q_bal, i, j] = -sba2 * dt3 / 6.0 * M[RK, j, i]
+    cross_cols_into(M, RK, V, AV, TMP, sbg2 * dt3 / 6.0)  # g-beta = -c [a]_x R^T = c (R [a]_x)^T
+    add_transposed(M, TMP, q_gb, 1.0)
 
 
 @njit(cache=True)
-def update_mean(R, alpha, beta, a, dt, T) -> None:
+def update_mean(M, V, alpha, beta, dt) -> None:
     """Eq. 61: ``alpha += beta dt + R Gamma2 a``, ``beta += R Gamma1 a``; ``R <- R1``."""
     for i in range(3):
-        alpha[i] += beta[i] * dt + T[RG2, i, 0] * a[0] + T[RG2, i, 1] * a[1] + T[RG2, i, 2] * a[2]
-        beta[i] += T[RG1, i, 0] * a[0] + T[RG1, i, 1] * a[1] + T[RG1, i, 2] * a[2]
-    R[:, :] = T[R1]
+        ga = M[RG2, i, 0] * V[AV, 0] + M[RG2, i, 1] * V[AV, 1] + M[RG2, i, 2] * V[AV, 2]
+        alpha[i] += beta[i] * dt + ga
+        beta[i] += M[RG1, i, 0] * V[AV, 0] + M[RG1, i, 1] * V[AV, 1] + M[RG1, i, 2] * V[AV, 2]
+    for i in range(3):
+        for j in range(3):
+            M[RK, i, j] = M[R1, i, j]
 
 
 @njit(cache=True)
-def update_bias_jacobians(PhiB, J, dt) -> None:
-    """Eq. 73-75 from the transition blocks; ``J = [J_q, J_beta, H_beta, J_alpha, H_alpha, ...]``.
+def update_bias_jacobians(M, dt) -> None:
+    """Eq. 73-75 from the transition blocks (right-hand sides use the old values).
 
     ``J_q <- Phi_tt J_q - Phi_tg``; ``J_beta <- J_beta - Phi_bt J_q + Phi_bg``;
     ``J_alpha <- J_alpha + dt J_beta - Phi_at J_q + Phi_ag``; ``H_beta <- H_beta + Phi_ba``;
-    ``H_alpha <- H_alpha + dt H_beta + Phi_aa`` (right-hand sides use the old values).
+    ``H_alpha <- H_alpha + dt H_beta + Phi_aa``.
     """
+    mm_into(M, F_BT, JQ, JS1, 1.0)
+    mm_into(M, F_AT, JQ, JS2, 1.0)
     for i in range(3):
         for j in range(3):
-            s_b = J[1, i, j] + PhiB[BE, BG, i, j]
-            s_a = J[3, i, j] + PhiB[AL, BG, i, j] + dt * J[1, i, j]
-            for l in range(3):
-                s_b -= PhiB[BE, TH, i, l] * J[0, l, j]
-                s_a -= PhiB[AL, TH, i, l] * J[0, l, j]
-            J[5, i, j] = s_b  # new J_beta
-            J[6, i, j] = s_a  # new J_alpha
+            M[JAL, i, j] += dt * M[JBE, i, j] + M[F_AG, i, j] - M[JS2, i, j]
+            M[JBE, i, j] += M[F_BG, i, j] - M[JS1, i, j]
+            M[HAL, i, j] += dt * M[HBE, i, j] + M[F_AA, i, j]
+            M[HBE, i, j] += M[F_BA, i, j]
+    mm_into(M, F_TT, JQ, JS1, 1.0)
     for i in range(3):
         for j in range(3):
-            J[4, i, j] += dt * J[2, i, j] + PhiB[AL, BA, i, j]
-            J[2, i, j] += PhiB[BE, BA, i, j]
-            J[1, i, j] = J[5, i, j]
-            J[3, i, j] = J[6, i, j]
-    mm_into(PhiB[TH, TH], J[0], J[5], 1.0)
-    for i in range(3):
-        for j in range(3):
-            J[0, i, j] = J[5, i, j] - PhiB[TH, BG, i, j]
+            M[JQ, i, j] = M[JS1, i, j] - M[F_TG, i, j]
+

@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 from vinkit.errors import VinkitError
 from vinkit.geometry import Exp, Log, gravity_vector, is_rotation
 from vinkit.imu.kernel import MODEL_IDS, integrate_segments, new_state
+from vinkit.imu.layout import HAL, HBE, JAL, JBE, JQ, OAL, OBE, PB, RK
 from vinkit.sensors import EUROC_IMU_NOISE, ImuNoise
 
 #: Bias changes below which the first-order correction (eq. 55-57) is used; beyond them
@@ -180,7 +181,7 @@ class Preintegrator:
         self.gravity = float(gravity)
         self._g_k = self.R_lin.T @ gravity_vector(self.gravity)
         self._sig2 = np.array([noise.sigma_g, noise.sigma_a, noise.sigma_bg, noise.sigma_ba]) ** 2
-        self._R, self._alpha, self._beta, self._P, self._J = new_state()
+        self._alpha, self._beta, self._M = new_state()
         self._dts: list[np.ndarray] = []
         self._W: list[np.ndarray] = []
         self._A: list[np.ndarray] = []
@@ -207,7 +208,7 @@ class Preintegrator:
             raise VinkitError(f"gyro/accel sample {bad} is not finite: {W[bad].tolist()}, {A[bad].tolist()}")
         integrate_segments(
             self._model_id, dts, W, A, self.bg, self.ba, self._g_k, self._sig2,
-            self._R, self._alpha, self._beta, self._P, self._J,
+            self._alpha, self._beta, self._M,
         )  # fmt: skip
         self._dts.append(dts)
         self._W.append(W)
@@ -216,27 +217,28 @@ class Preintegrator:
 
     def result(self) -> PreintegratedImu:
         """Snapshot of the preintegrated measurement so far (the integrator can continue)."""
-        J = self._J
+        M = self._M
         cpi2 = self.model == "cpi2"
         segments = (
             (np.concatenate(self._dts), np.concatenate(self._W), np.concatenate(self._A))
             if self._dts
             else (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)))
         )
+        P = M[PB:PB + 36].reshape(6, 6, 3, 3)[:5, :5]
         return PreintegratedImu(
             model=self.model,
             dt=self.dt,
-            dR=self._R.copy(),
+            dR=M[RK].copy(),
             alpha=self._alpha.copy(),
             beta=self._beta.copy(),
-            cov=self._P[:5, :5].transpose(0, 2, 1, 3).reshape(15, 15).copy(),
-            J_q=J[0].copy(),
-            J_alpha=J[3].copy(),
-            J_beta=J[1].copy(),
-            H_alpha=J[4].copy(),
-            H_beta=J[2].copy(),
-            O_alpha=J[8].copy() if cpi2 else None,
-            O_beta=J[7].copy() if cpi2 else None,
+            cov=P.transpose(0, 2, 1, 3).reshape(15, 15).copy(),
+            J_q=M[JQ].copy(),
+            J_alpha=M[JAL].copy(),
+            J_beta=M[JBE].copy(),
+            H_alpha=M[HAL].copy(),
+            H_beta=M[HBE].copy(),
+            O_alpha=M[OAL].copy() if cpi2 else None,
+            O_beta=M[OBE].copy() if cpi2 else None,
             bg_lin=self.bg.copy(),
             ba_lin=self.ba.copy(),
             R_lin=self.R_lin.copy(),
