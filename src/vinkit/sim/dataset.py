@@ -35,6 +35,7 @@ from vinkit.datasets import (
     write_imu_yaml,
 )
 from vinkit.errors import VinkitError
+from vinkit.geometry import GRAVITY
 from vinkit.geometry.so3 import Array
 from vinkit.sensors import ZERO_IMU_NOISE, CameraCalibration
 from vinkit.sim.analytic import circle, constant_acceleration, constant_velocity, figure_eight
@@ -91,7 +92,7 @@ class SimConfig:
     random_walk: bool = True
     bg0: tuple[float, float, float] | None = None
     ba0: tuple[float, float, float] | None = None
-    gravity: float = 9.81
+    gravity: float = GRAVITY
     cameras: str = "euroc"
     stereo: bool = True
     n_features: int | None = 100

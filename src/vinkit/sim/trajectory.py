@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation, Slerp
 
 from vinkit.errors import VinkitError
-from vinkit.geometry import gravity_vector
+from vinkit.geometry import GRAVITY, gravity_vector
 from vinkit.geometry.so3 import Array
 
 
@@ -56,7 +56,7 @@ class TrajectoryState:
     def __len__(self) -> int:
         return len(self.t)
 
-    def specific_force_B(self, gravity: float = 9.81) -> Array:
+    def specific_force_B(self, gravity: float = GRAVITY) -> Array:
         """Specific force ``R_WB^T (a_W - g_W)`` [m/s^2] with ``g_W = [0, 0, -gravity]``."""
         f_W = self.a_W - gravity_vector(gravity)
         return np.einsum("nji,nj->ni", self.R_WB, f_W)
