@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -16,6 +18,13 @@ from vinkit.sim import (
     constant_velocity,
     figure_eight,
 )
+
+
+@functools.lru_cache(maxsize=4)
+def _read_tum(path):
+    from vinkit.datasets import read_tum
+
+    return read_tum(path)
 
 
 def _finite_difference_check(traj, t, h=1e-5, tol=1e-5):
@@ -49,11 +58,9 @@ def test_synthetic_derivatives_match_finite_differences(traj):
                                   "udel_arl_short"])
 @pytest.mark.parametrize("duration, t_offset", [(None, 0.0), (10.0, 30.0)], ids=["whole", "10s"])
 def test_spline_follows_the_recorded_poses(shared_dir, name, duration, t_offset):
-    from vinkit.datasets import read_tum
-
     path = shared_dir / "data/trajectories" / f"{name}.txt"
     traj = SplineTrajectory.from_file(path, duration=duration, t_offset=t_offset)
-    raw = read_tum(path)
+    raw = _read_tum(path)
     t = raw.t - traj.t_origin_ns * 1e-9
     m = (t >= traj.t_start) & (t <= traj.t_end)
     st = traj.state(t[m])
