@@ -105,14 +105,17 @@ def run_filter(ekf, sc: Scenario, fuse_after: float = -np.inf) -> Track:
 
 
 def errors(tr: Track, sc: Scenario) -> dict[str, Array]:
-    """Absolute errors over time: distance to feature 1 [m], speed [m/s], roll/pitch [deg], position [m]."""
+    """Absolute errors over time: distance to feature 1 [m] (and relative to it), speed [m/s],
+    roll/pitch [deg], position [m] (full-state EKF only)."""
     F_true = np.einsum("mji,mj->mi", sc.R_WB, sc.features[0] - sc.p_W)
     V_true = np.einsum("mji,mj->mi", sc.R_WB, sc.v_W)
     z_true = sc.R_WB[:, 2, :]
     # atan2 keeps full precision for tiny angles (arccos of the dot product would not).
     ang = np.arctan2(np.linalg.norm(np.cross(tr.z, z_true), axis=1), np.sum(tr.z * z_true, axis=1))
+    d_true = np.linalg.norm(F_true, axis=1)
     out = {
-        "dist": np.abs(np.linalg.norm(tr.F0, axis=1) - np.linalg.norm(F_true, axis=1)),
+        "dist": np.abs(np.linalg.norm(tr.F0, axis=1) - d_true),
+        "dist_rel": np.abs(np.linalg.norm(tr.F0, axis=1) - d_true) / d_true,
         "speed": np.abs(np.linalg.norm(tr.V, axis=1) - np.linalg.norm(V_true, axis=1)),
         "roll_pitch_deg": np.degrees(ang),
     }
@@ -137,6 +140,7 @@ def drift_metrics(tr: Track, sc: Scenario) -> dict[str, float]:
         "final_dist_err_m": float(e["dist"][-1]),
         "roll_pitch_err_slope_deg_per_s": slope(tr.t, e["roll_pitch_deg"]),
         "speed_err_slope_m_per_s": slope(tr.t, e["speed"]),
+        "rel_dist_err_slope_pct_per_s": 100.0 * slope(tr.t, e["dist_rel"]),
     }
 
 
@@ -236,6 +240,7 @@ def compare(protocol: str = "icra", trials: int = 10, seed: int = 0, duration: f
         summary[name] = {k: float(np.nanmean([x[k] for x in m])) for k in keys}
         info[name] = {
             "speed_err_slope_m_per_s": float(np.nanmean([x["speed_err_slope_m_per_s"] for x in m])),
+            "rel_dist_err_slope_pct_per_s": float(np.nanmean([x["rel_dist_err_slope_pct_per_s"] for x in m])),
             "stopped": sum(getattr(r, attr).stopped is not None for r in runs),
             "mean_nees": float(np.nanmean([np.nanmean(getattr(r, attr).nees) for r in runs])),
         }
