@@ -166,3 +166,27 @@ def test_invalid_parameters_name_the_argument(traj, kwargs, name):
     args.update(kwargs)
     with pytest.raises(VinkitError, match=name):
         simulate_features(**args)
+
+
+def test_equidistant_camera_projection_is_exact(traj):
+    from vinkit.sensors import CameraCalibration
+
+    # TUM-VI-like fisheye (Kalibr equidistant), looking along body z.
+    fish = CameraCalibration((190.98, 190.97, 254.93, 256.90), "equidistant",
+                             (0.0034, 0.0007, -0.0020, 0.0002), (512, 512), np.eye(4), 20.0)
+    times = np.arange(0, 6.0, 0.1)
+    tracks, lm = simulate_features(traj, times, [fish], WallLandmarks(n=3000), pixel_noise=0.0,
+                                   n_features=60, seed=2)
+    P_C = _camera_frame_points(traj, tracks, lm, [fish])
+    r = np.hypot(P_C[:, 0], P_C[:, 1])
+    theta = np.arctan2(r, P_C[:, 2])
+    k1, k2, k3, k4 = fish.distortion
+    theta_d = theta * (1 + k1 * theta**2 + k2 * theta**4 + k3 * theta**6 + k4 * theta**8)
+    xd = theta_d / r * P_C[:, 0]
+    yd = theta_d / r * P_C[:, 1]
+    fu, fv, cu, cv = fish.intrinsics
+    np.testing.assert_allclose(tracks.uv, np.column_stack([fu * xd + cu, fv * yd + cv]), atol=1e-9)
+    np.testing.assert_allclose(tracks.xy, P_C[:, :2] / P_C[:, 2:], atol=1e-12)
+    noisy, _ = simulate_features(traj, times, [fish], WallLandmarks(n=3000), pixel_noise=1.0,
+                                 n_features=60, seed=2)
+    assert np.std(noisy.uv - tracks.uv) == pytest.approx(1.0, rel=0.05)
