@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import pytest
 import sympy as sp
 
 from vinkit.observability import analyze, load_catalog
@@ -65,10 +64,50 @@ def test_fnt_theorem1_only_yaw():
     assert all(v for k, v in res.checks.items() if k != "tan_yaw") and not res.checks["tan_yaw"]
 
 
-@pytest.mark.slow
 def test_fnt_theorem2_24_states_single_yaw_symmetry():
     system = load_catalog("fnt-thm2")
     res = analyze(system)
     assert res.state_dim == 24 and res.rank == 23
     assert len(res.symmetries) == 1 and _parallel(res.symmetries[0], _yaw(system.state))
     assert all(v for k, v in res.checks.items() if k != "tan_yaw") and not res.checks["tan_yaw"]
+
+
+def test_fnt_theorem3_step_counts_and_yaw():
+    # FnT Sec. 2.6.1.1-2.6.1.8: state dimensions 12, 15, 20, ..., 45 with 3, 5, 8, 13, 19, 25, 31, 37
+    # independent usable Lie derivatives; at the last step only the yaw rotation of q remains.
+    system = load_catalog("fnt-thm3")
+    res = analyze(system)
+    assert [len(s.extended_state) for s in res.steps] == [12, 15, 20, 25, 30, 35, 40, 45]
+    assert [s.rank for s in res.steps] == [3, 5, 8, 13, 19, 25, 31, 37]
+    assert [max(s.usable_orders.values()) for s in res.steps][-1] == 7
+    assert len(res.symmetries) == 1 and _parallel(res.symmetries[0], _yaw(system.state))
+    assert all(v for k, v in res.checks.items() if k != "tan_yaw") and not res.checks["tan_yaw"]
+    # F observable from step 3 on, V from step 5 on (Sec. 2.6.1.3, 2.6.1.5)
+    early = analyze(system, max_order=2)
+    assert early.checks["F_x"] and early.checks["F_z"] and not early.checks["V_x"]
+
+
+def test_fnt_theorem4_fully_observable():
+    # FnT Sec. 2.6.2: 14, 21, 25 independent functions on states of dimension 23, 24, 25; here the
+    # three camera angular rates are measured states as well (+3 states, +3 outputs).
+    res = analyze(load_catalog("fnt-thm4"))
+    assert res.observable and res.rank == 23
+    assert [s.rank - 3 for s in res.steps] == [14, 21, 25]
+    assert [len(s.extended_state) - 3 for s in res.steps] == [23, 24, 25]
+    assert all(res.checks.values())
+
+
+def test_fnt_theorem5_internal_symmetry_eq_2_29():
+    system = load_catalog("fnt-thm5")
+    res = analyze(system)
+    s = {str(x): x for x in system.state}
+    w_int = [0, 0, 0, s["V_y"], -s["V_x"], 0, -s["q_z"] / 2, s["q_y"] / 2, -s["q_x"] / 2, s["q_t"] / 2, 0,
+             s["Y_c"], -s["X_c"], 0, s["qc_z"] / 2, s["qc_y"] / 2, -s["qc_x"] / 2, -s["qc_t"] / 2, 0, 0, 0, 0]
+    assert res.symmetry_dim == 1 and len(res.symmetries) == 1
+    assert _parallel(res.symmetries[0], [sp.sympify(c) for c in w_int])
+    # Sec. 2.6.3.3: 20 + 5 = 25 = dim - 1 usable functions (plus the 3 measured camera rates)
+    assert [s.rank - 3 for s in res.steps] == [14, 20, 25]
+    for mode in ("F_x", "F_y", "F_z", "Abias_z", "g_x", "g_y", "g_z", "mu", "V_z", "Z_c"):
+        assert res.checks[mode], mode
+    for mode in ("V_x", "q_t", "X_c", "qc_t"):
+        assert not res.checks[mode], mode

@@ -33,19 +33,11 @@ class UnsupportedExpressionError(ValueError):
 
 
 @cache
-def _subset_pairs(d: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Index arrays ``(T, S \\ T)`` for all ``T ⊆ S ⊆ {0..d-1}``, grouped by ``S``, and group starts."""
-    T_list, U_list, starts = [], [], []
-    for S in range(2**d):
-        starts.append(len(T_list))
-        T = S
-        while True:  # enumerate all submasks of S
-            T_list.append(T)
-            U_list.append(S ^ T)
-            if T == 0:
-                break
-            T = (T - 1) & S
-    return np.array(T_list), np.array(U_list), np.array(starts)
+def _subset_tables(d: int) -> tuple[np.ndarray, np.ndarray]:
+    """``S ^ T`` and the mask ``T ⊆ S`` for all pairs of subsets of ``{0..d-1}`` (as bit masks)."""
+    S = np.arange(2**d)[:, None]
+    T = np.arange(2**d)[None, :]
+    return S ^ T, (S & T) == T
 
 
 class Algebra:
@@ -59,7 +51,7 @@ class Algebra:
     def __init__(self, d: int, n: int, p: int = P):
         self.d, self.n, self.p = d, n, p
         self.size = 2**d
-        self.T, self.U, self.starts = _subset_pairs(d)
+        self.xor, self.subset = _subset_tables(d)
 
     def add(self, x, y):
         if isinstance(x, int) and isinstance(y, int):
@@ -81,15 +73,20 @@ class Algebra:
         if isinstance(y, int):
             return x * y % p
         if self.d == 0:
-            xa, yb = x, y
-        else:
-            xa, yb = x[:, self.T], y[:, self.U]
-        prod = np.empty(np.broadcast_shapes(xa.shape, yb.shape), dtype=np.int64)
-        prod[..., 0] = xa[..., 0] * yb[..., 0] % p
-        prod[..., 1:] = (xa[..., :1] * yb[..., 1:] % p + xa[..., 1:] * yb[..., :1] % p) % p
-        if self.d == 0:
+            prod = np.empty(np.broadcast_shapes(x.shape, y.shape), dtype=np.int64)
+            prod[..., 0] = x[..., 0] * y[..., 0] % p
+            prod[..., 1:] = (x[..., :1] * y[..., 1:] % p + x[..., 1:] * y[..., :1] % p) % p
             return prod
-        return np.add.reduceat(prod, self.starts, axis=1) % p
+        # (x y)_S = sum_{T ⊆ S} x_{S\T} y_T: a matrix M(x)[S, T] = x_{S^T} (T ⊆ S) times y.  For the
+        # dual parts: value M(x0) y0, gradient M(x0) y_grad + M(y0) x_grad.  Entries are below
+        # p < 2**23, so the float64 (BLAS) sums of 2**d <= 128 products stay exact below 2**53.
+        out = np.matmul(self._conv(x[..., 0]), y.astype(np.float64)).astype(np.int64)
+        out[..., 1:] += np.matmul(self._conv(y[..., 0]), x[..., 1:].astype(np.float64)).astype(np.int64)
+        return out % p
+
+    def _conv(self, v: np.ndarray) -> np.ndarray:
+        """Batch of subset-convolution matrices ``M(v)[S, T] = v[S ^ T]`` if ``T ⊆ S`` else 0."""
+        return np.where(self.subset, v[:, self.xor], 0).astype(np.float64)
 
     def _series(self, x: np.ndarray, coeffs: list[int]) -> np.ndarray:
         """``sum_k coeffs[k] * x**k`` for a jet ``x`` with zero value part (so ``x**(d+2) = 0``)."""

@@ -8,8 +8,9 @@ most ``D / p`` for a minor of numerator degree ``D`` (:func:`schwartz_zippel_bou
 one-sided: a point can only make the rank too *small*, so the maximum over independent points is used
 and the bound is raised to the number of points.
 
-All arrays are ``int64`` with entries in ``[0, P)``; ``P = 2**31 - 1`` keeps every product below
-``2**62`` so numpy never overflows.
+All arrays are ``int64`` with entries in ``[0, P)``.  ``P`` is the largest prime below ``2**23`` so
+that the jet arithmetic (:mod:`vinkit.observability._jet`) can run its subset convolutions as exact
+float64 matrix products (BLAS); the smaller field is compensated by more random points.
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ from fractions import Fraction
 
 import numpy as np
 
-P = 2**31 - 1
-"""The prime modulus (a Mersenne prime)."""
+P = 8388593
+"""The prime modulus: the largest prime below ``2**23``."""
 
 
 def inv_mod(a: int, p: int = P) -> int:
@@ -148,13 +149,11 @@ def _eliminate(M: np.ndarray, j: int, scale: np.ndarray, p: int) -> np.ndarray:
 
 
 def _matmul_mod(A: np.ndarray, B: np.ndarray, p: int = P) -> np.ndarray:
-    """``A @ B`` mod ``p`` without int64 overflow (entries below ``2**31``, inner sums chunked)."""
-    if A.shape[1] == 0:
-        return np.zeros((A.shape[0], B.shape[1]), dtype=np.int64)
+    """``A @ B`` mod ``p``: exact float64 products (entries below ``2**23``, 128 terms per chunk)."""
     out = np.zeros((A.shape[0], B.shape[1]), dtype=np.int64)
-    # each product < 2**62; summing 2 of them stays below 2**63
-    for k in range(A.shape[1]):
-        out = (out + (A[:, k : k + 1] * B[k : k + 1, :]) % p) % p
+    for k in range(0, A.shape[1], 128):
+        part = np.matmul(A[:, k : k + 128].astype(np.float64), B[k : k + 128].astype(np.float64))
+        out = (out + part.astype(np.int64)) % p
     return out
 
 

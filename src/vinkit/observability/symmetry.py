@@ -24,6 +24,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -32,7 +33,7 @@ import sympy as sp
 
 from vinkit.errors import VinkitError
 from vinkit.observability import _jet
-from vinkit.observability.lie import LieEvaluator, Seq, sequences
+from vinkit.observability.lie import LieEvaluator, Seq
 from vinkit.observability.rank import (
     P,
     QuasiProjector,
@@ -65,7 +66,10 @@ class Extension:
 def build_extension(system: ControlSystem, counts: dict[sp.Symbol, int]) -> Extension:
     """Extended system with ``counts[w]`` derivatives ``w, w^(1), ..`` of each unknown input ``w``.
 
-    Known inputs that appear in an output are measured states with a known derivative as input.
+    Known inputs that appear in an output (FnT eq. 2.25: the camera speed contains the angular
+    speed) follow the paper's convention: they join the state as measured quantities held constant
+    while the output is differentiated, and keep their field ``f_u`` as a usable direction.  This is
+    exact for piecewise-constant known inputs; a time-varying input would add ``dh/du du/dt`` terms.
     """
     n = system.n
     measured = [u for u in system.known_inputs if any(u in h.free_symbols for h in system.outputs)]
@@ -77,7 +81,7 @@ def build_extension(system: ControlSystem, counts: dict[sp.Symbol, int]) -> Exte
     pad = [sp.Integer(0)] * (n_ext - n)
 
     drift = list(system.f0)
-    for u in measured + list(chains):
+    for u in chains:
         fu = system.input_field(u)
         drift = [a + b * u for a, b in zip(drift, fu, strict=True)]
     tail: list[sp.Expr] = [sp.Integer(0)] * len(measured)
@@ -86,14 +90,8 @@ def build_extension(system: ControlSystem, counts: dict[sp.Symbol, int]) -> Exte
     fields = [drift + tail]
     names = ["f0"]
     for u in system.known_inputs:
-        if u in measured:
-            e = [sp.Integer(0)] * n_ext
-            e[state.index(u)] = sp.Integer(1)
-            fields.append(e)
-            names.append(f"f[d{u}/dt]")
-        else:
-            fields.append(list(system.input_field(u)) + pad)
-            names.append(f"f[{u}]")
+        fields.append(list(system.input_field(u)) + pad)
+        names.append(f"f[{u}]")
     unknown_dirs: list[tuple[str, int | None, list[sp.Expr] | None]] = []
     for w in system.unknown_inputs:
         if w in chains:
@@ -135,6 +133,7 @@ def _scan(ev: LieEvaluator, ext: Extension, point: _jet.Point, cap: int, known_o
             e[comp] = 1
             dirs.append((j, e))
     qp = QuasiProjector(ev.n, ev.p)
+    own = [QuasiProjector(ev.n, ev.p) for _ in range(n_out)]  # per-output bases (unknown inputs)
     k_done = 0
     frontier: list[Label] = [(j, ()) for j in range(n_out)]
     for k in range(cap + 1):
@@ -149,7 +148,8 @@ def _scan(ev: LieEvaluator, ext: Extension, point: _jet.Point, cap: int, known_o
             if not labels:
                 continue
             rows = np.stack([grads[s][j] for _, s in labels])
-            accepted += qp.add(rows, labels)
+            new = qp.add(rows, labels)
+            accepted += new if known_only else own[j].add(rows, labels)
             if not rows.any():
                 active[j] = False  # every order-k Lie derivative is constant: nothing further
             for dj, dvec in dirs:  # L_w L_sigma h != 0: order k + 1 of h is not usable
@@ -158,12 +158,10 @@ def _scan(ev: LieEvaluator, ext: Extension, point: _jet.Point, cap: int, known_o
                     usable[j] = min(usable[j], k)
         if qp.rank == ev.n:
             break
-        if known_only:
-            # Omega_{k+1} = Omega_k + span d(L_f phi) over a basis phi of Omega_k: only the new
-            # independent functions need differentiating again (the others are combinations).
-            frontier = [(j, s + (i,)) for j, s in accepted for i in range(m)]
-        else:  # usable orders need every sequence of known fields
-            frontier = [(j, s) for j in range(n_out) for s in sequences(range(m), k + 1)]
+        # Omega_{k+1} = Omega_k + span d(L_f phi) over a basis phi of Omega_k: only the functions that
+        # were independent need differentiating again, the others are combinations of them.  With
+        # unknown inputs each output has its own usable order, so each keeps its own basis.
+        frontier = [(j, s + (i,)) for j, s in accepted for i in range(m)]
     return _Scan(qp.rank, qp.phi, qp.accepted, [min(u, k_done) for u in usable], levels, k_done)
 
 
@@ -287,7 +285,7 @@ def _degree_bound(ext: Extension, order: int, rank: int) -> int:
 
 
 def analyze(system: ControlSystem, max_order: int | None = None, checks: dict[str, sp.Expr] | None = None,
-            points: int = 2, seed: int = 0, find_fields: bool = True) -> ObservabilityResult:
+            points: int = 3, seed: int = 0, find_fields: bool = True) -> ObservabilityResult:
     """Observability analysis of ``system`` (see the module docstring).
 
     ``max_order`` caps the Lie-derivative order (default: the system's ``max_order``, else
@@ -424,6 +422,10 @@ def _monomial_sets(support: list[int], n_orig: int):
     yield [()] + [(i,) for i in support] + list(itertools.combinations_with_replacement(support, 2))
 
 
+_MAX_UNKNOWNS = 400
+"""Largest polynomial ansatz tried for the symmetry fields (its linear algebra is cubic in this)."""
+
+
 def _symmetry_fields(ev, system, ext, best, scans, pts, dim, rng) -> list[list[sp.Expr]]:
     """Closed-form polynomial symmetry fields spanning the projected null space (or ``[]``)."""
     n_o, p = system.n, ev.p
@@ -431,6 +433,8 @@ def _symmetry_fields(ev, system, ext, best, scans, pts, dim, rng) -> list[list[s
     pool: list[tuple[_jet.Point, np.ndarray]] = [(pt, sc.phi[:n_o]) for pt, sc in zip(pts, scans, strict=True)]
     for monos in _monomial_sets(support, n_o):
         n_unk = len(support) * len(monos)
+        if n_unk > _MAX_UNKNOWNS:
+            continue
         per_point = len(support) - dim
         need = -(-n_unk // max(per_point, 1)) + 2
         while len(pool) < need + 1:
@@ -483,7 +487,7 @@ def _pick_fields(coeff, support, monos, system, point, dim, p) -> list[list[sp.E
     for w in sorted(candidates, key=lambda w: max(sp.Poly(c, *system.state).total_degree() if c != 0 else 0 for c in w)):
         v = _field_at(w, system, point, p)
         if rank_mod(np.array(vecs + [v])) > len(vecs):
-            chosen.append(_normalize(w))
+            chosen.append(_normalize(w, system.state))
             vecs.append(v)
         if len(chosen) == dim:
             return chosen
@@ -491,17 +495,17 @@ def _pick_fields(coeff, support, monos, system, point, dim, p) -> list[list[sp.E
 
 
 def _field_at(w, system, point, p) -> list[int]:
-    subs = {s: int(v) for s, v in zip(system.state, point.values, strict=True)}
+    subs = {s: int(v) for s, v in zip(system.state, point.values[: system.n], strict=True)}
     return [to_mod(sp.Rational(sp.sympify(c).xreplace(subs))) % p for c in w]
 
 
-def _normalize(w: list[sp.Expr]) -> list[sp.Expr]:
+def _normalize(w: list[sp.Expr], state) -> list[sp.Expr]:
     """Scale a field so that its coefficients are coprime integers (sign of the first one kept)."""
-    coeffs = [t for c in w if c != 0 for t in sp.Poly(c).coeffs()] if any(c != 0 for c in w) else []
+    coeffs = [t for c in w if c != 0 for t in sp.Poly(c, *state).coeffs()]
     if not coeffs:
         return w
-    den = sp.ilcm(*[sp.Rational(c).q for c in coeffs])
-    num = sp.igcd(*[sp.Rational(c * den).p for c in coeffs])
+    den = math.lcm(*[int(sp.Rational(c).q) for c in coeffs])
+    num = math.gcd(*[int(sp.Rational(c * den).p) for c in coeffs])
     return [sp.expand(c * den / num) for c in w]
 
 
