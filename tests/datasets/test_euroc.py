@@ -230,3 +230,26 @@ def test_tracks_csv_errors(tmp_path: Path, shared_dir: Path):
         load_tracks_csv(tmp_path / "x.csv")
     shutil.copy(src, tmp_path / "ok.csv")
     assert len(load_tracks_csv(tmp_path / "ok.csv").imu) == 6001
+
+
+def test_feature_only_streams_and_landmarks(tmp_path: Path):
+    from vinkit.datasets import read_landmarks_csv, write_landmarks_csv
+    from vinkit.sensors import ImuNoise
+
+    _write_dataset(tmp_path)
+    for png in (tmp_path / "mav0/cam0/data").glob("*.png"):
+        png.unlink()
+    ds = load_euroc(tmp_path)
+    assert len(ds.cameras[0]) == 3 and any("no image files" in w for w in ds.warnings)
+    with pytest.raises(VinkitError, match="image missing or unreadable"):
+        ds.cameras[0].image(0)
+    noise = ImuNoise(*np.float64([1e-3, 2e-3, 3e-5, 4e-5]))
+    write_imu_yaml(tmp_path / "imu.yaml", noise, np.float64(100.0))
+    assert read_imu_yaml(tmp_path / "imu.yaml") == (noise, 100.0)
+    pts = rng.normal(size=(7, 3))
+    write_landmarks_csv(tmp_path / "lm.csv", pts)
+    ids, back = read_landmarks_csv(tmp_path / "lm.csv")
+    assert np.array_equal(ids, np.arange(7)) and np.array_equal(back, pts)
+    (tmp_path / "lm2.csv").write_text("id,x,y\n0,1,2\n")
+    with pytest.raises(VinkitError, match="lm2.csv:1: unexpected header"):
+        read_landmarks_csv(tmp_path / "lm2.csv")

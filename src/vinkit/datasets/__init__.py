@@ -18,7 +18,12 @@ from vinkit.datasets.euroc import (
     write_imu_csv,
     write_imu_yaml,
 )
-from vinkit.datasets.features import read_features_csv, write_features_csv
+from vinkit.datasets.features import (
+    read_features_csv,
+    read_landmarks_csv,
+    write_features_csv,
+    write_landmarks_csv,
+)
 from vinkit.datasets.shared import shared_dir
 from vinkit.datasets.tracks_csv import TracksRecording, load_tracks_csv
 from vinkit.datasets.tum import groundtruth_to_tum, read_tum, write_tum
@@ -48,6 +53,7 @@ __all__ = [
     "read_groundtruth_csv",
     "read_imu_csv",
     "read_imu_yaml",
+    "read_landmarks_csv",
     "read_sensor_yaml",
     "read_tum",
     "s_to_ns",
@@ -57,5 +63,6 @@ __all__ = [
     "write_groundtruth_csv",
     "write_imu_csv",
     "write_imu_yaml",
+    "write_landmarks_csv",
     "write_tum",
 ]

@@ -180,7 +180,8 @@ def read_camera_csv(
 
     ``missing_images``: ``"error"`` raises for any listed image without a file; ``"trim"`` (default)
     drops absent images at the *end* of the list (a truncated copy of a recording) and appends a
-    warning to ``warnings``, but still raises for an image absent in the middle.
+    warning to ``warnings``, but still raises for an image absent in the middle. A stream without
+    any image file (simulated, feature-only) keeps its frame times, with a warning.
     """
     path = folder / "data.csv"
     if not path.is_file():
@@ -207,6 +208,11 @@ def read_camera_csv(
         lines.append(lineno)
     present = [(folder / "data" / name).is_file() for name in names]
     n_keep = len(names)
+    if missing_images == "trim" and names and not any(present):
+        if warnings is not None:
+            warnings.append(f"{folder.name}: no image files (a feature-only or simulated recording); "
+                            "frame times kept, images unavailable")
+        return np.asarray(t_ns, dtype=np.int64), names
     if missing_images == "trim":
         while n_keep and not present[n_keep - 1]:
             n_keep -= 1
@@ -328,7 +334,8 @@ def write_imu_yaml(path: str | Path, noise: ImuNoise, rate_hz: float, comment: s
     data = {
         "sensor_type": "imu", "comment": comment, "T_BS": _matrix_node(np.eye(4)),
         "rate_hz": float(rate_hz),
-        "gyroscope_noise_density": noise.sigma_g, "gyroscope_random_walk": noise.sigma_bg,
-        "accelerometer_noise_density": noise.sigma_a, "accelerometer_random_walk": noise.sigma_ba,
+        "gyroscope_noise_density": float(noise.sigma_g), "gyroscope_random_walk": float(noise.sigma_bg),
+        "accelerometer_noise_density": float(noise.sigma_a),
+        "accelerometer_random_walk": float(noise.sigma_ba),
     }
     Path(path).write_text("%YAML:1.0\n" + yaml.safe_dump(data, sort_keys=False))

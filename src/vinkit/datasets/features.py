@@ -57,3 +57,27 @@ def write_features_csv(path: str | Path, tracks: FeatureTracks) -> None:
             x, y = tracks.xy[k]
             fh.write(f"{tracks.t_ns[k]},{tracks.cam_id[k]},{tracks.feature_id[k]},"
                      f"{u:.17g},{v:.17g},{x:.17g},{y:.17g}\n")
+
+
+LANDMARKS_HEADER = "feature_id,x,y,z"
+
+
+def write_landmarks_csv(path: str | Path, points_W: np.ndarray) -> None:
+    """Write true landmark positions ``p_W`` [m], one row per feature id (row index = id)."""
+    with Path(path).open("w") as fh:
+        fh.write(LANDMARKS_HEADER + "\n")
+        for i, (x, y, z) in enumerate(np.asarray(points_W, dtype=float)):
+            fh.write(f"{i},{x:.17g},{y:.17g},{z:.17g}\n")
+
+
+def read_landmarks_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read ``landmarks.csv`` (``feature_id,x,y,z``): returns ``(feature_id (N,), p_W (N, 3))``."""
+    from vinkit.datasets.table import read_numeric_table
+
+    path = Path(path)
+    if path.is_file():
+        header = path.open().readline().strip()
+        if header != LANDMARKS_HEADER:
+            raise VinkitError(f"unexpected header {header!r} (expected {LANDMARKS_HEADER})", path, 1)
+    table = read_numeric_table(path, 4, LANDMARKS_HEADER, int_first_column=True, skip_first_line=True)
+    return table.first, table.values

@@ -49,6 +49,7 @@ def read_numeric_table(
     what: str,
     delimiter: str | None = ",",
     int_first_column: bool = False,
+    skip_first_line: bool = False,
 ) -> Table:
     """Read a numeric table, skipping ``#`` comments and blank lines.
 
@@ -59,6 +60,7 @@ def read_numeric_table(
         what: what the columns are, used in error messages (e.g. ``"timestamp [ns] + 6 IMU values"``).
         delimiter: ``","`` for CSV, ``None`` for whitespace.
         int_first_column: parse column 0 as an exact int64 (nanosecond timestamps).
+        skip_first_line: the first line is a header without ``#``.
 
     Returns:
         a :class:`Table`: column 0 (int64 or float), the other columns as float (N, k),
@@ -79,7 +81,7 @@ def read_numeric_table(
     with path.open("r", encoding="utf-8", errors="replace") as fh:
         for lineno, raw in enumerate(fh, start=1):
             line = raw.strip()
-            if not line or line.startswith("#") or line.startswith("%"):
+            if not line or line.startswith("#") or line.startswith("%") or (skip_first_line and lineno == 1):
                 continue
             fields = _split(line, delimiter)
             if not lo <= len(fields) <= hi or (rows and len(fields) != len(rows[0]) + 1):

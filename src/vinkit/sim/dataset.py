@@ -33,6 +33,7 @@ from vinkit.datasets import (
     write_groundtruth_csv,
     write_imu_csv,
     write_imu_yaml,
+    write_landmarks_csv,
 )
 from vinkit.errors import VinkitError
 from vinkit.geometry import GRAVITY
@@ -249,10 +250,7 @@ def write_dataset(data: SimulatedDataset, out_dir: str | Path) -> Path:
         (cam / "data.csv").write_text("#timestamp [ns],filename\n"
                                       + "".join(f"{t},{t}.png\n" for t in frame_ns))
     write_features_csv(mav0 / "features.csv", data.tracks)
-    with (mav0 / "landmarks.csv").open("w") as fh:
-        fh.write("feature_id,x,y,z\n")
-        for i, (x, y, z) in enumerate(data.landmarks):
-            fh.write(f"{i},{x:.17g},{y:.17g},{z:.17g}\n")
+    write_landmarks_csv(mav0 / "landmarks.csv", data.landmarks)
     summary = {
         "config": cfg.to_dict(),
         "trajectory_type": type(data.trajectory).__name__,
