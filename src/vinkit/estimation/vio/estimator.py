@@ -336,7 +336,7 @@ class SlidingWindowVio:
             p_a = self.values.atVector(P(obs.anchor))
             R_k = np.stack([self.values.atRot3(R(int(f))).matrix() for f in obs.frames])
             p_k = np.stack([self.values.atVector(P(int(f))) for f in obs.frames])
-            e, _ = inverse_depth_residuals(x, R_a, p_a, R_k, p_k, obs.cams, obs.xy, self.ext, False)
+            e = inverse_depth_residuals(x, R_a, p_a, R_k, p_k, obs.cams, obs.xy, self.ext)
             bad = (x[2] < 1.0 / self.cfg.max_depth * 0.5 or x[2] > 1.0 / self.cfg.min_depth
                    or np.max(np.abs(e)) > thr)
             if bad:

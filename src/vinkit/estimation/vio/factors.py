@@ -20,12 +20,14 @@ comparison and tests).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import gtsam
 import numpy as np
 from gtsam.symbol_shorthand import B, L, P, R, V
+from numba import njit
 
 from vinkit.geometry.so3 import Array
 
@@ -80,88 +82,99 @@ class TrackObservations:
     xy: Array
 
 
-def _hproj(h: Array) -> Array:
-    """CPI eq. 166: Jacobian of ``Pi(h) = h[:2]/h[2]`` for each row of ``h`` (N, 3) -> (N, 2, 3)."""
-    inv = 1.0 / h[:, 2]
-    H = np.zeros((len(h), 2, 3))
-    H[:, 0, 0] = inv
-    H[:, 1, 1] = inv
-    H[:, 0, 2] = -h[:, 0] * inv * inv
-    H[:, 1, 2] = -h[:, 1] * inv * inv
-    return H
+@njit(cache=True)
+def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac):
+    """Residuals and Jacobians of N observations of one inverse-depth feature (CPI eq. 106–111).
+
+    ``Rs``/``ps`` (F, 3, 3)/(F, 3) are the body poses of the track's frames, slot 0 the anchor;
+    observation ``n`` is in slot ``slot[n]`` by camera ``cams[n]``. With ``m = [alpha, beta, 1]``::
+
+        u = R_BC0 m + rho p_BC0                                   (anchor body frame, times rho)
+        q = R_k^T (R_a u + rho (p_a - p_k)),   h = R_CjB (q - rho p_BCj)   (eq. 111 / 172)
+        e = Pi(h) - z                                             (eq. 106, 110)
+
+    and, for right perturbations ``R Exp(dth)`` (App. C eq. 173–179 in our frames, H_proj eq. 166)::
+
+        de/dth_a = -Hp R_CjB R_k^T R_a [u]x     de/dp_a = rho Hp R_CjB R_k^T
+        de/dth_k =  Hp R_CjB [q]x               de/dp_k = -rho Hp R_CjB R_k^T
+        de/d(alpha, beta) = Hp R_CjB R_k^T R_a R_BC0[:, :2]
+        de/drho = Hp R_CjB (R_k^T (R_a p_BC0 + p_a - p_k) - p_BCj)
+
+    At the anchor time (slot 0: cases (i)/(ii) of App. C) the pose terms cancel and are left out.
+    The residual is whitened by ``sigma`` and, for ``k > 0``, Cauchy-robustified per observation
+    (see :func:`cauchy_transform`). Returns ``r`` (2N,) and ``H`` (2N, 3 + 6F) with columns
+    ``[lm, th_0, p_0, th_1, p_1, ...]`` (empty when ``jac`` is false).
+    """
+    N = slot.shape[0]
+    F = Rs.shape[0]
+    alpha, beta, rho = lm[0], lm[1], lm[2]
+    R0 = R_BC[0]
+    m = np.array([alpha, beta, 1.0])
+    u = R0 @ m + rho * p_BC[0]
+    Ra, pa = Rs[0], ps[0]
+    Rau = Ra @ u
+    r = np.zeros(2 * N)
+    H = np.zeros((2 * N, 3 + 6 * F)) if jac else np.zeros((0, 0))
+    for n in range(N):
+        s = slot[n]
+        Rk, pk = Rs[s], ps[s]
+        RCB = R_BC[cams[n]].T
+        q = Rk.T @ (Rau + rho * (pa - pk))
+        h = RCB @ (q - rho * p_BC[cams[n]])
+        hz = h[2] if abs(h[2]) > 1e-9 else 1e-9
+        e0 = (h[0] / hz - xy[n, 0]) / sigma
+        e1 = (h[1] / hz - xy[n, 1]) / sigma
+        # Cauchy transform r' = g r, dr'/dr = g I + dg r r^T (x = |r|^2 / k^2).
+        g, dg = 1.0, 0.0
+        if k > 0.0:
+            x = (e0 * e0 + e1 * e1) / (k * k)
+            if x < 1e-8:
+                g, dg = 1.0 - 0.25 * x, -0.5 / (k * k)
+            else:
+                lg = math.log1p(x)
+                g = math.sqrt(lg / x)
+                dg = (1.0 / (1.0 + x) - lg / x) / (x * g * k * k)
+        r[2 * n] = g * e0
+        r[2 * n + 1] = g * e1
+        if not jac:
+            continue
+        D = np.array([[g + dg * e0 * e0, dg * e0 * e1], [dg * e0 * e1, g + dg * e1 * e1]]) / sigma
+        Hp = np.array([[1.0 / hz, 0.0, -h[0] / (hz * hz)], [0.0, 1.0 / hz, -h[1] / (hz * hz)]])
+        W = D @ Hp @ RCB  # (2, 3): robust weight, whitening, projection, camera rotation
+        WM = W @ Rk.T
+        WMRa = WM @ Ra
+        d_rho = Rk.T @ (Ra @ p_BC[0] + pa - pk) - p_BC[cams[n]]
+        rows = slice(2 * n, 2 * n + 2)
+        H[rows, 0:2] = WMRa @ R0[:, :2]
+        H[rows, 2] = W @ d_rho
+        if s > 0:
+            c = 3 + 6 * s
+            H[rows, c:c + 3] = W @ _skew(q)
+            H[rows, c + 3:c + 6] = -rho * WM
+            H[rows, 3:6] = -WMRa @ _skew(u)
+            H[rows, 6:9] = rho * WM
+    return r, H
 
 
-def _skew_rows(v: Array) -> Array:
-    """``[v_i]_x`` for each row of ``v`` (N, 3) -> (N, 3, 3)."""
-    S = np.zeros((len(v), 3, 3))
-    S[:, 0, 1], S[:, 0, 2] = -v[:, 2], v[:, 1]
-    S[:, 1, 0], S[:, 1, 2] = v[:, 2], -v[:, 0]
-    S[:, 2, 0], S[:, 2, 1] = -v[:, 1], v[:, 0]
-    return S
+@njit(cache=True)
+def _skew(v):
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 def inverse_depth_residuals(
-    lm: Array,
-    R_a: Array,
-    p_a: Array,
-    R_k: Array,
-    p_k: Array,
-    cams: np.ndarray,
-    xy: Array,
+    lm: Array, R_a: Array, p_a: Array, R_k: Array, p_k: Array, cams: np.ndarray, xy: Array,
     ext: CameraExtrinsics,
-    jacobians: bool = True,
-) -> tuple[Array, dict[str, Array] | None]:
-    """Residuals ``e = Pi(h) - z`` of N observations of one inverse-depth feature (CPI eq. 106–111).
-
-    ``h = rho * p_Ckj`` (eq. 111) for the feature ``lm = [alpha, beta, rho]`` anchored in camera 0
-    at the body pose ``(R_a, p_a)`` (``R_WB``, ``p_WB``), observed at body poses
-    ``(R_k[n], p_k[n])`` by camera ``cams[n]``::
-
-        u = R_BC0 [alpha, beta, 1] + rho p_BC0            (anchor body frame, times rho)
-        h = R_CjB (R_k^T (R_a u + rho (p_a - p_k)) - rho p_BCj)   (= eq. 172 regrouped)
-
-    Args:
-        lm: (3,) ``[alpha, beta, rho]`` (rho [1/m]).
-        R_a, p_a: anchor body pose. R_k, p_k: (N, 3, 3), (N, 3) observing body poses.
-        cams: (N,) camera indices into ``ext``. xy: (N, 2) measurements.
-        jacobians: also return the Jacobians.
-
-    Returns:
-        ``e`` (N, 2) and, if requested, a dict of (N, 2, 3) blocks ``lm``, ``th_a``, ``p_a``,
-        ``th_k``, ``p_k`` w.r.t. ``[alpha, beta, rho]``, the right perturbations ``R Exp(dth)`` of
-        ``R_a``/``R_k`` and the positions (App. C eq. 173–179, in our frames). For an observation at
-        the anchor time (``R_k = R_a``, ``p_k = p_a``) the pose blocks cancel exactly (cases (i)/(ii)).
-    """
-    alpha, beta, rho = lm
-    m = np.array([alpha, beta, 1.0])
-    R_BC0, p_BC0 = ext.R_BC[0], ext.p_BC[0]
-    u = R_BC0 @ m + rho * p_BC0
-    w = R_a @ u + rho * (p_a - p_k)  # (N, 3)
-    q = np.einsum("nji,nj->ni", R_k, w)  # R_k^T w
-    R_CB = np.transpose(ext.R_BC[cams], (0, 2, 1))  # (N, 3, 3)
-    p_BC = ext.p_BC[cams]
-    h = np.einsum("nij,nj->ni", R_CB, q - rho * p_BC)
-    hz = np.where(np.abs(h[:, 2]) < 1e-9, 1e-9, h[:, 2])
-    e = h[:, :2] / hz[:, None] - xy
-    if not jacobians:
-        return e, None
-    h = np.column_stack([h[:, :2], hz])
-    Hp = _hproj(h)
-    M = np.einsum("nij,nkj->nik", R_CB, R_k)  # R_CB R_k^T
-    HM = Hp @ M
-    HMRa = HM @ R_a
-    d_rho = np.einsum("nji,nj->ni", R_k, R_a @ p_BC0 + p_a - p_k) - p_BC
-    J_lm = np.empty((len(e), 2, 3))
-    J_lm[:, :, :2] = HMRa @ R_BC0[:, :2]
-    J_lm[:, :, 2] = np.einsum("nij,nj->ni", Hp @ R_CB, d_rho)
-    J = {
-        "lm": J_lm,
-        "th_a": -HMRa @ _skew_rows(np.broadcast_to(u, (len(e), 3)).copy()),
-        "p_a": rho * HM,
-        "th_k": Hp @ R_CB @ _skew_rows(q),
-        "p_k": -rho * HM,
-    }
-    return e, J
+) -> Array:
+    """Residuals ``e = Pi(h) - z`` (N, 2) in normalized coordinates of N observations at body poses
+    ``(R_k[n], p_k[n])`` by cameras ``cams[n]`` of the feature ``lm = [alpha, beta, rho]`` anchored
+    in camera 0 at ``(R_a, p_a)`` (CPI eq. 106–111; see :func:`_track_kernel`)."""
+    N = len(cams)
+    Rs = np.concatenate([R_a[None], np.asarray(R_k, float)])
+    ps = np.concatenate([p_a[None], np.asarray(p_k, float)])
+    slot = np.arange(1, N + 1)
+    r, _ = _track_kernel(np.asarray(lm, float), Rs, ps, slot, np.asarray(cams, np.int64),
+                         np.asarray(xy, float), ext.R_BC, ext.p_BC, 1.0, 0.0, False)
+    return r.reshape(N, 2)
 
 
 def cauchy_transform(r: Array, k: float | None) -> tuple[Array, Array]:
@@ -170,6 +183,7 @@ def cauchy_transform(r: Array, k: float | None) -> tuple[Array, Array]:
     Returns ``r' = f(n) r / n`` with ``f(n) = k sqrt(log(1 + n^2/k^2))``, ``n = |r|``, so that
     ``0.5 |r'|^2 = (k^2/2) log(1 + n^2/k^2)`` (GTSAM's ``mEstimator.Cauchy`` loss), and the (N, 2, 2)
     Jacobians ``dr'/dr = g I + (g'/n) r r^T`` with ``g = f/n``. ``k=None`` is the identity.
+    (:func:`_track_kernel` applies the same transform inline.)
     """
     N = len(r)
     if k is None:
@@ -187,56 +201,45 @@ def cauchy_transform(r: Array, k: float | None) -> tuple[Array, Array]:
 
 
 class _Track:
-    """Mutable holder of one track's observations and the frame layout of its CustomFactor keys."""
+    """One track's observations and the frame layout of its CustomFactor keys."""
 
     def __init__(self, obs: TrackObservations, lm_key: int, ext: CameraExtrinsics, sigma: float,
                  cauchy_k: float | None):
         self.obs = obs
         self.ext = ext
         self.sigma = sigma
-        self.cauchy_k = cauchy_k
+        self.k = 0.0 if cauchy_k is None else float(cauchy_k)
         others = np.unique(obs.frames[obs.frames != obs.anchor])
-        self.other_frames = others
-        self.has_anchor_pose = len(others) > 0
-        keys = [lm_key]
-        if self.has_anchor_pose:
-            keys += [R(obs.anchor), P(obs.anchor)]
-            for f in others:
-                keys += [R(int(f)), P(int(f))]
-        self.keys = keys
-        # Column of each observation's frame among ``others`` (-1 at the anchor time).
-        self.col = np.full(len(obs.frames), -1)
-        for i, f in enumerate(others):
-            self.col[obs.frames == f] = i
+        self.frames = [int(obs.anchor)] + [int(f) for f in others]
+        # Slot of each observation's frame (0 = anchor time).
+        self.slot = np.searchsorted(others, obs.frames) + 1
+        self.slot[obs.frames == obs.anchor] = 0
+        self.cams = np.asarray(obs.cams, np.int64)
+        self.xy = np.ascontiguousarray(obs.xy, float)
+        self._last: tuple | None = None
+        self.keys = [lm_key]
+        if len(others):
+            for f in self.frames:
+                self.keys += [R(f), P(f)]
 
     def evaluate(self, values: gtsam.Values, H: list | None) -> Array:
-        obs = self.obs
         lm = values.atVector(self.keys[0])
-        N = len(obs.frames)
-        if self.has_anchor_pose:
-            R_a = values.atRot3(self.keys[1]).matrix()
-            p_a = values.atVector(self.keys[2])
-            Rs = np.stack([R_a] + [values.atRot3(R(int(f))).matrix() for f in self.other_frames])
-            ps = np.stack([p_a] + [values.atVector(P(int(f))) for f in self.other_frames])
-            R_k, p_k = Rs[self.col + 1], ps[self.col + 1]
+        if len(self.keys) > 1:
+            Rs = np.stack([values.atRot3(R(f)).matrix() for f in self.frames])
+            ps = np.stack([values.atVector(P(f)) for f in self.frames])
         else:
-            R_a, p_a = np.eye(3), np.zeros(3)
-            R_k, p_k = np.broadcast_to(R_a, (N, 3, 3)), np.zeros((N, 3))
-        e, J = inverse_depth_residuals(lm, R_a, p_a, R_k, p_k, obs.cams, obs.xy, self.ext, H is not None)
-        r, D = cauchy_transform(e / self.sigma, self.cauchy_k)
+            Rs, ps = np.eye(3)[None], np.zeros((1, 3))
+        x = np.concatenate([lm, Rs.ravel(), ps.ravel()])
+        # LM evaluates the error at a trial point and, if accepted, linearizes there next: reuse.
+        if self._last is None or not np.array_equal(self._last[0], x):
+            self._last = (x, _track_kernel(lm, Rs, ps, self.slot, self.cams, self.xy, self.ext.R_BC,
+                                           self.ext.p_BC, self.sigma, self.k, True))
+        r, J = self._last[1]
         if H is not None:
-            W = D / self.sigma  # (N, 2, 2): robust transform times whitening
-            H[0] = np.ascontiguousarray((W @ J["lm"]).reshape(2 * N, 3))
-            if self.has_anchor_pose:
-                at_anchor = (self.col < 0)[:, None, None]
-                H[1] = (W @ np.where(at_anchor, 0.0, J["th_a"])).reshape(2 * N, 3)
-                H[2] = (W @ np.where(at_anchor, 0.0, J["p_a"])).reshape(2 * N, 3)
-                th_k, p_k_blk = W @ J["th_k"], W @ J["p_k"]
-                for i in range(len(self.other_frames)):
-                    sel = (self.col == i)[:, None, None]
-                    H[3 + 2 * i] = np.where(sel, th_k, 0.0).reshape(2 * N, 3)
-                    H[4 + 2 * i] = np.where(sel, p_k_blk, 0.0).reshape(2 * N, 3)
-        return r.reshape(-1)
+            H[0] = J[:, :3]
+            for i in range(len(self.keys) - 1):
+                H[1 + i] = J[:, 3 + 3 * i:6 + 3 * i]
+        return r
 
 
 _UNIT_CACHE: dict[int, gtsam.noiseModel.Base] = {}
@@ -312,8 +315,15 @@ def imu_factor(
         b = values.atVector(B(k))
         return (values.atRot3(R(k)).matrix(), values.atVector(P(k)), values.atVector(V(k)), b[:3], b[3:])
 
+    last: list = [None, None]  # (inputs, outputs) of the latest call
+
     def err(this: gtsam.CustomFactor, values: gtsam.Values, H: list | None) -> Array:
-        r, J = residual(state(values, k0), state(values, k1))
+        s0, s1 = state(values, k0), state(values, k1)
+        # LM evaluates the error at a trial point and, if accepted, linearizes there next: reuse.
+        x = np.concatenate([np.ravel(a) for a in s0 + s1])
+        if last[0] is None or not np.array_equal(last[0], x):
+            last[0], last[1] = x, residual(s0, s1)
+        r, J = last[1]
         if H is not None:
             for i, blk in enumerate(J):
                 H[i] = blk

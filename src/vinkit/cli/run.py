@@ -1,0 +1,66 @@
+"""``vinkit run DATASET --out traj.txt``: the sliding-window VIO on a recording."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "run", help="run the sliding-window VIO and write a TUM trajectory",
+        description="Tightly-coupled sliding-window VIO (CPI factors, inverse-depth features, "
+        "marginalization) on an EuRoC folder with mav0/features.csv (real or simulated, stereo "
+        "unless --mono) or a feature-track CSV such as eqvio_processed_30s.csv. Initializes from the "
+        "rest interval at the start; ground truth in the dataset is never used.")
+    p.add_argument("dataset", help="EuRoC folder (with mav0/features.csv) or a tracks CSV file")
+    p.add_argument("--out", required=True, help="output TUM trajectory (IMU/body frame, absolute s)")
+    p.add_argument("--model", default="cpi2", choices=["cpi1", "cpi2", "discrete"],
+                   help="preintegration model (default cpi2)")
+    p.add_argument("--mono", action="store_true", help="use camera 0 only")
+    p.add_argument("--inertial-window", type=int, default=6, help="full-state frames (default 6)")
+    p.add_argument("--pose-window", type=int, default=8, help="pose-only clones (default 8)")
+    p.add_argument("--sigma-px", type=float, default=1.0, help="feature noise [px] (default 1)")
+    p.add_argument("--imu-noise-scale", type=float, default=1.0,
+                   help="factor on the IMU noise densities (default 1; ~3 suits real MAV data)")
+    p.add_argument("--timing", help="write per-frame timing CSV here")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print a JSON summary")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+    from tqdm import tqdm
+
+    from vinkit.cli._common import emit_json
+    from vinkit.datasets import write_tum
+    from vinkit.estimation.vio.config import VioConfig
+    from vinkit.estimation.vio.pipeline import TIMING_KEYS, load_input, run_vio
+
+    cfg = VioConfig(model=args.model, inertial_window=args.inertial_window,
+                    pose_window=args.pose_window, sigma_px=args.sigma_px,
+                    imu_noise_scale=args.imu_noise_scale)
+    inp = load_input(args.dataset, mono=args.mono)
+    bar = tqdm(total=len(inp.features.timestamps_ns), disable=args.quiet or None, desc="vio", unit="frame")
+    res = run_vio(inp, cfg, on_frame=lambda i, n: bar.update(1))
+    bar.close()
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_tum(out, res.trajectory())
+    summary = res.summary()
+    summary.update({"out": str(out), "model": args.model, "cameras": len(inp.calibs)})
+    if args.timing:
+        cols = np.column_stack([res.t_ns] + [res.timing[k] for k in TIMING_KEYS])
+        np.savetxt(args.timing, cols, delimiter=",", fmt=["%d"] + ["%.6f"] * len(TIMING_KEYS),
+                   header="timestamp_ns," + ",".join(f"{k}_s" for k in TIMING_KEYS), comments="")
+        summary["timing"] = args.timing
+    if args.json:
+        emit_json(summary)
+        return 0
+    print(f"{summary['frames_processed']}/{summary['frames_in_input']} frames, "
+          f"{summary['duration_s']:.1f} s of data in {summary['wall_s']:.1f} s "
+          f"(real-time factor {summary['real_time_factor']:.2f}), trajectory -> {out}")
+    for w in summary["warnings"]:
+        print(f"warning: {w}")
+    return 0

@@ -1,0 +1,196 @@
+"""Run the sliding-window VIO over a recording: input loading, initialization, the frame loop.
+
+Inputs are an EuRoC-layout folder with ``mav0/features.csv`` (real or simulated; stereo when the
+tracks have camera-1 rows) or the real-tracks CSV of ``euroc_v101_tracks30s``. Ground truth, if the
+recording has one, is never read here.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vinkit.datasets.types import FeatureTracks, ImuData, PoseTrajectory, ns_to_s
+from vinkit.errors import VinkitError
+from vinkit.estimation.vio.config import VioConfig
+from vinkit.estimation.vio.estimator import SlidingWindowVio
+from vinkit.estimation.vio.factors import CameraExtrinsics
+from vinkit.estimation.vio.initialization import static_initialization
+from vinkit.geometry.so3 import Array
+from vinkit.sensors import EUROC_IMU_NOISE, CameraCalibration, ImuNoise
+
+__all__ = ["VioInput", "VioResult", "load_input", "run_vio"]
+
+TIMING_KEYS = ("preintegration", "features", "optimization", "marginalization")
+
+
+@dataclass
+class VioInput:
+    """What the VIO consumes: IMU, its noise, feature tracks, camera calibrations."""
+
+    imu: ImuData
+    noise: ImuNoise
+    features: FeatureTracks
+    calibs: list[CameraCalibration]
+    t_origin_ns: int
+    source: str
+
+
+@dataclass
+class VioResult:
+    """Per-frame causal estimates (each frame right after its own window optimization).
+
+    ``t`` [s] relative to ``t_origin_ns``; ``timing`` maps each stage to a (F,) array [s]
+    (the first frame, the initialization, has zeros).
+    """
+
+    t: Array
+    t_ns: np.ndarray
+    R: Array
+    p: Array
+    v: Array
+    bg: Array
+    ba: Array
+    n_landmarks: np.ndarray
+    timing: dict[str, Array]
+    wall_s: float
+    n_input_frames: int
+    init: dict
+    warnings: list[str] = field(default_factory=list)
+
+    def trajectory(self) -> PoseTrajectory:
+        """Poses with absolute times [s] (TUM convention)."""
+        return PoseTrajectory(self.t_ns.astype(np.float64) * 1e-9, self.p, self.R)
+
+    def summary(self) -> dict:
+        duration = float(self.t[-1] - self.t[0]) if len(self.t) > 1 else 0.0
+        return {
+            "frames_processed": len(self.t),
+            "frames_in_input": self.n_input_frames,
+            "processed_fraction": len(self.t) / max(self.n_input_frames, 1),
+            "duration_s": duration,
+            "wall_s": self.wall_s,
+            "real_time_factor": duration / self.wall_s if self.wall_s > 0 else None,
+            "time_split_s": {k: float(v.sum()) for k, v in self.timing.items()},
+            "mean_landmarks": float(self.n_landmarks.mean()) if len(self.n_landmarks) else 0.0,
+            "init": self.init,
+            "warnings": self.warnings,
+        }
+
+
+def load_input(path: str | Path, mono: bool = False) -> VioInput:
+    """Load an EuRoC folder with ``mav0/features.csv`` or a real-tracks CSV file.
+
+    ``mono`` keeps only camera 0. Raises :class:`VinkitError` naming the path when neither fits.
+    """
+    from vinkit.datasets import load_euroc, load_tracks_csv
+
+    path = Path(path)
+    if path.is_file():
+        rec = load_tracks_csv(path)
+        return VioInput(rec.imu, EUROC_IMU_NOISE, rec.features, [rec.calib], rec.t_origin_ns, str(path))
+    if path.is_dir() and not (path / "mav0").is_dir() and any(path.glob("*.csv")):
+        csvs = sorted(path.glob("*processed*.csv")) or sorted(path.glob("*.csv"))
+        return load_input(csvs[0], mono)
+    ds = load_euroc(path)
+    if ds.features is None:
+        raise VinkitError(
+            "no mav0/features.csv: run the tracker first (or give a simulated dataset / a tracks CSV)",
+            source=path,
+        )
+    feats = ds.features
+    n_cams = 1 if mono else max(1, len(ds.cameras))
+    feats = feats.select(feats.cam_id < n_cams)
+    calibs = [c.calib for c in ds.cameras[:n_cams]]
+    if not calibs:
+        raise VinkitError("no camera folders (cam0/sensor.yaml) found", source=path)
+    return VioInput(ds.imu, ds.imu_noise, feats, calibs, ds.t_origin_ns, str(path))
+
+
+def run_vio(
+    inp: VioInput,
+    config: VioConfig | None = None,
+    on_frame: Callable[[int, int], None] | None = None,
+) -> VioResult:
+    """Initialize from the rest interval at the first frame, then process every frame.
+
+    Frames outside the IMU's time span cannot be predicted and are skipped with a warning in
+    :attr:`VioResult.warnings` (never silently); a camera interval with a hole in the IMU data
+    longer than 0.1 s stops with :class:`VinkitError`.
+    """
+    cfg = config or VioConfig()
+    imu = inp.imu
+    ext = CameraExtrinsics.from_T_BS([c.T_BS for c in inp.calibs])
+    focal = float(inp.calibs[0].intrinsics[0])
+    frames = list(inp.features.frames())
+    n_input = len(frames)
+    warnings: list[str] = []
+    t_all = ns_to_s(np.array([t_ns for t_ns, _ in frames]), inp.t_origin_ns)
+    imu = _hold_to_cover(imu, t_all, warnings)
+    inside = (t_all >= imu.t[0]) & (t_all <= imu.t[-1])
+    if not inside.any():
+        raise VinkitError(f"no frame lies within the IMU time span [{imu.t[0]:.3f}, {imu.t[-1]:.3f}] s",
+                          source=inp.source)
+    if not inside.all():
+        warnings.append(f"{int((~inside).sum())} frames outside the IMU time span were skipped")
+    frames = [f for f, ok in zip(frames, inside, strict=True) if ok]
+    t_all = t_all[inside]
+    _check_imu_gaps(imu, t_all, inp.source)
+
+    vio = SlidingWindowVio(ext, imu.t, imu.gyro, imu.accel, inp.noise, focal, cfg)
+    init = static_initialization(imu, float(t_all[0]))
+    tic = time.perf_counter()
+    t_ns0, obs0 = frames[0]
+    est = [vio.initialize(t_all[0], t_ns0, obs0.cam_id, obs0.feature_id, obs0.xy, init.state)]
+    for i in range(1, len(frames)):
+        t_ns, obs = frames[i]
+        est.append(vio.add_frame(t_all[i], t_ns, obs.cam_id, obs.feature_id, obs.xy))
+        if on_frame is not None:
+            on_frame(i, len(frames))
+    wall = time.perf_counter() - tic
+    timing = {k: np.array([e.timing.get(k, 0.0) for e in est]) for k in TIMING_KEYS}
+    return VioResult(
+        t=t_all,
+        t_ns=np.array([e.t_ns for e in est], dtype=np.int64),
+        R=np.stack([e.state.R for e in est]),
+        p=np.stack([e.state.p for e in est]),
+        v=np.stack([e.state.v for e in est]),
+        bg=np.stack([e.state.bg for e in est]),
+        ba=np.stack([e.state.ba for e in est]),
+        n_landmarks=np.array([e.n_landmarks for e in est]),
+        timing=timing,
+        wall_s=wall,
+        n_input_frames=n_input,
+        init={"method": "static", "rest_interval_s": init.interval, "accel_norm": init.accel_norm,
+              "bg": init.state.bg},
+        warnings=warnings,
+    )
+
+
+def _hold_to_cover(imu: ImuData, t_frames: Array, warnings: list[str]) -> ImuData:
+    """Extend the IMU by holding its first/last sample when a frame lies less than one IMU
+    period outside its span (timestamps of the two streams are rounded independently)."""
+    period = float(np.median(np.diff(imu.t)))
+    t, gyro, accel = imu.t, imu.gyro, imu.accel
+    lead, tail = imu.t[0] - t_frames.min(), t_frames.max() - imu.t[-1]
+    if 0 < lead <= period:
+        t, gyro, accel = np.r_[t_frames.min(), t], np.vstack([gyro[:1], gyro]), np.vstack([accel[:1], accel])
+        warnings.append(f"first frame {lead * 1e6:.3f} us before the first IMU sample: held it")
+    if 0 < tail <= period:
+        t, gyro, accel = np.r_[t, t_frames.max()], np.vstack([gyro, gyro[-1:]]), np.vstack([accel, accel[-1:]])
+        warnings.append(f"last frame {tail * 1e6:.3f} us after the last IMU sample: held it")
+    return ImuData(t, gyro, accel, imu.t_origin_ns)
+
+
+def _check_imu_gaps(imu: ImuData, t_frames: Array, source: str, max_gap_s: float = 0.1) -> None:
+    gaps = np.flatnonzero(np.diff(imu.t) > max_gap_s)
+    for g in gaps:
+        a, b = imu.t[g], imu.t[g + 1]
+        if np.any((t_frames > a) & (t_frames < b)) or np.any((t_frames[:-1] < b) & (t_frames[1:] > a)):
+            raise VinkitError(
+                f"IMU data has a {b - a:.3f} s gap in [{a:.3f}, {b:.3f}] s inside the camera stream: "
+                "the VIO cannot bridge it", source=source)
