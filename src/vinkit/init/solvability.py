@@ -82,10 +82,9 @@ def classify(
     norms = np.linalg.norm(A, axis=0)
     scale = np.where(norms > 0.0, 1.0 / np.where(norms > 0.0, norms, 1.0), 1.0)
     As = A * scale
-    if As.shape[0] == 0:
-        s, Vt = np.zeros(0), np.eye(n)
-    else:
-        _, s, Vt = np.linalg.svd(As, full_matrices=True)
+    if As.shape[0] < n:  # pad so the thin SVD still returns all n right singular vectors
+        As = np.vstack([As, np.zeros((n - As.shape[0], n))])
+    _, s, Vt = np.linalg.svd(As, full_matrices=False)
     smax = s[0] if s.size else 0.0
     rank = int(np.sum(s > rank_tol * smax)) if smax > 0.0 else 0
     rank = min(rank, int(np.sum(norms > 0.0)))
