@@ -17,8 +17,8 @@ PHI, QB, PB, NB = 0, 36, 72, 108
 # clone terms x2.
 JQ, JBE, HBE, JAL, HAL, JS1, JS2, OBE, OAL, JC1, JC2 = range(144, 155)
 # Scratch matrices and the current orientation.
-DR, G1, G2, RG1, RG2, R1, TMP, TMP2, S11, S12, S22, RK = range(155, 167)
-N_MAT = 167
+DR, G1, G2, RG1, RG2, R1, TMP, TMP2, S00, S11, S12, S22, RK = range(155, 168)
+N_MAT = 168
 # Vectors: rate, acceleration held, gravity in frame k, integrals, quadrature samples, g_tau.
 WV, AV, GK, G1A, G2A, U1, U2, Y1, Y2, GTAU = range(10)
 N_VEC = 10

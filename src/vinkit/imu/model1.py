@@ -24,16 +24,22 @@ Discrete noise ``Q_tau`` (eq. 70), with ``R1 = R_{k,tau+1}`` and ``y1(v) = Gamma
 * gyro white noise: ``theta-theta = sigma_g^2 dt I``,
   ``theta-beta = sigma_g^2 [Gamma2(-w) a]_x R1^T``,
   ``theta-alpha = sigma_g^2 [(dt Gamma2(-w) - 2 Gamma3(-w)) a]_x R1^T`` (exact), and the
-  ``beta``/``alpha`` blocks ``sigma_g^2 R1 (int [y_i]_x [y_j]_x^T dv) R1^T`` by 2-point
-  Gauss-Legendre quadrature (exact for the polynomial part, error ``O((|w| dt)^2)`` relative on
-  terms that are themselves ``O((sigma_g |a| dt / sigma_a)^2)`` of the accelerometer ones);
+  ``beta``/``alpha`` blocks ``sigma_g^2 R1 (int [y_i]_x [y_j]_x^T dv) R1^T`` by 3-point
+  Gauss-Legendre quadrature (exact up to degree 5 in ``v``, so exact for the leading
+  ``v^2 .. v^4`` terms; the error is ``O((|w| dt)^2)`` relative on terms that are themselves
+  ``O((sigma_g |a| dt / sigma_a)^2)`` of the accelerometer ones);
 * bias random walks: ``g-g = sigma_bg^2 dt I``, ``theta-g = -sigma_bg^2 Gamma2(-w)``,
-  ``a-a = sigma_ba^2 dt I``, ``beta-a = -sigma_ba^2 R (dt Gamma1 - Gamma2)`` (exact), and their
-  ``O(dt^3)`` terms at leading order (``theta-theta += sigma_bg^2 dt^3/3``,
-  ``g-beta = -sigma_bg^2 dt^3/6 [a]_x R^T``, ``beta-beta += sigma_ba^2 dt^3/3``,
-  ``alpha-a = -sigma_ba^2 dt^3/6 R``). Random-walk terms of ``O(dt^4)`` are dropped: against
-  a full quadrature of eq. 70 the window covariance changes by < 4e-6 relative (correlation
-  scale) at 200 Hz, even with 10x EuRoC random walks.
+  ``a-a = sigma_ba^2 dt I``, ``beta-a = -sigma_ba^2 R (dt Gamma1 - Gamma2)``,
+  ``alpha-a = -sigma_ba^2 R (dt Gamma2 - 2 Gamma3)`` (exact), and their higher terms at leading
+  order in ``|w| dt`` (``theta-theta += sigma_bg^2 int Gamma1(-w,v) Gamma1(-w,v)^T dv`` by the
+  same quadrature); with ``X = -[a]_x R^T``,
+  ``g-beta = sigma_bg^2 dt^3/6 X``, ``g-alpha = sigma_bg^2 dt^4/24 X``,
+  ``theta-beta += -sigma_bg^2 dt^4/8 X``, ``theta-alpha += -sigma_bg^2 dt^5/30 X``,
+  ``beta-beta += sigma_ba^2 dt^3/3``, ``beta-alpha += sigma_ba^2 dt^4/8``,
+  ``alpha-alpha += sigma_ba^2 dt^5/20``; the gyro random walk's ``O(dt^5)`` terms in the
+  ``beta``/``alpha`` blocks are dropped. Against an RK4 solution of the Lyapunov equation the
+  window covariance agrees to ~1e-9 (correlation scale) with 10x EuRoC random walks at 200 Hz
+  (``tests/imu/test_imu_covariance.py``).
 """
 
 from __future__ import annotations
@@ -90,11 +96,13 @@ from vinkit.imu.layout import (
     RG1,
     RG2,
     RK,
+    S00,
     S11,
     S12,
     S22,
     TH,
     TMP,
+    TMP2,
     U1,
     U2,
     WV,
@@ -103,7 +111,8 @@ from vinkit.imu.layout import (
     blk,
 )
 
-_GL_X = np.array([-1.0 / math.sqrt(3.0), 1.0 / math.sqrt(3.0)])
+_GL_X = np.array([-math.sqrt(0.6), 0.0, math.sqrt(0.6)])
+_GL_W = np.array([5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0])
 
 #: Nonzero blocks of the Model-1 transition: 1 = identity, 2 = general, 3 = scalar (``dt I``).
 PATTERN = np.zeros((6, 6), dtype=np.int64)
@@ -148,12 +157,21 @@ def _sandwich_add(M, r, s, dst, scale) -> None:
 
 @njit(cache=True)
 def _quadratic_moments(M, V, dt, wn, cq) -> None:
-    """``M[S11], M[S12], M[S22] = int [y_i]_x [y_j]_x^T dv`` over ``[0, dt]`` (Gauss-Legendre)."""
-    zero_slots(M, S11, 3)
-    for q in range(2):
+    """Gauss-Legendre integrals over ``v`` in ``[0, dt]``.
+
+    ``M[S11], M[S12], M[S22] = int [y_i]_x [y_j]_x^T dv`` and
+    ``M[S00] = int Gamma1(-w, v) Gamma1(-w, v)^T dv``.
+    """
+    zero_slots(M, S00, 4)
+    for q in range(3):
         v = 0.5 * dt * (1.0 + _GL_X[q])
-        wq = 0.5 * dt
+        wq = 0.5 * dt * _GL_W[q]
         rate_coefficients(wn, v, cq)
+        series_into(v, -cq[E2], cq[E3], V, WV, M, TMP)
+        for i in range(3):
+            for j in range(3):
+                M[S00, i, j] += wq * (M[TMP, i, 0] * M[TMP, j, 0] + M[TMP, i, 1] * M[TMP, j, 1]
+                                      + M[TMP, i, 2] * M[TMP, j, 2])
         series_vec_into(v, -cq[E2], cq[E3], V, WV, AV, Y1)
         series_vec_into(0.5 * v * v, -cq[E3], cq[E4], V, WV, AV, Y2)
         for i in range(3):
@@ -212,8 +230,8 @@ def fill_model1(M, V, c, cq, dt, sig2) -> None:
     q_tt, q_tg, q_tb, q_ta = blk(QB, TH, TH), blk(QB, TH, BG), blk(QB, TH, BE), blk(QB, TH, AL)
     q_gg, q_gb, q_bb, q_bba = blk(QB, BG, BG), blk(QB, BG, BE), blk(QB, BE, BE), blk(QB, BE, BA)
     q_ba, q_aa_b, q_bal, q_aa = blk(QB, BE, AL), blk(QB, BA, BA), blk(QB, BA, AL), blk(QB, AL, AL)
-    # Gyro white noise (and the gyro random walk's leading theta-theta term).
-    add_eye(M, q_tt, sg2 * dt + sbg2 * dt3 / 3.0)
+    # Gyro white noise.
+    add_eye(M, q_tt, sg2 * dt)
     series_vec_into(0.5 * dt2, -e3, e4, V, WV, AV, U1)  # Gamma2(-w) a
     series_vec_into(dt3 / 6.0, -e4, e5, V, WV, AV, U2)  # Gamma3(-w) a
     for i in range(3):
@@ -222,15 +240,18 @@ def fill_model1(M, V, c, cq, dt, sig2) -> None:
     add_transposed(M, TMP, q_tb, 1.0)
     cross_cols_into(M, R1, V, U2, TMP, -sg2)
     add_transposed(M, TMP, q_ta, 1.0)
-    if sg2 > 0.0:
+    if sg2 > 0.0 or sbg2 > 0.0:
         _quadratic_moments(M, V, dt, wn, cq)
+        for i in range(3):
+            for j in range(3):
+                M[q_tt, i, j] += sbg2 * M[S00, i, j]  # gyro random walk: int Phi_tg Phi_tg^T
         _sandwich_add(M, R1, S11, q_bb, sg2)
         _sandwich_add(M, R1, S12, q_ba, sg2)
         _sandwich_add(M, R1, S22, q_aa, sg2)
     # Accelerometer white noise (and the accel random walk's leading beta-beta term).
     add_eye(M, q_bb, sa2 * dt + sba2 * dt3 / 3.0)
-    add_eye(M, q_ba, sa2 * dt2 / 2.0)
-    add_eye(M, q_aa, sa2 * dt3 / 3.0)
+    add_eye(M, q_ba, sa2 * dt2 / 2.0 + sba2 * dt2 * dt2 / 8.0)
+    add_eye(M, q_aa, sa2 * dt3 / 3.0 + sba2 * dt3 * dt2 / 20.0)
     # Bias random walks.
     add_eye(M, q_gg, sbg2 * dt)
     add_eye(M, q_aa_b, sba2 * dt)
@@ -239,9 +260,19 @@ def fill_model1(M, V, c, cq, dt, sig2) -> None:
         for j in range(3):
             M[q_tg, i, j] = -sbg2 * M[TMP, i, j]
             M[q_bba, i, j] = -sba2 * (dt * M[RG1, i, j] - M[RG2, i, j])
-            M[q_bal, i, j] = -sba2 * dt3 / 6.0 * M[RK, j, i]
-    cross_cols_into(M, RK, V, AV, TMP, sbg2 * dt3 / 6.0)  # g-beta = -c [a]_x R^T = c (R [a]_x)^T
-    add_transposed(M, TMP, q_gb, 1.0)
+    # alpha-a = -sigma_ba^2 int R_u Gamma2(dt - u) du = -sigma_ba^2 R (dt Gamma2 - 2 Gamma3).
+    series_into(dt3 / 6.0, e4, e5, V, WV, M, TMP)
+    for i in range(3):
+        for j in range(3):
+            M[TMP2, i, j] = dt * M[G2, i, j] - 2.0 * M[TMP, i, j]
+    mm_into(M, RK, TMP2, TMP, -sba2)
+    add_transposed(M, TMP, q_bal, 1.0)
+    # Gyro random walk into beta/alpha at leading order, with -[a]_x R^T = (R [a]_x)^T.
+    cross_cols_into(M, RK, V, AV, TMP, sbg2)
+    add_transposed(M, TMP, q_gb, dt3 / 6.0)
+    add_transposed(M, TMP, blk(QB, BG, AL), dt3 * dt / 24.0)
+    add_transposed(M, TMP, q_tb, -dt3 * dt / 8.0)
+    add_transposed(M, TMP, q_ta, -dt3 * dt2 / 30.0)
 
 
 @njit(cache=True)
