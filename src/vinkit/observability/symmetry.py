@@ -26,7 +26,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
@@ -192,6 +192,7 @@ class Step:
     """One step of the extended criterion (one step only when all inputs are known)."""
 
     extended_state: list[str]
+    fields: list[str]  # names of the usable fields: index i in a sequence means fields[i]
     usable_orders: dict[str, int]
     rank: int
     independent: list[str]
@@ -214,7 +215,6 @@ class ObservabilityResult:
     failure_probability: float
     seconds: float
     sufficient_only: bool  # unknown inputs: "observable" is proven, "not observable" is not
-    extra: dict = field(default_factory=dict)
 
     @property
     def state_dim(self) -> int:
@@ -236,6 +236,7 @@ class ObservabilityResult:
             "extended_state_dim": len(last.extended_state),
             "codistribution_rank": last.rank,
             "independent_lie_derivatives": last.independent,
+            "fields": last.fields,
             "steps": [{"extended_state_dim": len(s.extended_state), "usable_orders": s.usable_orders,
                        "rank": s.rank, "symmetry_dim": s.symmetry_dim} for s in self.steps],
             "sufficient_condition_only": self.sufficient_only,
@@ -315,7 +316,7 @@ def analyze(system: ControlSystem, max_order: int | None = None, checks: dict[st
         n_o = system.n
         sym_dim = max(rank_mod(s.phi[:n_o]) for s in scans) if best.phi.shape[1] else 0
         decisions += best.orders + 1
-        steps.append(Step([str(s) for s in ext.state], dict(zip(ext.output_names, best.usable, strict=True)),
+        steps.append(Step([str(s) for s in ext.state], list(ext.field_names), dict(zip(ext.output_names, best.usable, strict=True)),
                           best.rank, [_label_str(ext, lab) for lab in best.independent], sym_dim))
         if not has_unknown or sym_dim == 0 or min(best.usable) >= order_cap:
             break
@@ -332,7 +333,7 @@ def analyze(system: ControlSystem, max_order: int | None = None, checks: dict[st
     decisions += len(check_results)
     fields: list[list[sp.Expr]] = []
     if sym_dim and find_fields:
-        fields = _symmetry_fields(ev, system, ext, best, scans, pts, sym_dim, rng)
+        fields = _symmetry_fields(ev, system, ext, best, scans, pts, sym_dim, rng, points)
         decisions += 1
     return ObservabilityResult(
         name=system.name, state=[str(s) for s in system.state], rank=system.n - sym_dim,
@@ -426,8 +427,11 @@ _MAX_UNKNOWNS = 400
 """Largest polynomial ansatz tried for the symmetry fields (its linear algebra is cubic in this)."""
 
 
-def _symmetry_fields(ev, system, ext, best, scans, pts, dim, rng) -> list[list[sp.Expr]]:
-    """Closed-form polynomial symmetry fields spanning the projected null space (or ``[]``)."""
+def _symmetry_fields(ev, system, ext, best, scans, pts, dim, rng, checks: int) -> list[list[sp.Expr]]:
+    """Closed-form polynomial symmetry fields spanning the projected null space (or ``[]``).
+
+    The fitted fields are verified at ``checks`` fresh random points.
+    """
     n_o, p = system.n, ev.p
     support = sorted({i for sc in scans for i in np.nonzero(sc.phi[:n_o].any(axis=1))[0]})
     pool: list[tuple[_jet.Point, np.ndarray]] = [(pt, sc.phi[:n_o]) for pt, sc in zip(pts, scans, strict=True)]
@@ -437,12 +441,12 @@ def _symmetry_fields(ev, system, ext, best, scans, pts, dim, rng) -> list[list[s
             continue
         per_point = len(support) - dim
         need = -(-n_unk // max(per_point, 1)) + 2
-        while len(pool) < need + 1:
+        while len(pool) < need + checks:
             pt, phi = _draw(ev, rng, lambda q: _phi_at(ev, ext, best, q))
             pool.append((pt, phi[:n_o]))
         coeff = _fit(pool[:need], support, monos, p)
         fields = _pick_fields(coeff, support, monos, system, pool[0][0], dim, p)
-        if fields and _verify(fields, pool[need], system, p):
+        if fields and all(_verify(fields, sample, system, p) for sample in pool[need : need + checks]):
             return fields
     return []
 
