@@ -34,7 +34,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.polynomial import Polynomial
 
 from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.geometry import GRAVITY
@@ -87,27 +86,28 @@ class _Stationary:
     local_min: bool
 
 
-def _sphere_newton(H: Array, h: Array, u: Array, iterations: int = 8) -> tuple[Array, float, bool]:
-    """Polish ``u`` to a stationary point of ``u^T H u - 2 h^T u`` on ``|u| = 1``; report 2nd-order test."""
+def _sphere_newton(H: Array, h: Array, u: Array, iterations: int = 6) -> tuple[Array, float, bool]:
+    """Polish ``u`` to a stationary point of ``u^T H u - 2 h^T u`` on ``|u| = 1``; report 2nd-order test.
+
+    ``H`` is scaled to unit largest eigenvalue by the caller, so tolerances are absolute.
+    """
+    eye = np.eye(3)
     min_eig = -np.inf
     for _ in range(iterations):
-        u = u / np.linalg.norm(u)
-        grad = H @ u - h
-        mu = float(u @ h - u @ H @ u)  # Lagrange multiplier: (H + mu I) u = h at a stationary point
+        u = u / np.sqrt(u @ u)
+        Hu = H @ u
+        mu = float(u @ h - u @ Hu)  # Lagrange multiplier: (H + mu I) u = h at a stationary point
         B = tangent_basis(u)
-        Hess = B.T @ (H + mu * np.eye(3)) @ B
-        g_t = B.T @ grad
-        w, Q = np.linalg.eigh(Hess)
+        w, Q = np.linalg.eigh(B.T @ (H + mu * eye) @ B)
         min_eig = w[0]
-        if np.linalg.norm(g_t) < 1e-15 * (1.0 + np.linalg.norm(h)):
+        g_t = B.T @ (Hu - h)
+        if g_t @ g_t < 1e-28:
             break
         # Newton step on the tangent plane, pseudo-inverting (near-)zero curvature directions.
-        keep = np.abs(w) > 1e-14 * max(1.0, np.abs(w).max())
-        step = -Q[:, keep] @ ((Q[:, keep].T @ g_t) / w[keep])
-        u = u + B @ step
-    u = u / np.linalg.norm(u)
-    scale = max(1.0, float(np.abs(np.linalg.eigvalsh(H)).max()))
-    return u, float(u @ H @ u - 2.0 * h @ u), bool(min_eig >= -1e-9 * scale)
+        keep = np.abs(w) > 1e-14
+        u = u - B @ (Q[:, keep] @ ((Q[:, keep].T @ g_t) / w[keep]))
+    u = u / np.sqrt(u @ u)
+    return u, float(u @ H @ u - 2.0 * h @ u), bool(min_eig >= -1e-9)
 
 
 def gravity_constrained_lstsq(A: Array, b: Array, layout: Layout, g: float) -> list[_Stationary]:
@@ -134,12 +134,13 @@ def gravity_constrained_lstsq(A: Array, b: Array, layout: Layout, g: float) -> l
     candidates = []
     # Secular equation sum e_k^2/(d_k+mu)^2 = 1 as a degree-6 polynomial:
     # sum_k e_k^2 prod_{l!=k} (d_l+mu)^2 - prod_l (d_l+mu)^2 = 0.
-    lin = [Polynomial([float(dk), 1.0]) ** 2 for dk in d]
-    poly = -(lin[0] * lin[1] * lin[2])
+    P = np.polynomial.polynomial
+    sq = [P.polymul([dk, 1.0], [dk, 1.0]) for dk in d]  # (d_k + mu)^2, lowest degree first
+    poly = -P.polymul(P.polymul(sq[0], sq[1]), sq[2])
     for k in range(3):
-        others = [lin[m] for m in range(3) if m != k]
-        poly = poly + float(e[k] ** 2) * (others[0] * others[1])
-    for mu in poly.roots():
+        a, c2 = (sq[m] for m in range(3) if m != k)
+        poly = P.polyadd(poly, e[k] ** 2 * P.polymul(a, c2))
+    for mu in P.polyroots(poly):
         if abs(mu.imag) > 1e-6 * (1.0 + abs(mu.real)):
             continue
         denom = d + mu.real
@@ -155,9 +156,12 @@ def gravity_constrained_lstsq(A: Array, b: Array, layout: Layout, g: float) -> l
 
     found: list[_Stationary] = []
     const = float(c @ c)
+    seen: list[Array] = []
     for u0 in candidates:
-        if not np.all(np.isfinite(u0)) or np.linalg.norm(u0) < 1e-12:
+        n0 = float(np.sqrt(u0 @ u0))
+        if not np.isfinite(n0) or n0 < 1e-12 or any(np.sum((u0 / n0 - v) ** 2) < 1e-14 for v in seen):
             continue
+        seen.append(u0 / n0)
         u, f, is_min = _sphere_newton(H, h, u0)
         if not is_min or any(np.linalg.norm(u - o.x[layout.G] / g) < 1e-7 for o in found):
             continue

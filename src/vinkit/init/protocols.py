@@ -121,8 +121,10 @@ def _icra_setup(n_features: int, rng: np.random.Generator, seed: int, n_images: 
     return traj, f_W, ICRA_NOISE, np.zeros(3), np.zeros(3), np.eye(4)
 
 
-def simulate_trial(protocol: str, n_features: int, seed: int):
+def simulate_trial(protocol: str, n_features: int, seed: int, n_images: int | None = None):
     """Inputs and truth of one trial: ``(imu, t_images, bearings, truth)``.
+
+    ``n_images`` overrides the protocol's number of images (module docstring).
 
     ``truth`` has ``V``, ``G`` (IMU frame at the first image), ``roll``, ``pitch`` [rad],
     ``lambdas`` (n_i, N_f) ranges [m] and ``features`` (N_f, 3) in the IMU frame.
@@ -136,9 +138,12 @@ def simulate_trial(protocol: str, n_features: int, seed: int):
     rng = np.random.default_rng([int(seed), 7])
     setup = _fnt_setup if protocol == "fnt" else _icra_setup
     spec = SPECS[protocol]
-    traj, f_W, noise, bg, ba, T_BS_true = setup(int(n_features), rng, int(seed), spec.n_images)
+    n_images = spec.n_images if n_images is None else int(n_images)
+    if n_images < 2:
+        raise VinkitError(f"n_images must be >= 2, got {n_images}")
+    traj, f_W, noise, bg, ba, T_BS_true = setup(int(n_features), rng, int(seed), n_images)
     imu, _, _ = simulate_imu(traj, spec.imu_rate_hz, noise, bg0=bg, ba0=ba, random_walk=False, seed=rng)
-    t_images = spec.cam_period * np.arange(spec.n_images)
+    t_images = spec.cam_period * np.arange(n_images)
     P_C = bearings_from_trajectory(traj, t_images, f_W, T_BS_true)
     bearings = noisy_bearings(P_C, np.deg2rad(spec.bearing_sigma_deg), rng)
     st = traj.state(t_images[:1])
@@ -175,14 +180,16 @@ def _wrap(a: float) -> float:
     return float((a + np.pi) % (2.0 * np.pi) - np.pi)
 
 
-def run_trial(protocol: str, n_features: int, seed: int, refine: bool = True) -> dict:
+def run_trial(
+    protocol: str, n_features: int, seed: int, refine: bool = True, n_images: int | None = None
+) -> dict:
     """One Monte Carlo trial: errors (:func:`trial_errors`) plus ``failed`` (0/1) and ``solvability``.
 
     The solver is the closed form of the papers (``|G| = g`` enforced, nominal ``T_BS = I``, no
     bias estimation, CPI Model 1), followed by the bearing refinement unless ``refine`` is False.
     A problem classified infinite counts as failed.
     """
-    imu, t_images, bearings, truth = simulate_trial(protocol, n_features, seed)
+    imu, t_images, bearings, truth = simulate_trial(protocol, n_features, seed, n_images)
     solver = ClosedFormSolver(bearing_sigma=np.deg2rad(SPECS[protocol].bearing_sigma_deg), refine=refine)
     try:
         res = solver.solve(imu.t, imu.gyro, imu.accel, t_images, bearings)

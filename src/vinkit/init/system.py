@@ -169,6 +169,18 @@ def unit_bearings(bearings: np.ndarray, name: str = "bearings") -> Array:
 
 def tangent_basis(u: Array) -> Array:
     """(..., 3, 2) orthonormal bases of the planes orthogonal to the unit vectors ``u`` (..., 3)."""
+    if u.ndim == 1:  # single vector: plain arithmetic, no broadcasting machinery (hot path)
+        x, y, z = u
+        ax, ay, az = abs(x), abs(y), abs(z)
+        if ax <= ay and ax <= az:
+            e1 = np.array([0.0, z, -y])
+        elif ay <= az:
+            e1 = np.array([-z, 0.0, x])
+        else:
+            e1 = np.array([y, -x, 0.0])
+        e1 /= np.sqrt(e1 @ e1)
+        e2 = np.array([y * e1[2] - z * e1[1], z * e1[0] - x * e1[2], x * e1[1] - y * e1[0]])
+        return np.column_stack([e1, e2])
     # Pick the coordinate axis least aligned with u, so the cross product is well conditioned.
     axis = np.eye(3)[np.argmin(np.abs(u), axis=-1)]
     e1 = np.cross(u, axis)
