@@ -105,3 +105,20 @@ def test_imu_terms_bias_jacobian_sign_matches_reintegration(sim_window):
         change_a = np.linalg.norm(base.alpha[j] - moved.alpha[j])
         assert np.linalg.norm(approx.R[j].T @ moved.R[j] - np.eye(3)) < 1e-2 * change_R
         assert np.linalg.norm(approx.alpha[j] - moved.alpha[j]) < 1e-2 * change_a
+
+
+def test_bad_raw_inputs_raise_vinkit_errors(sim_window):
+    from vinkit.errors import VinkitError
+
+    imu, t_images, P, _ = sim_window
+    solver = ClosedFormSolver(estimate_gyro_bias=True)
+    gyro = imu.gyro.copy()
+    gyro[100] = np.nan
+    with pytest.raises(VinkitError, match="NaN"):
+        solver.solve(imu.t, gyro, imu.accel, t_images, P)
+    with pytest.raises(VinkitError, match="outside"):
+        solver.solve(imu.t, imu.gyro, imu.accel, t_images + 10.0, P)
+    with pytest.raises(VinkitError, match="increase"):
+        solver.solve(imu.t, imu.gyro, imu.accel, np.full_like(t_images, 1.0), P)
+    with pytest.raises(VinkitError, match="one feature"):
+        solver.solve(imu.t, imu.gyro, imu.accel, t_images, P[:, :0])

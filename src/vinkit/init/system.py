@@ -156,6 +156,8 @@ def unit_bearings(bearings: np.ndarray, name: str = "bearings") -> Array:
     b = np.asarray(bearings, dtype=float)
     if b.ndim != 3 or b.shape[-1] not in (2, 3):
         raise VinkitError(f"{name} must have shape (n_images, n_features, 3 or 2), got {b.shape}")
+    if b.shape[0] < 1 or b.shape[1] < 1:
+        raise VinkitError(f"{name} needs at least one image and one feature, got shape {b.shape}")
     if not np.all(np.isfinite(b)):
         bad = np.argwhere(~np.isfinite(b).all(axis=-1))[0]
         raise VinkitError(f"{name} has NaN/inf at image {bad[0]}, feature {bad[1]}")
