@@ -65,6 +65,7 @@ outputs: {height: z}
         (UNICYCLE.replace('"omega"}', '"omega*("}'), "dynamics.theta: cannot parse"),
         (UNICYCLE.replace("outputs: [x, y]", "outputs: []"), "outputs: at least one output is required"),
         ("state: [x\n", "invalid YAML"),
+        (UNICYCLE.replace('"omega"}', '"__import__(\'os\')"}'), "is not an arithmetic expression"),
     ],
 )
 def test_malformed_yaml_names_the_field_and_line(tmp_path, text, needle):

@@ -6,7 +6,9 @@ Its *generic* rank equals the rank of the matrix evaluated at a random point of 
 zero set of a nonzero maximal minor.  By the Schwartz–Zippel lemma that happens with probability at
 most ``D / p`` for a minor of numerator degree ``D`` (:func:`schwartz_zippel_bound`).  The error is
 one-sided: a point can only make the rank too *small*, so the maximum over independent points is used
-and the bound is raised to the number of points.
+and the bound is raised to the number of points.  (As usual for modular methods this assumes that
+``p`` does not divide every coefficient of the minor; the papers' systems have small rational
+coefficients.)  A *full* rank found at any point is certain.
 
 All arrays are ``int64`` with entries in ``[0, P)``.  ``P`` is the largest prime below ``2**23`` so
 that the jet arithmetic (:mod:`vinkit.observability._jet`) can run its subset convolutions as exact

@@ -113,6 +113,7 @@ class _Scan:
     usable: list[int]  # highest usable order per output
     levels: dict[int, int]  # unknown direction -> lowest blocking order
     orders: int  # highest order computed
+    tests: int = 0  # probabilistic zero tests made (row independence, blocking directions)
 
 
 def _scan(ev: LieEvaluator, ext: Extension, point: _jet.Point, cap: int, known_only: bool,
@@ -134,7 +135,7 @@ def _scan(ev: LieEvaluator, ext: Extension, point: _jet.Point, cap: int, known_o
             dirs.append((j, e))
     qp = QuasiProjector(ev.n, ev.p)
     own = [QuasiProjector(ev.n, ev.p) for _ in range(n_out)]  # per-output bases (unknown inputs)
-    k_done = 0
+    k_done = tests = 0
     frontier: list[Label] = [(j, ()) for j in range(n_out)]
     for k in range(cap + 1):
         frontier = [(j, s) for j, s in frontier if active[j] and usable[j] >= k]
@@ -148,6 +149,7 @@ def _scan(ev: LieEvaluator, ext: Extension, point: _jet.Point, cap: int, known_o
             if not labels:
                 continue
             rows = np.stack([grads[s][j] for _, s in labels])
+            tests += len(rows) * (1 + len(dirs))
             new = qp.add(rows, labels)
             accepted += new if known_only else own[j].add(rows, labels)
             if not rows.any():
@@ -162,7 +164,7 @@ def _scan(ev: LieEvaluator, ext: Extension, point: _jet.Point, cap: int, known_o
         # were independent need differentiating again, the others are combinations of them.  With
         # unknown inputs each output has its own usable order, so each keeps its own basis.
         frontier = [(j, s + (i,)) for j, s in accepted for i in range(m)]
-    return _Scan(qp.rank, qp.phi, qp.accepted, [min(u, k_done) for u in usable], levels, k_done)
+    return _Scan(qp.rank, qp.phi, qp.accepted, [min(u, k_done) for u in usable], levels, k_done, tests)
 
 
 def _evaluator(ext: Extension) -> LieEvaluator:
@@ -285,6 +287,10 @@ def _degree_bound(ext: Extension, order: int, rank: int) -> int:
     return max(1, rank) * max(1, row) * 2 ** len(atoms)
 
 
+_MAX_STEPS = 64
+"""Steps of the extended criterion before giving up (each adds input derivatives to the state)."""
+
+
 def analyze(system: ControlSystem, max_order: int | None = None, checks: dict[str, sp.Expr] | None = None,
             points: int = 3, seed: int = 0, find_fields: bool = True) -> ObservabilityResult:
     """Observability analysis of ``system`` (see the module docstring).
@@ -307,7 +313,7 @@ def analyze(system: ControlSystem, max_order: int | None = None, checks: dict[st
     counts = {w: 0 for w in system.unknown_inputs}
     steps: list[Step] = []
     decisions = 0
-    while True:
+    for _ in range(_MAX_STEPS):
         ext = build_extension(system, counts)
         ev = _evaluator(ext)
         _add_check_angles(ev, all_checks)
@@ -315,7 +321,7 @@ def analyze(system: ControlSystem, max_order: int | None = None, checks: dict[st
         best, scans, pts = _scan_points(ev, ext, rng, order_cap, points, known_only=not has_unknown)
         n_o = system.n
         sym_dim = max(rank_mod(s.phi[:n_o]) for s in scans) if best.phi.shape[1] else 0
-        decisions += best.orders + 1
+        decisions += best.tests
         steps.append(Step([str(s) for s in ext.state], list(ext.field_names), dict(zip(ext.output_names, best.usable, strict=True)),
                           best.rank, [_label_str(ext, lab) for lab in best.independent], sym_dim))
         if not has_unknown or sym_dim == 0 or min(best.usable) >= order_cap:

@@ -18,7 +18,9 @@ YAML layout (every expression is a string parsed by sympy; ``^`` means power)::
     checks: {heading: theta}          # optional functions to test for observability
     max_order: 3                      # optional default for the Lie-derivative order
 
-Outputs may depend on known inputs (e.g. a camera velocity that contains the gyro rate, FnT eq.
+Expressions may use ``+ - * / ^ **``, numbers, ``sin``, ``cos``, ``sqrt`` and ``pi``; they are
+parsed with sympy (which evaluates Python), so only load files you trust.  Outputs may depend on
+known inputs (e.g. a camera velocity that contains the gyro rate, FnT eq.
 2.25); the analysis then treats those inputs as measured states.  They may not depend on unknown
 inputs.
 """
@@ -94,6 +96,9 @@ def _parse(text: Any, namespace: dict[str, Any], what: str) -> sp.Expr:
     """Parse ``text`` with only the declared names and a few functions; floats become exact."""
     if isinstance(text, bool) or not isinstance(text, str | int | float):
         raise VinkitError(f"{what}: expected an expression string, got {text!r}")
+    if "__" in str(text) or any(word in str(text).split() for word in ("lambda", "import")):
+        # parse_expr evaluates Python; keep it to arithmetic on declared names
+        raise VinkitError(f"{what}: {text!r} is not an arithmetic expression")
     globals_ = {"__builtins__": {}, "Symbol": sp.Symbol, "Integer": sp.Integer,
                 "Float": sp.Float, "Rational": sp.Rational, **_FUNCTIONS}
     try:
