@@ -99,19 +99,20 @@ def _init_study(args: argparse.Namespace) -> int:
     cf = summary["closed_form_initial_error"]
     print(f"ekf init-study (FnT Sec. 3.4), {info['trials']} trials, {args.duration:g} s each "
           f"(closed form failed in {info['closed_form_failed']})")
-    print(f"e = position error / distance to feature 1; diverged: stopped or e(end) > max(e(0), "
-          f"{DIVERGED_REL}); converged: e(end) < {CONVERGED_REL}")
+    print(f"e = position error / distance to feature 1; diverged: stopped or e(end) > {DIVERGED_REL}; "
+          f"converged: e(end) < {CONVERGED_REL}")
     print(f"closed-form start ({args.window or 7} images): no usable start in {info['closed_form_failed']} "
           f"trials; scale error median {info['closed_form_scale_pct_median']:.3g} %, max "
           f"{cf['scale_pct_max']:.3g} %; attitude error median {info['closed_form_attitude_deg_median']:.3g} deg, "
           f"max {cf['attitude_deg_max']:.3g} deg; converged in "
           f"{100 * summary['cases'][0]['converged_fraction_closed_form']:.0f} % "
           f"(median e(end) {info['closed_form_median_final_rel_error']:.3g})")
-    print(f"{'scale err':>10}{'attitude deg':>14}{'diverged %':>12}{'median e(end)':>15}")
+    print(f"{'scale err':>10}{'attitude deg':>14}{'diverged %':>12}{'converged %':>13}{'median e(end)':>15}")
     for c in summary["cases"]:
         key = f"{c['scale_error']},{c['attitude_error_deg']}"
         print(f"{c['scale_error']:>10.3g}{c['attitude_error_deg']:>14.3g}"
-              f"{100 * c['diverged_fraction_full']:>12.1f}{info['median_final_rel_error'][key]:>15.3g}")
+              f"{100 * c['diverged_fraction_full']:>12.1f}{100 * info['converged_fraction_full'][key]:>13.1f}"
+              f"{info['median_final_rel_error'][key]:>15.3g}")
     if args.plot:
         print(f"figure: {args.plot}")
     return 0

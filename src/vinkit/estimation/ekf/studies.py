@@ -40,8 +40,8 @@ WINDOW_IMAGES = {"icra": 6, "fnt": 7}
 #: FnT init study, on the position error relative to the distance to feature 1,
 #: ``e(t) = |r_hat - r| / |r - f_1|`` (the random motion carries the body metres away, so an
 #: absolute threshold would mean different things in different trials): a run *diverged* if the
-#: filter stopped or ``e(T) > max(e(0), DIVERGED_REL)`` (its error grew), and *converged* if
-#: ``e(T) < CONVERGED_REL``.
+#: filter stopped or ends off by more than ``DIVERGED_REL`` (``e(T) > 0.1``), and *converged* if
+#: ``e(T) < CONVERGED_REL``; runs in between are neither.
 DIVERGED_REL = 0.10
 CONVERGED_REL = 0.05
 
@@ -307,14 +307,14 @@ def _closed_form_run(sc: Scenario, n_img: int, out: InitTrial, keep: bool) -> No
     try:
         res = closed_form(sc, n_img)
         fs = full_start_from_closed_form(res, estimate_bias=True)
-    except VinkitError as exc:  # DegenerateProblemError included
+        cf = FullStateEkf(fs.x0, fs.P0, sc.noise, gravity=sc.gravity, estimate_bias=True)
+    except VinkitError as exc:  # no solution, or a covariance that is not finite / not PD
         out.closed_form_error = str(exc)
         return
     truth0 = sc.truth_state(0)
     scale = np.linalg.norm(res.features, axis=1) / np.linalg.norm(sc.features - sc.p_W[0], axis=1)
     out.scale_pct = float(100 * np.max(np.abs(scale - 1)))
     out.attitude_deg = float(np.degrees(np.linalg.norm(Log(fs.x0.R.T @ truth0.R))))
-    cf = FullStateEkf(fs.x0, fs.P0, sc.noise, gravity=sc.gravity, estimate_bias=True)
     tr = run_filter(cf, sc, sc.frame_t[n_img - 1])
     out.closed_form_final_error = _relative_position_error(tr, sc)[1]
     if keep:
@@ -367,7 +367,7 @@ def init_study(scale_errors: list[float], attitude_errors_deg: list[float], tria
     conv_cf = float(np.mean([r.closed_form_final_error < CONVERGED_REL for r in runs]))
 
     def diverged(e: tuple[float, float]) -> bool:
-        return e[1] > max(e[0], DIVERGED_REL)
+        return e[1] > DIVERGED_REL
 
     with_start = [r for r in runs if r.closed_form_error is None]
     summary = {
@@ -392,6 +392,8 @@ def init_study(scale_errors: list[float], attitude_errors_deg: list[float], tria
         "closed_form_attitude_deg_median": float(np.median([r.attitude_deg for r in with_start])) if with_start else float("nan"),
         "median_final_rel_error": {f"{s},{a}": float(np.median([r.errors[(s, a)][1] for r in runs]))
                                    for s, a in cases},
+        "converged_fraction_full": {f"{s},{a}": float(np.mean([r.errors[(s, a)][1] < CONVERGED_REL for r in runs]))
+                                    for s, a in cases},
         "closed_form_median_final_rel_error": float(np.median([r.closed_form_final_error for r in runs])),
     }
     return summary, runs, info
