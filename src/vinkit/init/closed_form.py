@@ -485,22 +485,26 @@ class ClosedFormSolver:
         F = x[lay.lam0][:, None] * system.mu[0] + self.T_BS[:3, 3]
         dba = x[lay.ba] if lay.accel_bias else np.zeros(3)
         n_f = mu.shape[1]
+        refined = False
         if self.refine:
-            if lay.accel_bias:
-                terms = terms.accel_corrected(dba)
+            start_terms = terms.accel_corrected(dba) if lay.accel_bias else terms
             ref = refine_on_bearings(
-                terms, mu, self.T_BS, G, V, F, self.gravity,
+                start_terms, mu, self.T_BS, G, V, F, self.gravity,
                 self.estimate_gyro_bias, self.estimate_accel_bias, self.iterations,
             )
+            refined = ref.converged and _same_scale(start_terms, mu, self.T_BS, (G, V, F), (ref.G, ref.V, ref.F))
+        if refined:
             G, V, F = ref.G, ref.V, ref.F
-            bg = terms.bg + ref.dbg if self.estimate_gyro_bias else None
-            final_terms = terms.corrected(ref.dbg) if self.estimate_gyro_bias else terms
+            bg = start_terms.bg + ref.dbg if self.estimate_gyro_bias else None
+            final_terms = start_terms.corrected(ref.dbg) if self.estimate_gyro_bias else start_terms
             if lay.accel_bias:
                 final_terms = final_terms.accel_corrected(ref.dba)
             cov = self._bearing_covariance(ref.jacobian, ref.tangent, ref.cost, n_f)
             iterations = ref.iterations
         else:
-            bg, final_terms, iterations = None, terms.accel_corrected(dba) if lay.accel_bias else terms, 0
+            # No refinement asked, or it ran away from the closed form (below): keep the closed form.
+            bg = terms.bg.copy() if self.estimate_gyro_bias else None
+            final_terms, iterations = terms.accel_corrected(dba) if lay.accel_bias else terms, 0
             cov = self._metric_covariance(system, x)
         r, ranges = bearing_residual(final_terms, mu, self.T_BS, G, V, F)
         roll, pitch = roll_pitch_from_gravity(G)
@@ -550,6 +554,20 @@ class ClosedFormSolver:
         if lay.accel_bias:
             D[6 + 3 * n_f :, lay.ba] = np.eye(3)
         return D @ cov_x @ D.T
+
+
+#: A refinement that changes the ranges by more than this factor has left the closed form's basin
+#: (typically sliding down the valley towards features at infinity when the motion barely excites
+#: the scale); the closed form is kept instead.
+_MAX_SCALE_CHANGE = 30.0
+
+
+def _same_scale(terms: ImuTerms, mu: Array, T_BS: Array, start: tuple, end: tuple) -> bool:
+    """True when the median range ratio between the refined and the starting solution is moderate."""
+    r0 = bearing_residual(terms, mu, T_BS, *start)[1]
+    r1 = bearing_residual(terms, mu, T_BS, *end)[1]
+    ratio = float(np.median(r1 / np.maximum(r0, 1e-12)))
+    return 1.0 / _MAX_SCALE_CHANGE < ratio < _MAX_SCALE_CHANGE
 
 
 def _safe_inverse(H: Array) -> Array:

@@ -47,6 +47,7 @@ class Refined:
     jacobian: Array  # at the solution, columns [dG (2), V, F (3 N_f), (d_g), (d_a)]
     tangent: Array  # B_G (3, 2)
     iterations: int
+    converged: bool  # stopped on a small step/decrease (or no descent), not on the iteration limit
 
 
 def _skew_rows(v: Array) -> Array:
@@ -135,6 +136,7 @@ def refine_on_bearings(
     damping = 1e-4
     done = 0
     rel = np.inf
+    converged = False
     for done in range(1, iterations + 1):  # noqa: B007 - the count is reported
         H, g = J.T @ J, J.T @ r
         diag = np.diag(H).copy()
@@ -167,6 +169,7 @@ def refine_on_bearings(
                 accepted = True
                 break
             damping *= 10.0
-        if not accepted or rel < 1e-12 or np.linalg.norm(step) < 1e-12:
+        if not accepted or rel < 1e-10 or np.linalg.norm(step) < 1e-12:
+            converged = True
             break
-    return Refined(G, V, F, dbg, dba, cost, J, B_G, done)
+    return Refined(G, V, F, dbg, dba, cost, J, B_G, done, converged)
