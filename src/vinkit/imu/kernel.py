@@ -49,12 +49,12 @@ def _compact(pattern: np.ndarray) -> np.ndarray:
     return out
 
 
-_ROWS = np.stack([_compact(p) for p in _PATTERNS])
+ROWS = np.stack([_compact(p) for p in _PATTERNS])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def propagate(M, rows, dt, nb) -> None:
-    """``P <- Phi P Phi^T + Q`` on ``nb`` blocks; ``rows`` from :func:`_compact`.
+    """``P <- Phi P Phi^T + Q`` on ``nb`` blocks; ``rows = ROWS[model]`` from :func:`_compact`.
 
     Block kinds: 1 = identity, 2 = general, 3 = ``dt I``. Only the upper block triangle of
     ``Phi P Phi^T`` is formed; the lower one is its transpose.
@@ -115,36 +115,44 @@ def propagate(M, rows, dt, nb) -> None:
                         M[p_ij, s, r] = v
 
 
+def new_workspace() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Scratch ``(V, c, cq)`` of :func:`step`: vectors and two coefficient buffers."""
+    return np.zeros((N_VEC, 3)), np.zeros(8), np.zeros(8)
+
+
 @njit(cache=True)
-def integrate_segments(model, dts, W, A, bg, ba, g_k, sig2, alpha, beta, M) -> None:
-    """Integrate the held samples ``(dts[i], W[i], A[i])`` into ``alpha``, ``beta``, ``M``."""
-    rows = _ROWS[model]
-    nb = 6 if model == 1 else 5
-    V = np.zeros((N_VEC, 3))
-    c = np.zeros(8)
-    cq = np.zeros(8)
+def step(model, rows, dt, W, A, n, bg, ba, g_k, sig2, alpha, beta, M, V, c, cq) -> None:
+    """Integrate sample ``(W[n], A[n])`` held for ``dt`` into ``alpha``, ``beta``, ``M``.
+
+    ``rows = ROWS[model]``. Rows are indexed in place (no array views: see closed_form).
+    """
     for i in range(3):
+        V[WV, i] = W[n, i] - bg[i]
+        V[AV, i] = A[n, i] - ba[i]
         V[GK, i] = g_k[i]
-    for n in range(dts.shape[0]):
-        dt = dts[n]
-        for i in range(3):
-            V[WV, i] = W[n, i] - bg[i]
-            V[AV, i] = A[n, i] - ba[i]
-        if model == 2:
-            fill_discrete(M, V, c, dt, sig2)
-            update_bias_jacobians(M, dt)
-            update_mean_discrete(M, V, alpha, beta, dt)
-        else:
-            if model == 1:
-                local_acceleration(M, V, A, n, ba)
-            fill_model1(M, V, c, cq, dt, sig2)
-            if model == 1:
-                fill_clone(M, V)
-                update_orientation_jacobians(M, V, dt)
-            update_bias_jacobians(M, dt)
-            if model == 1:
-                apply_clone_terms(M)
-            update_mean(M, V, alpha, beta, dt)
-        propagate(M, rows, dt, nb)
+    if model == 2:
+        fill_discrete(M, V, c, dt, sig2)
+        update_bias_jacobians(M, dt)
+        update_mean_discrete(M, V, alpha, beta, dt)
+    else:
         if model == 1:
-            clone_orientation(M)
+            local_acceleration(M, V, A, n, ba)
+        fill_model1(M, V, c, cq, dt, sig2)
+        if model == 1:
+            fill_clone(M, V)
+            update_orientation_jacobians(M, V, dt)
+        update_bias_jacobians(M, dt)
+        if model == 1:
+            apply_clone_terms(M)
+        update_mean(M, V, alpha, beta, dt)
+    propagate(M, rows, dt, 6 if model == 1 else 5)
+    if model == 1:
+        clone_orientation(M)
+
+
+@njit(cache=True)
+def integrate_segments(model, dts, W, A, bg, ba, g_k, sig2, alpha, beta, M, V, c, cq) -> None:
+    """Integrate the held samples ``(dts[i], W[i], A[i])`` with :func:`step`."""
+    rows = ROWS[model]
+    for n in range(dts.shape[0]):
+        step(model, rows, dts[n], W, A, n, bg, ba, g_k, sig2, alpha, beta, M, V, c, cq)

@@ -56,7 +56,7 @@ PATTERN2[TC, TC] = 1
 
 @njit(cache=True)
 def local_acceleration(M, V, A, n, ba) -> None:
-    """``V[AV] = a_m - b_a* + R^T g_k`` (eq. 90) and ``V[GTAU] = R^T g_k``; ``R = M[RK]``."""
+    """``V[AV] = A[n] - b_a* + R^T g_k`` (eq. 90) and ``V[GTAU] = R^T g_k``; ``R = M[RK]``."""
     for i in range(3):
         g = M[RK, 0, i] * V[GK, 0] + M[RK, 1, i] * V[GK, 1] + M[RK, 2, i] * V[GK, 2]
         V[GTAU, i] = g

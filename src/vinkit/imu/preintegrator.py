@@ -9,6 +9,7 @@ interpolated** at ``t0`` between samples ``i`` and ``i+1``; the last, partial in
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,7 +17,7 @@ from numpy.typing import ArrayLike
 
 from vinkit.errors import VinkitError
 from vinkit.geometry import Exp, Log, gravity_vector, is_rotation
-from vinkit.imu.kernel import MODEL_IDS, integrate_segments, new_state
+from vinkit.imu.kernel import MODEL_IDS, ROWS, integrate_segments, new_state, new_workspace, step
 from vinkit.imu.layout import HAL, HBE, JAL, JBE, JQ, OAL, OBE, PB, RK
 from vinkit.sensors import EUROC_IMU_NOISE, ImuNoise
 
@@ -182,14 +183,24 @@ class Preintegrator:
         self._g_k = self.R_lin.T @ gravity_vector(self.gravity)
         self._sig2 = np.array([noise.sigma_g, noise.sigma_a, noise.sigma_bg, noise.sigma_ba]) ** 2
         self._alpha, self._beta, self._M = new_state()
-        self._dts: list[np.ndarray] = []
-        self._W: list[np.ndarray] = []
-        self._A: list[np.ndarray] = []
+        self._work = new_workspace()
+        self._rows = ROWS[self._model_id]
+        self._chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self.dt = 0.0
 
     def integrate(self, dt: float, w_m: ArrayLike, a_m: ArrayLike) -> None:
         """Add one sample ``(w_m [rad/s], a_m [m/s^2])`` held for ``dt`` [s] (> 0)."""
-        self.integrate_batch(np.array([dt], dtype=float), np.reshape(w_m, (1, 3)), np.reshape(a_m, (1, 3)))
+        w = np.array(w_m, dtype=float, ndmin=2)
+        a = np.array(a_m, dtype=float, ndmin=2)
+        dt = float(dt)
+        if w.shape != (1, 3) or a.shape != (1, 3):
+            raise VinkitError(f"w_m and a_m must be 3-vectors, got shapes {np.shape(w_m)} and {np.shape(a_m)}")
+        if not (dt > 0.0 and math.isfinite(dt) and math.isfinite(w.sum() + a.sum())):
+            raise VinkitError(f"sample needs a finite dt > 0 and finite values, got {dt!r}, {w[0]}, {a[0]}")
+        step(self._model_id, self._rows, dt, w, a, 0, self.bg, self.ba, self._g_k, self._sig2,
+             self._alpha, self._beta, self._M, *self._work)  # fmt: skip
+        self._chunks.append((np.array([dt]), w, a))
+        self.dt += dt
 
     def integrate_batch(self, dts: ArrayLike, gyro: ArrayLike, accel: ArrayLike) -> None:
         """Add ``M`` held samples: durations ``dts`` (M,) [s], ``gyro``/``accel`` (M, 3)."""
@@ -208,11 +219,9 @@ class Preintegrator:
             raise VinkitError(f"gyro/accel sample {bad} is not finite: {W[bad].tolist()}, {A[bad].tolist()}")
         integrate_segments(
             self._model_id, dts, W, A, self.bg, self.ba, self._g_k, self._sig2,
-            self._alpha, self._beta, self._M,
+            self._alpha, self._beta, self._M, *self._work,
         )  # fmt: skip
-        self._dts.append(dts)
-        self._W.append(W)
-        self._A.append(A)
+        self._chunks.append((dts, W, A))
         self.dt += float(dts.sum())
 
     def result(self) -> PreintegratedImu:
@@ -220,8 +229,8 @@ class Preintegrator:
         M = self._M
         cpi2 = self.model == "cpi2"
         segments = (
-            (np.concatenate(self._dts), np.concatenate(self._W), np.concatenate(self._A))
-            if self._dts
+            tuple(np.concatenate(parts) for parts in zip(*self._chunks, strict=True))
+            if self._chunks
             else (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)))
         )
         P = M[PB:PB + 36].reshape(6, 6, 3, 3)[:5, :5]
