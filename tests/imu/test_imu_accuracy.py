@@ -15,9 +15,9 @@ T0, T1 = 0.05, 0.55
 
 
 def test_rk4_truth_matches_analytic_motion() -> None:
-    """The helper's body rate and specific force integrate (RK4, 20 kHz) to its own poses."""
+    """The helper's body rate and specific force integrate (RK4, 5 kHz) to its own poses."""
     motion = general_motion()
-    R, alpha, beta = rk4_preintegrals(motion, T0, T1, 10000)
+    R, alpha, beta = rk4_preintegrals(motion, T0, T1, 2500)
     R_ex, alpha_ex, beta_ex = motion.preintegrals(T0, T1)
     assert np.linalg.norm(Log(R_ex.T @ R)) < 1e-10
     np.testing.assert_allclose(alpha, alpha_ex, atol=1e-10)
