@@ -14,8 +14,13 @@ Public API::
 Frames and signs follow ``../shared/CONVENTIONS.md``: ``dR = R_{k,k+1}``, right perturbations,
 ``g_W = [0, 0, -g]``. Modules: :mod:`~vinkit.imu.closed_form` (the integrals of eq. 62-63),
 :mod:`~vinkit.imu.model1`, :mod:`~vinkit.imu.model2`, :mod:`~vinkit.imu.discrete` (per-interval
-kernels), :mod:`~vinkit.imu.kernel` (the loop), :mod:`~vinkit.imu.preintegrator` (front end),
-:mod:`~vinkit.imu.factor` (residuals and Jacobians, App. B).
+kernels), :mod:`~vinkit.imu.kernel` (the loop and block-sparse covariance propagation),
+:mod:`~vinkit.imu.layout` (the kernels' workspace slots), :mod:`~vinkit.imu.preintegrator`
+(front end), :mod:`~vinkit.imu.factor` (residuals and Jacobians, App. B).
+
+The kernels are compiled by numba on first use (~15 s of CPU, then cached in ``__pycache__``).
+Numba's cache does not track callees in other modules: after editing a kernel module, delete
+``src/vinkit/imu/__pycache__``.
 """
 
 from vinkit.imu.factor import BLOCKS, ImuFactor, ImuState, imu_residual

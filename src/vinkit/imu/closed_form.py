@@ -58,7 +58,7 @@ _H, _D = _tables()
 E1, E2, E3, E4, E5, F2, F3, F4 = range(8)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _horner(table: np.ndarray, n: int, t2: float, m: int) -> float:
     s = table[n, m - 1]
     for k in range(m - 2, -1, -1):
