@@ -1,7 +1,8 @@
 """Wall time of ``vinkit.observability.analyze`` per catalog entry, and the ratio to a naive fully
 symbolic rank computation (sympy) on the smaller systems, measured in the same run.
 
-The naive baseline computes every Lie derivative up to the order the analysis needed, the
+The naive baseline computes every Lie derivative up to the order the rank needs (the highest order
+among the independent Lie derivatives found), the
 symbolic Jacobian, and its exact rank over the field of rational functions (sympy ``DomainMatrix``),
 in a subprocess with a time limit (reported as a lower bound when it runs out).  The FnT paper
 (Sec. 2.4) reports 101,734 s (rank) + 127,683 s (null space) in Matlab for Theorem 2.
@@ -70,7 +71,8 @@ def main() -> None:
             res = analyze(system)
             best = min(best, time.perf_counter() - t0)
         total += best
-        order = max(max(s.usable_orders.values()) for s in res.steps)
+        # the order the rank needs: the highest order among the independent Lie derivatives
+        order = max(int(lab[2:].split("_")[0].split(" ")[0]) for lab in res.steps[-1].independent)
         naive_s, ratio = "-", "-"
         if name in NAIVE:
             seconds, rank = naive_rank(name, order, args.naive_timeout)
