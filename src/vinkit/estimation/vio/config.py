@@ -31,6 +31,9 @@ class VioConfig:
             from gravity; yaw fixes the gauge).
         init_sigma_p, init_sigma_v: std [m], [m/s] of the initial position/velocity prior.
         init_sigma_bg, init_sigma_ba: std [rad/s], [m/s^2] of the initial bias prior.
+        dynamic_sigma_tilt, dynamic_sigma_v, dynamic_sigma_bg: the same prior sigmas when the
+            closed-form (in-motion) initialization gives the start.
+        init_window_s: window of the closed-form initialization [s].
         gravity: gravity magnitude [m/s^2].
     """
 
@@ -39,7 +42,7 @@ class VioConfig:
     pose_window: int = 8
     sigma_px: float = 1.0
     cauchy_k: float | None = 2.0
-    max_iterations: int = 6
+    max_iterations: int = 4
     min_track_frames: int = 3
     max_reproj_px: float = 10.0
     min_depth: float = 0.1
@@ -52,6 +55,10 @@ class VioConfig:
     init_sigma_v: float = 0.02
     init_sigma_bg: float = 2e-3
     init_sigma_ba: float = 0.1
+    dynamic_sigma_tilt: float = 0.03
+    dynamic_sigma_v: float = 0.1
+    dynamic_sigma_bg: float = 5e-3
+    init_window_s: float = 1.0
     gravity: float = 9.81
 
     def __post_init__(self) -> None:

@@ -356,10 +356,11 @@ class SlidingWindowVio:
     def _optimize(self) -> None:
         params = gtsam.LevenbergMarquardtParams()
         params.setMaxIterations(self.cfg.max_iterations)
-        params.setRelativeErrorTol(1e-6)
+        params.setRelativeErrorTol(1e-4)
         params.setAbsoluteErrorTol(1e-9)
         opt = gtsam.LevenbergMarquardtOptimizer(self._graph(), self.values, params)
         self.values = opt.optimize()
+        self.last_iterations = opt.iterations()
 
     # -------------------------------------------------------------------------- marginalization
     def _marginalize(self) -> None:

@@ -1,10 +1,19 @@
-"""Initialization of the VIO from a rest interval found automatically in the IMU data.
+"""Initialization of the VIO: from a rest interval found automatically in the IMU data, or in
+motion from the closed-form VI-SfM solver (``vinkit.init``, Martinelli FnT eq. 3.5–3.10).
 
+Static:
 At rest (CONVENTIONS: ``a_m = R_WB^T (a_W - g_W) + b_a + n_a`` with ``a_W = 0``) the mean specific
 force is ``R_WB^T [0, 0, g]`` (plus the accelerometer bias, which is not separable from tilt here
 and is taken as zero with a loose prior), and the mean angular rate is the gyroscope bias. Roll and
 pitch follow from the gravity direction; yaw and position are unobservable and set to zero
 (the window's gauge prior holds them).
+
+Dynamic: the solver, run on the first ``window_s`` of camera-0 tracks (features seen in every
+image), returns the velocity ``V`` and gravity ``G`` in the IMU frame at the first image and the
+gyroscope bias (refined on the bearings). ``R_WB`` is the zero-yaw rotation that maps ``-G`` onto
+``+z_W`` and ``v_W = R_WB V``. A window whose solution is degenerate or implausible
+(``|V| > max_speed``, residual above ``max_residual``) is reported and the next window is tried;
+no state is ever made up.
 """
 
 from __future__ import annotations
@@ -14,16 +23,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from vinkit.datasets.inspect import detect_static_intervals
-from vinkit.datasets.types import ImuData
-from vinkit.errors import DegenerateProblemError
+from vinkit.datasets.types import FeatureTracks, ImuData
+from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.estimation.vio.estimator import NavState
-from vinkit.geometry import Exp
+from vinkit.geometry import GRAVITY, Exp
 from vinkit.geometry.so3 import Array
 
 #: Margin [s] dropped at the edges of a detected rest interval (the detector works on 0.5 s windows).
 _EDGE_S = 0.25
 
-__all__ = ["StaticInit", "gravity_aligned_rotation", "static_initialization"]
+__all__ = [
+    "DynamicInit",
+    "StaticInit",
+    "dynamic_initialization",
+    "gravity_aligned_rotation",
+    "static_initialization",
+]
 
 
 @dataclass
@@ -73,3 +88,70 @@ def static_initialization(imu: ImuData, t_start: float, max_lead_s: float = 0.5)
         f"the IMU is not at rest around the first frame (t = {t_start:.3f} s): no static interval "
         "of >= 1 s found there, so the static initialization cannot be used"
     )
+
+
+@dataclass
+class DynamicInit:
+    """Result of :func:`dynamic_initialization`: the state at ``t`` [s] and what was tried."""
+
+    state: NavState
+    t: float
+    residual_rms: float
+    solvability: str
+    attempts: list[str]
+
+
+def dynamic_initialization(
+    imu: ImuData,
+    tracks: FeatureTracks,
+    t_origin_ns: int,
+    T_BS: Array,
+    t_start: float,
+    gravity: float = GRAVITY,
+    window_s: float = 1.0,
+    max_images: int = 8,
+    max_features: int = 40,
+    max_attempts: int = 5,
+    max_speed: float = 10.0,
+    max_residual: float = 0.01,
+) -> DynamicInit:
+    """Closed-form initialization on the first window at or after ``t_start`` that solves.
+
+    Args:
+        imu: IMU samples; tracks: feature tracks (camera 0 is used); t_origin_ns: their origin.
+        T_BS: camera-0 pose in the body frame. window_s: window length [s]; max_images,
+            max_features: subsampling of the window (evenly spread images, longest tracks).
+        max_attempts: windows tried, each starting where the previous one ended.
+        max_speed [m/s], max_residual [rad]: plausibility limits of a solution.
+
+    Raises:
+        DegenerateProblemError: no window gave a plausible solution; the message lists why each
+            attempt failed.
+    """
+    from vinkit.init import ClosedFormSolver
+    from vinkit.init.windows import track_window
+
+    solver = ClosedFormSolver(gravity=gravity, T_BS=T_BS, model="cpi1", estimate_gyro_bias=True)
+    attempts: list[str] = []
+    t0 = t_start
+    for _ in range(max_attempts):
+        try:
+            win = track_window(tracks, t_origin_ns, t0, window_s, max_images, max_features)
+            res = solver.solve(imu.t, imu.gyro, imu.accel, win.t_images, win.xy)
+        except VinkitError as exc:  # includes DegenerateProblemError / InfiniteSolutionsError
+            attempts.append(f"[{t0:.2f}, {t0 + window_s:.2f}] s: {exc}")
+            t0 += window_s
+            continue
+        speed = float(np.linalg.norm(res.V))
+        if speed > max_speed or not res.residual_rms < max_residual:
+            attempts.append(f"[{t0:.2f}, {t0 + window_s:.2f}] s: implausible solution "
+                            f"(|V| = {speed:.2f} m/s, residual {res.residual_rms:.2e} rad)")
+            t0 += window_s
+            continue
+        R = gravity_aligned_rotation(-np.asarray(res.G))
+        bg = np.zeros(3) if res.bias_gyro is None else np.asarray(res.bias_gyro, float)
+        ba = np.zeros(3) if res.bias_accel is None else np.asarray(res.bias_accel, float)
+        state = NavState(R, np.zeros(3), R @ np.asarray(res.V, float), bg, ba)
+        return DynamicInit(state, float(win.t_images[0]), float(res.residual_rms), res.solvability, attempts)
+    raise DegenerateProblemError(
+        "closed-form initialization failed on every window: " + "; ".join(attempts))

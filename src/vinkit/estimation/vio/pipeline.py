@@ -7,6 +7,7 @@ recording has one, is never read here.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -15,16 +16,17 @@ from pathlib import Path
 import numpy as np
 
 from vinkit.datasets.types import FeatureTracks, ImuData, PoseTrajectory, ns_to_s
-from vinkit.errors import VinkitError
+from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.estimation.vio.config import VioConfig
-from vinkit.estimation.vio.estimator import SlidingWindowVio
+from vinkit.estimation.vio.estimator import NavState, SlidingWindowVio
 from vinkit.estimation.vio.factors import CameraExtrinsics
-from vinkit.estimation.vio.initialization import static_initialization
+from vinkit.estimation.vio.initialization import dynamic_initialization, static_initialization
 from vinkit.geometry.so3 import Array
 from vinkit.sensors import EUROC_IMU_NOISE, CameraCalibration, ImuNoise
 
 __all__ = ["VioInput", "VioResult", "load_input", "run_vio"]
 
+INIT_METHODS = ("auto", "static", "dynamic", "given")
 TIMING_KEYS = ("preintegration", "features", "optimization", "marginalization")
 
 
@@ -115,8 +117,15 @@ def run_vio(
     inp: VioInput,
     config: VioConfig | None = None,
     on_frame: Callable[[int, int], None] | None = None,
+    init: str = "auto",
+    initial_state: NavState | None = None,
 ) -> VioResult:
-    """Initialize from the rest interval at the first frame, then process every frame.
+    """Initialize, then process every frame.
+
+    ``init``: ``static`` (rest interval at the first frame), ``dynamic`` (closed-form solver on
+    the first window that solves; earlier frames are skipped with a warning), ``auto`` (static if
+    the rig rests at the first frame, else dynamic) or ``given`` (``initial_state`` at the first
+    frame, e.g. ground truth for a simulation study).
 
     Frames outside the IMU's time span cannot be predicted and are skipped with a warning in
     :attr:`VioResult.warnings` (never silently); a camera interval with a hole in the IMU data
@@ -140,13 +149,17 @@ def run_vio(
     frames = [f for f, ok in zip(frames, inside, strict=True) if ok]
     t_all = t_all[inside]
     _check_imu_gaps(imu, t_all, inp.source)
+    if init not in INIT_METHODS:
+        raise VinkitError(f"init must be one of {', '.join(INIT_METHODS)}, got {init!r}")
 
-    vio = SlidingWindowVio(ext, imu.t, imu.gyro, imu.accel, inp.noise, focal, cfg)
-    init = static_initialization(imu, float(t_all[0]))
     tic = time.perf_counter()
-    t_ns0, obs0 = frames[0]
-    est = [vio.initialize(t_all[0], t_ns0, obs0.cam_id, obs0.feature_id, obs0.xy, init.state)]
-    for i in range(1, len(frames)):
+    state, i0, init_info, cfg = _initialize(inp, imu, t_all, cfg, init, initial_state)
+    if i0 > 0:
+        warnings.append(f"{i0} frames before the initialization at t = {t_all[i0]:.3f} s were skipped")
+    vio = SlidingWindowVio(ext, imu.t, imu.gyro, imu.accel, inp.noise, focal, cfg)
+    t_ns0, obs0 = frames[i0]
+    est = [vio.initialize(t_all[i0], t_ns0, obs0.cam_id, obs0.feature_id, obs0.xy, state)]
+    for i in range(i0 + 1, len(frames)):
         t_ns, obs = frames[i]
         est.append(vio.add_frame(t_all[i], t_ns, obs.cam_id, obs.feature_id, obs.xy))
         if on_frame is not None:
@@ -165,10 +178,38 @@ def run_vio(
         timing=timing,
         wall_s=wall,
         n_input_frames=n_input,
-        init={"method": "static", "rest_interval_s": init.interval, "accel_norm": init.accel_norm,
-              "bg": init.state.bg},
+        init=init_info,
         warnings=warnings,
     )
+
+
+def _initialize(inp: VioInput, imu: ImuData, t_frames: Array, cfg: VioConfig, method: str,
+                given: NavState | None) -> tuple[NavState, int, dict, VioConfig]:
+    """State, index of the first frame, a report, and the config with the matching prior sigmas."""
+    if method == "given":
+        if given is None:
+            raise VinkitError("init='given' needs initial_state")
+        return given, 0, {"method": "given"}, cfg
+    if method in ("auto", "static"):
+        try:
+            st = static_initialization(imu, float(t_frames[0]))
+            return st.state, 0, {"method": "static", "rest_interval_s": st.interval,
+                                 "accel_norm": st.accel_norm, "bg": st.state.bg}, cfg
+        except DegenerateProblemError as exc:
+            if method == "static":
+                raise
+            reason = str(exc)
+    else:
+        reason = "dynamic initialization requested"
+    dyn = dynamic_initialization(imu, inp.features, inp.t_origin_ns, inp.calibs[0].T_BS, float(t_frames[0]),
+                                 cfg.gravity, cfg.init_window_s)
+    i0 = int(np.argmin(np.abs(t_frames - dyn.t)))
+    cfg = dataclasses.replace(cfg, init_sigma_tilt=cfg.dynamic_sigma_tilt, init_sigma_v=cfg.dynamic_sigma_v,
+                              init_sigma_bg=cfg.dynamic_sigma_bg)
+    info = {"method": "dynamic", "why": reason, "t": dyn.t, "residual_rms_rad": dyn.residual_rms,
+            "solvability": dyn.solvability, "failed_windows": dyn.attempts, "bg": dyn.state.bg,
+            "v": dyn.state.v}
+    return dyn.state, i0, info, cfg
 
 
 def _hold_to_cover(imu: ImuData, t_frames: Array, warnings: list[str]) -> ImuData:
