@@ -8,7 +8,7 @@ import pytest
 import sympy as sp
 
 from vinkit.errors import VinkitError
-from vinkit.observability import analyze, from_dict, from_sympy, load_system
+from vinkit.observability import analyze, from_dict, from_sympy, lie_derivative, load_system
 
 UNICYCLE = """\
 name: unicycle_gps
@@ -34,6 +34,11 @@ def test_issue_example_yaml_gives_the_fields_of_eq_2_10(tmp_path):
     assert system.input_field(v) == (sp.cos(th), sp.sin(th), 0)
     assert system.input_field(om) == (0, 0, 1)
     assert system.output_names == ("x", "y") and system.name == "unicycle_gps"
+    names, fields = zip(*system.fields(), strict=True)
+    assert names == ("f0", "f[v]", "f[omega]")
+    # FnT Sec. 2.3.2: L^1_1 h_x = cos(theta), L^1_2 h_x = 0
+    assert lie_derivative(x, fields, system.state, (1,)) == sp.cos(th)
+    assert lie_derivative(x, fields, system.state, (2,)) == 0
 
 
 def test_parameters_definitions_and_floats_are_exact(tmp_path):

@@ -127,7 +127,7 @@ class QuasiProjector:
         p = self.p
         rows = np.atleast_2d(np.asarray(rows, dtype=np.int64)) % p
         labels = list(range(len(rows))) if labels is None else labels
-        V = _matmul_mod(rows, self.phi, p)
+        V = matmul_mod(rows, self.phi, p)
         new: list[int] = []
         for i in range(len(rows)):
             if self.phi.shape[1] == 0:
@@ -150,18 +150,14 @@ def _eliminate(M: np.ndarray, j: int, scale: np.ndarray, p: int) -> np.ndarray:
     return (M[:, keep] - (M[:, j : j + 1] * scale[None, keep]) % p) % p
 
 
-def _matmul_mod(A: np.ndarray, B: np.ndarray, p: int = P) -> np.ndarray:
-    """``A @ B`` mod ``p``: exact float64 products (entries below ``2**23``, 128 terms per chunk)."""
+def matmul_mod(A: np.ndarray, B: np.ndarray, p: int = P) -> np.ndarray:
+    """``A @ B`` over GF(p): exact float64 products (entries below ``2**23``, 128 terms per chunk)."""
+    A, B = np.asarray(A, dtype=np.int64) % p, np.asarray(B, dtype=np.int64) % p
     out = np.zeros((A.shape[0], B.shape[1]), dtype=np.int64)
     for k in range(0, A.shape[1], 128):
         part = np.matmul(A[:, k : k + 128].astype(np.float64), B[k : k + 128].astype(np.float64))
         out = (out + part.astype(np.int64)) % p
     return out
-
-
-def matmul_mod(A: np.ndarray, B: np.ndarray, p: int = P) -> np.ndarray:
-    """Matrix product over GF(p)."""
-    return _matmul_mod(np.asarray(A, dtype=np.int64) % p, np.asarray(B, dtype=np.int64) % p, p)
 
 
 def schwartz_zippel_bound(degree: int, points: int, p: int = P) -> float:

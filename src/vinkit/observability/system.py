@@ -78,6 +78,15 @@ class ControlSystem:
         """``f_u(x) = d f / d u`` (input-free by construction)."""
         return tuple(sp.expand(sp.diff(e, u)) for e in self.dynamics)
 
+    def fields(self) -> list[tuple[str, tuple[sp.Expr, ...]]]:
+        """``[("f0", f_0), ("f[u]", f_u), ...]``: drift, then known and unknown inputs in order.
+
+        Index ``i`` of this list is field ``i`` of a Lie-derivative sequence
+        (:func:`vinkit.observability.lie.lie_derivative`), as in FnT eq. 2.10.
+        """
+        inputs = self.known_inputs + self.unknown_inputs
+        return [("f0", self.f0)] + [(f"f[{u}]", self.input_field(u)) for u in inputs]
+
     def parse(self, text: str, what: str = "expression") -> sp.Expr:
         """Parse a user expression over this system's state (e.g. a ``--check`` argument)."""
         namespace = {str(s): s for s in self.state}
