@@ -111,3 +111,37 @@ def test_fnt_theorem5_internal_symmetry_eq_2_29():
         assert res.checks[mode], mode
     for mode in ("V_x", "q_t", "X_c", "qc_t"):
         assert not res.checks[mode], mode
+
+
+def test_fnt_section_2_4_2_quasi_projection_steps():
+    # FnT Sec. 2.4.2 on Theorem 2's 24-state system: the 7 functions L^0 h_u, L^0 h_v, L^0 h_q,
+    # L^0 h_p, L^1_5 h_u, L^1_6 h_u, L^1_6 h_v are independent; quasi-projecting L^1_0 h_u, L^1_4 h_u
+    # (2x17), then L^1_4 h_v, L^1_5 h_v (2x15), then L^1_0 h_v (1x13) adds 2, 2 and 1; on the final
+    # 12-dimensional space the gradients of the four components of q^c project to zero (Prop. 2).
+    import numpy as np
+
+    from vinkit.observability.lie import LieEvaluator
+    from vinkit.observability.rank import QuasiProjector, matmul_mod
+
+    system = load_catalog("fnt-thm2")
+    names, fields = zip(*system.fields(), strict=True)
+    ev = LieEvaluator(system.state, fields, system.outputs, names, system.output_names)
+    point = ev.random_point(np.random.default_rng(7))
+    u, v, q, p = range(4)
+    batches = [[(u, ()), (v, ()), (q, ()), (p, ()), (u, (5,)), (u, (6,)), (v, (6,))],
+               [(u, (0,)), (u, (4,))], [(v, (4,)), (v, (5,))], [(v, (0,))]]
+    grads = ev.gradients(point, {s for batch in batches for _, s in batch})
+    qp = QuasiProjector(24)
+    dims = []
+    for batch in batches:
+        dims.append(qp.phi.shape[1])
+        qp.add(np.stack([grads[s][j] for j, s in batch]))
+    assert dims == [24, 17, 15, 13] and qp.phi.shape[1] == 12
+    state = [str(s) for s in system.state]
+    for comp in ("qc_t", "qc_x", "qc_y", "qc_z"):
+        e = np.zeros((1, 24), dtype=np.int64)
+        e[0, state.index(comp)] = 1
+        assert not matmul_mod(e, qp.phi).any(), comp
+    e = np.zeros((1, 24), dtype=np.int64)
+    e[0, state.index("q_t")] = 1
+    assert matmul_mod(e, qp.phi).any()
