@@ -5,8 +5,12 @@ closed-form initialization study (FnT 2013 Sec. 3.4).
   quaternion, right perturbation), state type :class:`FullState`;
 * :class:`ObservableModeEkf` on ``S = [F, V, m_1, m_2]`` with explicit chart handling of the
   singularities of ``m_1, m_2`` (:mod:`vinkit.estimation.ekf.modes`);
-* both expose ``propagate(dt, gyro0, accel0, gyro1, accel1)``, ``update(ids, obs, sigma_rad)``,
-  ``observable_modes()``, ``nees(truth)``, ``P`` and ``rejected`` (skipped-input counters).
+* both expose ``propagate(dt, gyro, accel)`` (one held IMU reading), ``update(ids, obs, sigma_rad)``
+  (normalized pinhole coordinates (K, 2) or unit bearings (K, 3)), ``observable_modes()``,
+  ``nees(truth)``, ``P`` and ``rejected`` (skipped-input counters);
+* :mod:`~vinkit.estimation.ekf.initialize`: starts from ``vinkit.init``'s closed form or from a prior;
+* :mod:`~vinkit.estimation.ekf.scenarios` / :mod:`~vinkit.estimation.ekf.studies` /
+  :mod:`~vinkit.estimation.ekf.plots`: the papers' experiments behind ``vinkit ekf``.
 """
 
 from vinkit.estimation.ekf._common import CovarianceError, EkfInputWarning

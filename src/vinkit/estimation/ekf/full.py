@@ -185,7 +185,7 @@ class FullStateEkf:
             Phi[0:9, self._ba] = G[0:9, 3:6]
         return Phi, G
 
-    def _process_noise(self, Phi: Array, G: Array, dt: float) -> Array:
+    def _process_noise(self, G: Array, dt: float) -> Array:
         sg2, sa2 = self.noise.sigma_g**2 / dt, self.noise.sigma_a**2 / dt
         Q = (G * np.repeat([sg2, sa2], 3)) @ G.T
         if self.estimate_bias:
@@ -206,7 +206,7 @@ class FullStateEkf:
             return False
         s = imu_step(dt, w, a, self.x.bg, self.x.ba)
         Phi, G = self.linearize(s)
-        self.P = Phi @ self.P @ Phi.T + self._process_noise(Phi, G, dt)
+        self.P = Phi @ self.P @ Phi.T + self._process_noise(G, dt)
         self.x = self.predict_state(s)
         self.t += dt
         self.P = check_covariance(self.P, f"after propagation at t={self.t:.3f}s", full=False)
