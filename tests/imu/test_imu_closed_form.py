@@ -11,6 +11,7 @@ from vinkit.imu import preintegrate
 from vinkit.imu.closed_form import (
     cross_cols_into,
     d_series_vec_into,
+    gamma_coefficients,
     rate_coefficients,
     series_into,
     series_vec_into,
@@ -92,6 +93,7 @@ def test_rate_coefficient_derivatives(theta: float) -> None:
     c = _coefficients(wn, dt)
     fd = (_coefficients(wn + h, dt)[1:4] - _coefficients(wn - h, dt)[1:4]) / (2 * h * wn)
     np.testing.assert_allclose(c[5:8], fd, rtol=1e-6)
+    np.testing.assert_allclose(gamma_coefficients(wn, dt), c[1:4], rtol=1e-15)
 
 
 def test_rate_coefficient_small_angle_limits() -> None:

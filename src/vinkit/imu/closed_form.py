@@ -58,7 +58,7 @@ _H, _D = _tables()
 E1, E2, E3, E4, E5, F2, F3, F4 = range(8)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def _horner(table: np.ndarray, n: int, t2: float, m: int) -> float:
     s = table[n, m - 1]
     for k in range(m - 2, -1, -1):
@@ -66,7 +66,7 @@ def _horner(table: np.ndarray, n: int, t2: float, m: int) -> float:
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def rate_coefficients(wn: float, v: float, out: np.ndarray) -> None:
     """Fill ``out[:8] = [e1, e2, e3, e4, e5, f2, f3, f4]`` for rate norm ``wn`` [rad/s] over ``v`` [s]."""
     th = wn * v
@@ -98,7 +98,25 @@ def rate_coefficients(wn: float, v: float, out: np.ndarray) -> None:
     out[F4] = v2 * v2 * v2 * d4
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
+def gamma_coefficients(wn: float, v: float) -> tuple[float, float, float]:
+    """``(e2, e3, e4)`` alone (the coefficients of ``Gamma1``/``Gamma2``), as in :func:`rate_coefficients`."""
+    th = wn * v
+    t2 = th * th
+    if th < _SERIES_BELOW:
+        m = _FEW_TERMS if t2 < _FEW_BELOW else _TERMS
+        h2, h3, h4 = _horner(_H, 2, t2, m), _horner(_H, 3, t2, m), _horner(_H, 4, t2, m)
+    else:
+        s = math.sin(th)
+        c = math.cos(th)
+        h2 = (1.0 - c) / t2
+        h3 = (th - s) / (t2 * th)
+        h4 = (0.5 * t2 - 1.0 + c) / (t2 * t2)
+    v2 = v * v
+    return v2 * h2, v2 * v * h3, v2 * v2 * h4
+
+
+@njit(cache=True, fastmath=True)
 def series_into(c0: float, c1: float, c2: float, V: np.ndarray, iw: int, M: np.ndarray, o: int) -> None:
     """``M[o] = c0 I + c1 [w]_x + c2 [w]_x^2`` with ``w = V[iw]`` (``[w]^2 = w w^T - |w|^2 I``)."""
     w0, w1, w2 = V[iw, 0], V[iw, 1], V[iw, 2]
@@ -115,7 +133,7 @@ def series_into(c0: float, c1: float, c2: float, V: np.ndarray, iw: int, M: np.n
     M[o, 2, 1] += c1 * w0
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def series_vec_into(c0: float, c1: float, c2: float, V: np.ndarray, iw: int, ia: int, io: int) -> None:
     """``V[io] = (c0 I + c1 [w]_x + c2 [w]_x^2) a`` for ``w = V[iw]``, ``a = V[ia]``."""
     w0, w1, w2 = V[iw, 0], V[iw, 1], V[iw, 2]
@@ -127,7 +145,7 @@ def series_vec_into(c0: float, c1: float, c2: float, V: np.ndarray, iw: int, ia:
     V[io, 2] = c0 * a2 + c1 * (w0 * a1 - w1 * a0) + c2 * (w2 * wa - a2 * ww)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def d_series_vec_into(
     cA: float, cB: float, fA: float, fB: float, V: np.ndarray, iw: int, ia: int, M: np.ndarray, o: int
 ) -> None:
@@ -154,7 +172,7 @@ def d_series_vec_into(
     M[o, 2, 1] -= cA * a0
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def mm_into(M: np.ndarray, ia: int, ib: int, o: int, scale: float) -> None:
     """``M[o] = scale M[ia] @ M[ib]`` (``o`` must differ from ``ia`` and ``ib``)."""
     for i in range(3):
@@ -162,7 +180,7 @@ def mm_into(M: np.ndarray, ia: int, ib: int, o: int, scale: float) -> None:
             M[o, i, j] = scale * (M[ia, i, 0] * M[ib, 0, j] + M[ia, i, 1] * M[ib, 1, j] + M[ia, i, 2] * M[ib, 2, j])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def mmt_into(M: np.ndarray, ia: int, ib: int, o: int, scale: float) -> None:
     """``M[o] = scale M[ia] @ M[ib]^T`` (``o`` must differ from ``ia`` and ``ib``)."""
     for i in range(3):
@@ -170,7 +188,7 @@ def mmt_into(M: np.ndarray, ia: int, ib: int, o: int, scale: float) -> None:
             M[o, i, j] = scale * (M[ia, i, 0] * M[ib, j, 0] + M[ia, i, 1] * M[ib, j, 1] + M[ia, i, 2] * M[ib, j, 2])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def cross_cols_into(M: np.ndarray, ir: int, V: np.ndarray, iv: int, o: int, scale: float) -> None:
     """``M[o] = scale M[ir] @ [V[iv]]_x`` (18 products instead of a 3x3 matmul)."""
     v0, v1, v2 = V[iv, 0], V[iv, 1], V[iv, 2]

@@ -67,7 +67,7 @@ for _i, _j, _k in [(TH, TH, 2), (TH, BG, 2), (BG, BG, 1), (BE, TH, 2), (BE, BE, 
     PATTERN_D[_i, _j] = _k
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def fill_discrete(M, V, c, dt, sig2) -> None:
     """Transition blocks and noise of one Forster interval; ``RG1 = R dt``, ``RG2 = R dt^2/2``.
 
@@ -100,7 +100,7 @@ def fill_discrete(M, V, c, dt, sig2) -> None:
     add_eye(M, blk(QB, BA, BA), sig2[3] * dt)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def update_mean_discrete(M, V, alpha, beta, dt) -> None:
     """Forster's update (uses ``R1`` from :func:`fill_discrete`)."""
     h = 0.5 * dt * dt

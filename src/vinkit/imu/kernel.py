@@ -115,13 +115,13 @@ def propagate(M, rows, dt, nb) -> None:
                         M[p_ij, s, r] = v
 
 
-def new_workspace() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Scratch ``(V, c, cq)`` of :func:`step`: vectors and two coefficient buffers."""
-    return np.zeros((N_VEC, 3)), np.zeros(8), np.zeros(8)
+def new_workspace() -> tuple[np.ndarray, np.ndarray]:
+    """Scratch ``(V, c)`` of :func:`step`: vectors and the rate-coefficient buffer."""
+    return np.zeros((N_VEC, 3)), np.zeros(8)
 
 
-@njit(cache=True)
-def step(model, rows, dt, W, A, n, bg, ba, g_k, sig2, alpha, beta, M, V, c, cq) -> None:
+@njit(cache=True, fastmath=True)
+def step(model, rows, dt, W, A, n, bg, ba, g_k, sig2, alpha, beta, M, V, c) -> None:
     """Integrate sample ``(W[n], A[n])`` held for ``dt`` into ``alpha``, ``beta``, ``M``.
 
     ``rows = ROWS[model]``. Rows are indexed in place (no array views: see closed_form).
@@ -137,7 +137,7 @@ def step(model, rows, dt, W, A, n, bg, ba, g_k, sig2, alpha, beta, M, V, c, cq) 
     else:
         if model == 1:
             local_acceleration(M, V, A, n, ba)
-        fill_model1(M, V, c, cq, dt, sig2)
+        fill_model1(M, V, c, dt, sig2)
         if model == 1:
             fill_clone(M, V)
             update_orientation_jacobians(M, V, dt)
@@ -150,9 +150,9 @@ def step(model, rows, dt, W, A, n, bg, ba, g_k, sig2, alpha, beta, M, V, c, cq) 
         clone_orientation(M)
 
 
-@njit(cache=True)
-def integrate_segments(model, dts, W, A, bg, ba, g_k, sig2, alpha, beta, M, V, c, cq) -> None:
+@njit(cache=True, fastmath=True)
+def integrate_segments(model, dts, W, A, bg, ba, g_k, sig2, alpha, beta, M, V, c) -> None:
     """Integrate the held samples ``(dts[i], W[i], A[i])`` with :func:`step`."""
     rows = ROWS[model]
     for n in range(dts.shape[0]):
-        step(model, rows, dts[n], W, A, n, bg, ba, g_k, sig2, alpha, beta, M, V, c, cq)
+        step(model, rows, dts[n], W, A, n, bg, ba, g_k, sig2, alpha, beta, M, V, c)

@@ -60,6 +60,7 @@ from vinkit.imu.closed_form import (
     F4,
     cross_cols_into,
     d_series_vec_into,
+    gamma_coefficients,
     mm_into,
     rate_coefficients,
     series_into,
@@ -122,14 +123,14 @@ for _i, _j, _k in [(TH, TH, 2), (TH, BG, 2), (BG, BG, 1), (BE, TH, 2), (BE, BG, 
     PATTERN[_i, _j] = _k
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def add_eye(M, o, value) -> None:
     """``M[o] += value I``."""
     for i in range(3):
         M[o, i, i] += value
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def add_transposed(M, src, dst, scale) -> None:
     """``M[dst] += scale M[src]^T``."""
     for i in range(3):
@@ -137,7 +138,7 @@ def add_transposed(M, src, dst, scale) -> None:
             M[dst, i, j] += scale * M[src, j, i]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def zero_slots(M, first, count) -> None:
     """``M[first:first+count] = 0`` without creating a view."""
     for s in range(first, first + count):
@@ -146,7 +147,7 @@ def zero_slots(M, first, count) -> None:
                 M[s, i, j] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def _sandwich_add(M, r, s, dst, scale) -> None:
     """``M[dst] += scale M[r] M[s] M[r]^T`` (uses ``TMP``)."""
     mm_into(M, r, s, TMP, 1.0)
@@ -155,8 +156,8 @@ def _sandwich_add(M, r, s, dst, scale) -> None:
             M[dst, i, j] += scale * (M[TMP, i, 0] * M[r, j, 0] + M[TMP, i, 1] * M[r, j, 1] + M[TMP, i, 2] * M[r, j, 2])
 
 
-@njit(cache=True)
-def _quadratic_moments(M, V, dt, wn, cq) -> None:
+@njit(cache=True, fastmath=True)
+def _quadratic_moments(M, V, dt, wn) -> None:
     """Gauss-Legendre integrals over ``v`` in ``[0, dt]``.
 
     ``M[S11], M[S12], M[S22] = int [y_i]_x [y_j]_x^T dv`` and
@@ -166,14 +167,14 @@ def _quadratic_moments(M, V, dt, wn, cq) -> None:
     for q in range(3):
         v = 0.5 * dt * (1.0 + _GL_X[q])
         wq = 0.5 * dt * _GL_W[q]
-        rate_coefficients(wn, v, cq)
-        series_into(v, -cq[E2], cq[E3], V, WV, M, TMP)
+        e2, e3, e4 = gamma_coefficients(wn, v)
+        series_into(v, -e2, e3, V, WV, M, TMP)
         for i in range(3):
             for j in range(3):
                 M[S00, i, j] += wq * (M[TMP, i, 0] * M[TMP, j, 0] + M[TMP, i, 1] * M[TMP, j, 1]
                                       + M[TMP, i, 2] * M[TMP, j, 2])
-        series_vec_into(v, -cq[E2], cq[E3], V, WV, AV, Y1)
-        series_vec_into(0.5 * v * v, -cq[E3], cq[E4], V, WV, AV, Y2)
+        series_vec_into(v, -e2, e3, V, WV, AV, Y1)
+        series_vec_into(0.5 * v * v, -e3, e4, V, WV, AV, Y2)
         for i in range(3):
             V[Y2, i] = v * V[Y1, i] - V[Y2, i]
         d11 = d12 = d22 = 0.0
@@ -191,8 +192,8 @@ def _quadratic_moments(M, V, dt, wn, cq) -> None:
             M[S22, i, i] += wq * d22
 
 
-@njit(cache=True)
-def fill_model1(M, V, c, cq, dt, sig2) -> None:
+@njit(cache=True, fastmath=True)
+def fill_model1(M, V, c, dt, sig2) -> None:
     """Closed-form transition and discrete noise of one interval (module docstring).
 
     Reads ``R = M[RK]``, ``w = V[WV]``, ``a = V[AV]``; fills the general ``Phi`` blocks of
@@ -241,7 +242,7 @@ def fill_model1(M, V, c, cq, dt, sig2) -> None:
     cross_cols_into(M, R1, V, U2, TMP, -sg2)
     add_transposed(M, TMP, q_ta, 1.0)
     if sg2 > 0.0 or sbg2 > 0.0:
-        _quadratic_moments(M, V, dt, wn, cq)
+        _quadratic_moments(M, V, dt, wn)
         for i in range(3):
             for j in range(3):
                 M[q_tt, i, j] += sbg2 * M[S00, i, j]  # gyro random walk: int Phi_tg Phi_tg^T
@@ -275,7 +276,7 @@ def fill_model1(M, V, c, cq, dt, sig2) -> None:
     add_transposed(M, TMP, q_ta, -dt3 * dt2 / 30.0)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def update_mean(M, V, alpha, beta, dt) -> None:
     """Eq. 61: ``alpha += beta dt + R Gamma2 a``, ``beta += R Gamma1 a``; ``R <- R1``."""
     for i in range(3):
@@ -287,7 +288,7 @@ def update_mean(M, V, alpha, beta, dt) -> None:
             M[RK, i, j] = M[R1, i, j]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def update_bias_jacobians(M, dt) -> None:
     """Eq. 73-75 from the transition blocks (right-hand sides use the old values).
 

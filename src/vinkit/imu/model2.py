@@ -54,7 +54,7 @@ PATTERN2[AL, TC] = 2
 PATTERN2[TC, TC] = 1
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def local_acceleration(M, V, A, n, ba) -> None:
     """``V[AV] = A[n] - b_a* + R^T g_k`` (eq. 90) and ``V[GTAU] = R^T g_k``; ``R = M[RK]``."""
     for i in range(3):
@@ -63,14 +63,14 @@ def local_acceleration(M, V, A, n, ba) -> None:
         V[AV, i] = A[n, i] - ba[i] + g
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def fill_clone(M, V) -> None:
     """Clone columns of eq. 94 (after ``fill_model1`` has filled ``RG1``/``RG2``)."""
     cross_cols_into(M, RG1, V, GTAU, F_BC, 1.0)
     cross_cols_into(M, RG2, V, GTAU, F_AC, 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def update_orientation_jacobians(M, V, dt) -> None:
     """Eq. 100-102, run *before* :func:`vinkit.imu.model1.update_bias_jacobians`.
 
@@ -94,7 +94,7 @@ def update_orientation_jacobians(M, V, dt) -> None:
             M[OBE, i, j] += M[TMP, i, j]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def apply_clone_terms(M) -> None:
     """``J_beta -= JC1``, ``J_alpha -= JC2`` (after the Model-1 bias-Jacobian update)."""
     for i in range(3):
@@ -103,7 +103,7 @@ def apply_clone_terms(M) -> None:
             M[JAL, i, j] -= M[JC2, i, j]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def clone_orientation(M) -> None:
     """Eq. 97-98: the clone's block row and column of ``P`` copy the orientation's."""
     for b in range(6):
