@@ -16,7 +16,8 @@
    result is then the sufficient condition of Prop. 2.
 3. *Continuous symmetries* (Def. 1): the null space of the codistribution, projected on the original
    state.  Closed-form vector fields are found by fitting polynomial fields of low degree to the
-   null spaces at several random points (exact linear algebra), then verified at a fresh point.
+   null spaces at several random points (exact linear algebra; constant, then linear, affine and
+   quadratic fields), then verified at fresh points.
 4. *Observable modes* (Prop. 1–2): ``g(x)`` is observable iff its gradient is orthogonal to all
    symmetries.
 """
@@ -422,9 +423,9 @@ def _phi_at(ev, ext, best: _Scan, point) -> np.ndarray:
 
 
 def _monomial_sets(support: list[int], n_orig: int):
-    """Ansätze tried in turn: linear fields, constants, affine in all variables, quadratic."""
-    yield [(i,) for i in support]
+    """Ansätze tried in turn: constant, linear, affine in all variables, quadratic fields."""
     yield [()]
+    yield [(i,) for i in support]
     yield [()] + [(i,) for i in range(n_orig)]
     yield [()] + [(i,) for i in support] + list(itertools.combinations_with_replacement(support, 2))
 
