@@ -140,16 +140,9 @@ def gravity_constrained_lstsq(A: Array, b: Array, layout: Layout, g: float) -> l
     for k in range(3):
         a, c2 = (sq[m] for m in range(3) if m != k)
         poly = P.polyadd(poly, e[k] ** 2 * P.polymul(a, c2))
-    # Local minima on the sphere have mu > -d_2 (Martinez 1994: the global one mu >= -d_1, at most
-    # one more with mu in (-d_2, -d_1)); other roots are saddles or maxima and are skipped.
-    for mu in P.polyroots(poly):
-        if abs(mu.imag) > 1e-6 * (1.0 + abs(mu.real)) or mu.real < -d[1] - 1e-9:
-            continue
-        denom = d + mu.real
-        if np.all(np.abs(denom) > 1e-10):
-            candidates.append(Qe @ (e / denom))
     # Hard case (mu = -d_min): when e_1 ~ 0 (one-dimensional null space, the "two solutions" rows
     # of FnT Table 3.1) the eigen-direction of d_min is free; the sphere fixes it up to sign.
+    # Listed first so that these exact points win the de-duplication below.
     if abs(e[0]) < 1e-4:
         u_p = sum(e[k] / (d[k] - d[0]) * Qe[:, k] for k in (1, 2) if d[k] - d[0] > 1e-12)
         u_p = np.asarray(u_p, dtype=float) * np.ones(3)
@@ -158,6 +151,14 @@ def gravity_constrained_lstsq(A: Array, b: Array, layout: Layout, g: float) -> l
             for sign in (1.0, -1.0):
                 candidates.append(u_p + sign * np.sqrt(rest) * Qe[:, 0])
 
+    # Local minima on the sphere have mu > -d_2 (Martinez 1994: the global one mu >= -d_1, at most
+    # one more with mu in (-d_2, -d_1)); other roots are saddles or maxima and are skipped.
+    for mu in P.polyroots(poly):
+        if abs(mu.imag) > 1e-6 * (1.0 + abs(mu.real)) or mu.real < -d[1] - 1e-9:
+            continue
+        denom = d + mu.real
+        if np.all(np.abs(denom) > 1e-10):
+            candidates.append(Qe @ (e / denom))
     found: list[_Stationary] = []
     const = float(c @ c)
     seen: list[Array] = []
