@@ -64,7 +64,7 @@ def icra(args) -> dict:
                              params={"protocol": ["icra"], "n_features": [1]},
                              seeds=args.trials, workers=args.workers, progress=False)
             key = f"n_obs={n_images}, {'refined' if refine else 'plain_closed_form'}"
-            entry = mc_results(res.table, [1])["results"]["1"]
+            entry = mc_results(res.table, [1], extra=("E_dist_pct", "E_speed_pct"))["results"]["1"]
             ok = res.table[(res.table["failed"] == 0) & res.table["error"].isna()]
             entry["median"] = {k: float(np.median(ok[k]))
                                for k in ("E_dist_pct", "E_speed_pct", "E_roll_deg", "E_pitch_deg")}

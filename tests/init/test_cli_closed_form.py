@@ -31,6 +31,7 @@ def test_solve_json_matches_simulated_truth(sim_dir, capsys):
     assert doc["solvability"] == "unique"
     for key in ("v_body", "gravity_body", "roll_deg", "pitch_deg", "solutions", "features"):
         assert key in doc
+    assert "bias_gyro" not in doc  # only when refined (--gyro-bias)
     gt = data.ground_truth
     t_abs = data.imu.t[0] + doc["t0"]
     k = int(np.argmin(np.abs(gt.t - t_abs)))
@@ -53,8 +54,8 @@ def test_mc_json_keys(capsys):
                "--workers", "1", "--json"])
     doc = json.loads(capsys.readouterr().out)
     assert rc == 0
+    assert set(doc) == {"results"} and set(doc["results"]) == {"2"}
     entry = doc["results"]["2"]
-    for key in ("E_v", "E_scale_pct", "E_roll_deg", "E_pitch_deg", "trials", "failed"):
-        assert key in entry
+    assert set(entry) == {"E_v", "E_scale_pct", "E_roll_deg", "E_pitch_deg", "trials", "failed"}
     assert entry["trials"] == 2
     assert main(["closed-form", "mc", "--features", "0", "--trials", "1"]) == 2

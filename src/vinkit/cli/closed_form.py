@@ -60,16 +60,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _solution_dict(sol) -> dict:
     import numpy as np
 
-    return {
+    out = {
         "v_body": sol.V,
         "gravity_body": sol.G,
         "roll_deg": float(np.degrees(sol.roll)),
         "pitch_deg": float(np.degrees(sol.pitch)),
         "features": sol.features,
-        "bias_gyro": sol.bg,
-        "bias_accel": sol.ba,
         "cost_rad2": sol.cost,
     }
+    if sol.bg is not None:
+        out["bias_gyro"] = sol.bg
+    if sol.ba is not None:
+        out["bias_accel"] = sol.ba
+    return out
 
 
 def run_solve(args: argparse.Namespace) -> int:
@@ -142,20 +145,18 @@ def run_solve(args: argparse.Namespace) -> int:
     return 0
 
 
-def mc_results(table, feature_counts: list[int]) -> dict:
-    """``{"results": {"N_f": {E_v, E_scale_pct, E_roll_deg, E_pitch_deg, trials, failed}}}`` from a trials table."""
+def mc_results(table, feature_counts: list[int], extra: tuple[str, ...] = ()) -> dict:
+    """``{"results": {"N_f": {E_v, E_scale_pct, E_roll_deg, E_pitch_deg, trials, failed}}}`` (means
+    over the successful trials) from a trials table; ``extra`` adds more mean columns."""
     import numpy as np
 
     out = {}
     for nf in feature_counts:
         rows = table[table["n_features"] == nf]
-        failed = rows["error"].notna() | (rows.get("failed", 0) == 1)
+        failed = rows["error"].notna() | (rows["failed"] == 1)
         ok = rows[~failed]
-        entry = {k: float(np.nanmean(ok[k])) if len(ok) else None for k in ERROR_KEYS}
+        entry = {k: float(np.nanmean(ok[k])) if len(ok) else None for k in ERROR_KEYS + tuple(extra)}
         entry |= {"trials": int(len(rows)), "failed": int(failed.sum())}
-        for k in ("E_dist_pct", "E_speed_pct"):
-            if k in ok:
-                entry[k] = float(np.nanmean(ok[k])) if len(ok) else None
         out[str(nf)] = entry
     return {"results": out}
 
@@ -204,7 +205,6 @@ def run_mc(args: argparse.Namespace) -> int:
         scheduler=args.scheduler, progress=not args.json,
     )
     doc = mc_results(result.table, counts)
-    doc |= {"protocol": args.protocol, "seed": args.seed, "refine": not args.no_refine}
     if args.figure:
         mc_figure(result.table, counts, args.figure)
     if args.json:
