@@ -59,7 +59,7 @@ from vinkit.imu.layout import (
     WV,
     blk,
 )
-from vinkit.imu.model1 import add_eye, zero_slots
+from vinkit.imu.model1 import add_eye, zero_upper_q
 
 PATTERN_D = np.zeros((6, 6), dtype=np.int64)
 for _i, _j, _k in [(TH, TH, 2), (TH, BG, 2), (BG, BG, 1), (BE, TH, 2), (BE, BE, 1), (BE, BA, 2),
@@ -90,7 +90,7 @@ def fill_discrete(M, V, c, dt, sig2) -> None:
             M[F_AG, i, j] = 0.0
     cross_cols_into(M, RK, V, AV, F_BT, -dt)
     cross_cols_into(M, RK, V, AV, F_AT, -h)
-    zero_slots(M, QB, 36)
+    zero_upper_q(M)
     # sigma_g^2/dt (dt Jr)(dt Jr)^T with Phi_tg = -dt Jr.
     mmt_into(M, F_TG, F_TG, blk(QB, TH, TH), sig2[0] / dt)
     add_eye(M, blk(QB, BE, BE), sig2[1] * dt)

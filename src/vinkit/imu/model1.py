@@ -148,6 +148,17 @@ def zero_slots(M, first, count) -> None:
 
 
 @njit(cache=True, fastmath=True)
+def zero_upper_q(M) -> None:
+    """Zero the upper block triangle of ``Q`` (the only part :func:`propagate` reads)."""
+    for i in range(6):
+        for j in range(i, 6):
+            s = QB + 6 * i + j
+            for r in range(3):
+                for c in range(3):
+                    M[s, r, c] = 0.0
+
+
+@njit(cache=True, fastmath=True)
 def _sandwich_add(M, r, s, dst, scale) -> None:
     """``M[dst] += scale M[r] M[s] M[r]^T`` (uses ``TMP``)."""
     mm_into(M, r, s, TMP, 1.0)
@@ -227,7 +238,7 @@ def fill_model1(M, V, c, dt, sig2) -> None:
     mm_into(M, RK, TMP, F_AG, -1.0)
 
     sg2, sa2, sbg2, sba2 = sig2[0], sig2[1], sig2[2], sig2[3]
-    zero_slots(M, QB, 36)
+    zero_upper_q(M)
     q_tt, q_tg, q_tb, q_ta = blk(QB, TH, TH), blk(QB, TH, BG), blk(QB, TH, BE), blk(QB, TH, AL)
     q_gg, q_gb, q_bb, q_bba = blk(QB, BG, BG), blk(QB, BG, BE), blk(QB, BE, BE), blk(QB, BE, BA)
     q_ba, q_aa_b, q_bal, q_aa = blk(QB, BE, AL), blk(QB, BA, BA), blk(QB, BA, AL), blk(QB, AL, AL)
