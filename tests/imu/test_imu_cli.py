@@ -73,3 +73,17 @@ def test_real_euroc_imu(euroc_start, capsys) -> None:
 def test_bad_input_exits_2(imu_csv, capsys, extra, match) -> None:
     assert main(["preintegrate", str(imu_csv), *extra]) == 2
     assert match in capsys.readouterr().err
+
+
+def test_noise_yaml_scales_the_covariance(imu_csv, tmp_path, capsys) -> None:
+    from vinkit.datasets import write_imu_yaml
+    from vinkit.sensors import EUROC_IMU_NOISE
+
+    yaml_path = tmp_path / "sensor.yaml"
+    write_imu_yaml(yaml_path, EUROC_IMU_NOISE.scaled(2.0), 200.0)
+    argv = ["preintegrate", str(imu_csv), "--t0", _abs(0.01), "--t1", _abs(0.2), "--json"]
+    assert main(argv) == 0
+    base = np.array(json.loads(capsys.readouterr().out)["cov"])
+    assert main([*argv, "--noise", str(yaml_path)]) == 0
+    scaled = np.array(json.loads(capsys.readouterr().out)["cov"])
+    np.testing.assert_allclose(scaled, 4.0 * base, rtol=1e-6, atol=1e-30)
