@@ -157,7 +157,8 @@ class Preintegrator:
         bg, ba: linearization biases ``b_g*`` [rad/s], ``b_a*`` [m/s^2].
         noise: continuous IMU noise densities.
         R_lin: ``cpi2`` only: linearization orientation ``R_WB`` of body k (default identity).
-        gravity: gravity magnitude [m/s^2] (``cpi2`` only; the others keep gravity outside).
+        gravity: gravity magnitude [m/s^2]: inside the integrals for ``cpi2``; for all models it
+            is the default of :func:`vinkit.imu.imu_residual` (``pim.gravity``).
     """
 
     def __init__(
@@ -204,9 +205,10 @@ class Preintegrator:
 
     def integrate_batch(self, dts: ArrayLike, gyro: ArrayLike, accel: ArrayLike) -> None:
         """Add ``M`` held samples: durations ``dts`` (M,) [s], ``gyro``/``accel`` (M, 3)."""
-        dts = np.ascontiguousarray(dts, dtype=float)
-        W = np.ascontiguousarray(gyro, dtype=float)
-        A = np.ascontiguousarray(accel, dtype=float)
+        # Copies: the samples are kept for re-integration.
+        dts = np.array(dts, dtype=float)
+        W = np.array(gyro, dtype=float)
+        A = np.array(accel, dtype=float)
         m = dts.shape[0] if dts.ndim == 1 else -1
         if m < 0 or W.shape != (m, 3) or A.shape != (m, 3):
             raise VinkitError(
