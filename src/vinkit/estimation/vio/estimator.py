@@ -30,6 +30,7 @@ from vinkit.estimation.vio.factors import (
     TrackObservations,
     V,
     inverse_depth_residuals,
+    observation_factors,
     track_factor,
 )
 from vinkit.estimation.vio.marginalization import marginalize
@@ -121,7 +122,7 @@ class SlidingWindowVio:
         self.inertial: list[int] = []  # frame indices that still have V, B
         self.imu_factors: dict[int, tuple[int, object]] = {}  # frame k -> (factor id, pim) of k -> k+1
         self.features: dict[int, _Feature] = {}
-        self.track_factor_ids: dict[int, int] = {}  # landmark -> factor id
+        self.track_factor_ids: dict[int, list[int]] = {}  # landmark -> its visual factor ids
         self._next_landmark = 0
         self._k = -1
 
@@ -133,8 +134,7 @@ class SlidingWindowVio:
         return fid
 
     def _remove_landmark(self, lm: int) -> None:
-        fid = self.track_factor_ids.pop(lm)
-        del self.factors[fid]
+        del self.track_factor_ids[lm]
         self._drop_factors_with(L(lm))
         self.values.erase(L(lm))
 
@@ -263,11 +263,11 @@ class SlidingWindowVio:
 
     def _rebuild_track(self, feat: _Feature) -> None:
         lm = feat.landmark
-        old = self.track_factor_ids.get(lm)
-        if old is not None:
-            del self.factors[old]
-        f = track_factor(feat.observations(), L(lm), self.ext, self.sigma, self.cfg.cauchy_k)
-        self.track_factor_ids[lm] = self._add(f)
+        for fid in self.track_factor_ids.get(lm, []):
+            del self.factors[fid]
+        make = track_factor if self.cfg.visual_factor == "track" else observation_factors
+        made = make(feat.observations(), L(lm), self.ext, self.sigma, self.cfg.cauchy_k)
+        self.track_factor_ids[lm] = [self._add(f) for f in (made if isinstance(made, list) else [made])]
 
     def _try_create_landmark(self, feat: _Feature) -> None:
         frames = np.asarray(feat.frames)

@@ -60,6 +60,7 @@ class VioResult:
     n_landmarks: np.ndarray
     timing: dict[str, Array]
     wall_s: float
+    cpu_s: float
     n_input_frames: int
     init: dict
     warnings: list[str] = field(default_factory=list)
@@ -77,6 +78,8 @@ class VioResult:
             "duration_s": duration,
             "wall_s": self.wall_s,
             "real_time_factor": duration / self.wall_s if self.wall_s > 0 else None,
+            "cpu_s": self.cpu_s,
+            "real_time_factor_cpu": duration / self.cpu_s if self.cpu_s > 0 else None,
             "time_split_s": {k: float(v.sum()) for k, v in self.timing.items()},
             "mean_landmarks": float(self.n_landmarks.mean()) if len(self.n_landmarks) else 0.0,
             "init": self.init,
@@ -152,7 +155,7 @@ def run_vio(
     if init not in INIT_METHODS:
         raise VinkitError(f"init must be one of {', '.join(INIT_METHODS)}, got {init!r}")
 
-    tic = time.perf_counter()
+    tic, cpu_tic = time.perf_counter(), time.process_time()
     state, i0, init_info, cfg = _initialize(inp, imu, t_all, cfg, init, initial_state)
     if i0 > 0:
         warnings.append(f"{i0} frames before the initialization at t = {t_all[i0]:.3f} s were skipped")
@@ -165,6 +168,7 @@ def run_vio(
         if on_frame is not None:
             on_frame(i, len(frames))
     wall = time.perf_counter() - tic
+    cpu = time.process_time() - cpu_tic
     timing = {k: np.array([e.timing.get(k, 0.0) for e in est]) for k in TIMING_KEYS}
     return VioResult(
         t=t_all,
@@ -177,6 +181,7 @@ def run_vio(
         n_landmarks=np.array([e.n_landmarks for e in est]),
         timing=timing,
         wall_s=wall,
+        cpu_s=cpu,
         n_input_frames=n_input,
         init=init_info,
         warnings=warnings,

@@ -1,0 +1,42 @@
+"""The monocular VIO on all 30 s of the real EuRoC V1_01 tracks, evaluated against ground truth.
+
+The estimator never sees the ground truth: it initializes from the rest interval at the start.
+
+    .venv/bin/python scripts/vio_real.py [--model cpi2] [--imu-noise-scale 3] [--out traj.txt]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def main() -> None:
+    from vinkit.datasets import read_tum, shared_dir, write_tum
+    from vinkit.estimation.vio.config import VioConfig
+    from vinkit.estimation.vio.pipeline import load_input, run_vio
+    from vinkit.eval import associate, ate, path_length
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", default="cpi2", choices=["cpi1", "cpi2", "discrete"])
+    ap.add_argument("--imu-noise-scale", type=float, default=3.0)
+    ap.add_argument("--pose-window", type=int, default=8)
+    ap.add_argument("--out", help="write the TUM trajectory here")
+    args = ap.parse_args()
+    folder = shared_dir() / "data" / "euroc_v101_tracks30s"
+    res = run_vio(load_input(folder / "eqvio_processed_30s.csv"),
+                  VioConfig(model=args.model, imu_noise_scale=args.imu_noise_scale, pose_window=args.pose_window))
+    if args.out:
+        write_tum(args.out, res.trajectory())
+    est, ref = associate(res.trajectory(), read_tum(folder / "groundtruth_200hz.txt"))
+    s = res.summary()
+    print(f"frames {s['frames_processed']}/{s['frames_in_input']}, init {s['init']['method']} "
+          f"(rest {s['init']['rest_interval_s'][0]:.2f}-{s['init']['rest_interval_s'][1]:.2f} s), "
+          f"RTF wall {s['real_time_factor']:.2f} / CPU {s['real_time_factor_cpu']:.2f}")
+    for al in ("posyaw", "se3", "sim3"):
+        a = ate(est, ref, al)
+        print(f"ATE {al:6s} {a.rmse_m:.4f} m (max {a.max_m:.4f} m), scale error {abs(a.scale - 1) * 100:.2f} %, "
+              f"path {path_length(ref):.2f} m")
+
+
+if __name__ == "__main__":
+    main()
