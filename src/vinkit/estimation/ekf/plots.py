@@ -73,7 +73,7 @@ def plot_init_study(runs: list[InitTrial], summary: dict, path: str | Path) -> N
     first = runs[0]
     sc = first.scenario
     ax = fig.add_subplot(1, 2, 1)
-    ax.plot(sc.p_W[:, 0], sc.p_W[:, 1], "b-", lw=2, label="truth")
+    ax.plot(sc.p_W[:, 0], sc.p_W[:, 1], "b-", lw=3, label="truth", zorder=5)
     for key, tr in first.tracks.items():
         if key == "imu_only":
             ax.plot(tr.r[:, 0], tr.r[:, 1], "k-", label="IMU only (true start)")
@@ -82,8 +82,7 @@ def plot_init_study(runs: list[InitTrial], summary: dict, path: str | Path) -> N
         else:
             ax.plot(tr.r[:, 0], tr.r[:, 1], "-", alpha=0.7, label=f"EKF, {100 * key[0]:.0f} % scale, {key[1]:g} deg")
     ax.plot(sc.features[:, 0], sc.features[:, 1], "r*", ms=12, label="features")
-    lim = np.abs(np.r_[sc.p_W[:, :2].ravel(), sc.features[:, :2].ravel()]).max() * 2.0 + 0.5
-    ax.set_xlim(-lim, lim), ax.set_ylim(-lim, lim)
+    ax.set_aspect("equal", "datalim")
     ax.set_xlabel("x [m]"), ax.set_ylabel("y [m]")
     ax.set_title("Fig. 3.2: trajectories (first trial)")
     ax.legend(fontsize=7)
