@@ -132,6 +132,11 @@ def slope(t: Array, e: Array) -> float:
     return float(np.polyfit(t[ok], e[ok], 1)[0])
 
 
+def _finite_mean(x: Array) -> float:
+    x = x[np.isfinite(x)]
+    return float(x.mean()) if x.size else float("nan")
+
+
 def drift_metrics(tr: Track, sc: Scenario) -> dict[str, float]:
     """Slopes of the error over time and the final distance error (the keys of ``ekf compare``)."""
     e = errors(tr, sc)
@@ -229,20 +234,20 @@ def compare(protocol: str = "icra", trials: int = 10, seed: int = 0, duration: f
     for i in progress(range(trials), total=trials, desc=f"ekf compare ({protocol})", quiet=quiet):
         try:
             runs.append(compare_trial(protocol, seed + i, duration, init))
-        except DegenerateProblemError:
+        except VinkitError:  # no closed-form solution, or its covariance is unusable
             failed += 1
     if not runs:
-        raise DegenerateProblemError(f"the closed form failed in all {trials} trials")
+        raise DegenerateProblemError(f"no trial could be started: the closed form failed in all {trials}")
     keys = ("dist_err_slope_m_per_s", "final_dist_err_m", "roll_pitch_err_slope_deg_per_s")
     summary, info = {}, {"trials": len(runs), "closed_form_failed": failed}
     for name, attr in (("observable_ekf", "observable"), ("full_ekf", "full")):
         m = [drift_metrics(getattr(r, attr), r.scenario) for r in runs]
-        summary[name] = {k: float(np.nanmean([x[k] for x in m])) for k in keys}
+        summary[name] = {k: _finite_mean(np.array([x[k] for x in m])) for k in keys}
         info[name] = {
-            "speed_err_slope_m_per_s": float(np.nanmean([x["speed_err_slope_m_per_s"] for x in m])),
-            "rel_dist_err_slope_pct_per_s": float(np.nanmean([x["rel_dist_err_slope_pct_per_s"] for x in m])),
+            "speed_err_slope_m_per_s": _finite_mean(np.array([x["speed_err_slope_m_per_s"] for x in m])),
+            "rel_dist_err_slope_pct_per_s": _finite_mean(np.array([x["rel_dist_err_slope_pct_per_s"] for x in m])),
             "stopped": sum(getattr(r, attr).stopped is not None for r in runs),
-            "mean_nees": float(np.nanmean([np.nanmean(getattr(r, attr).nees) for r in runs])),
+            "mean_nees": _finite_mean(np.concatenate([getattr(r, attr).nees for r in runs])),
         }
     return summary, runs, info
 
