@@ -88,8 +88,11 @@ class VioResult:
 
 
 def load_input(path: str | Path, mono: bool = False) -> VioInput:
-    """Load an EuRoC folder with ``mav0/features.csv`` or a real-tracks CSV file.
+    """Load an EuRoC folder or a real-tracks CSV file.
 
+    An EuRoC folder's tracks come from ``mav0/features.csv`` when present (simulated data, or a
+    previous ``vinkit track``), else from the front end (``vinkit.vision.frontend.track_euroc``,
+    stereo KLT with IMU-aided RANSAC) run on its images.
     ``mono`` keeps only camera 0. Raises :class:`VinkitError` naming the path when neither fits.
     """
     from vinkit.datasets import load_euroc, load_tracks_csv
@@ -102,12 +105,13 @@ def load_input(path: str | Path, mono: bool = False) -> VioInput:
         csvs = sorted(path.glob("*processed*.csv")) or sorted(path.glob("*.csv"))
         return load_input(csvs[0], mono)
     ds = load_euroc(path)
-    if ds.features is None:
-        raise VinkitError(
-            "no mav0/features.csv: run the tracker first (or give a simulated dataset / a tracks CSV)",
-            source=path,
-        )
     feats = ds.features
+    if feats is None:
+        if not ds.cameras or len(ds.cameras[0]) == 0 or not ds.cameras[0].image_path(0).is_file():
+            raise VinkitError("neither mav0/features.csv nor cam0 images: nothing to track", source=path)
+        from vinkit.vision.frontend import track_euroc
+
+        feats = track_euroc(ds, use_imu=True).tracks
     n_cams = 1 if mono else max(1, len(ds.cameras))
     feats = feats.select(feats.cam_id < n_cams)
     calibs = [c.calib for c in ds.cameras[:n_cams]]

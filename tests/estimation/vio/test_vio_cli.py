@@ -1,0 +1,77 @@
+"""``vinkit run`` / ``vinkit demo`` end to end, and bad input handled with clear messages."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from vio_simdata import rig
+
+from vinkit.cli.main import main
+from vinkit.datasets import read_tum
+from vinkit.datasets.types import ImuData
+from vinkit.errors import VinkitError
+from vinkit.estimation.vio.config import VioConfig
+from vinkit.estimation.vio.estimator import NavState, SlidingWindowVio
+from vinkit.estimation.vio.pipeline import VioInput, run_vio
+from vinkit.sensors import EUROC_IMU_NOISE
+from vinkit.sim import SimConfig, simulate_dataset
+
+
+@pytest.fixture(scope="module")
+def sim_dir(tmp_path_factory, shared_dir: Path) -> Path:
+    out = tmp_path_factory.mktemp("vio_sim")
+    traj = shared_dir / "data" / "trajectories" / "euroc_V1_01_easy.txt"
+    simulate_dataset(SimConfig(trajectory=str(traj), duration=2.0, t_offset=20.0, n_features=30,
+                               cam_rate=10.0, seed=3), out)
+    return out
+
+
+def test_run_writes_a_tum_trajectory_of_every_frame(sim_dir: Path, tmp_path: Path, capsys):
+    out = tmp_path / "traj.txt"
+    timing = tmp_path / "timing.csv"
+    assert main(["run", str(sim_dir), "--out", str(out), "--mono", "--json", "--quiet",
+                 "--timing", str(timing)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    traj = read_tum(out)
+    assert summary["frames_processed"] == summary["frames_in_input"] == len(traj) == 21  # 0..2 s, 10 Hz
+    assert summary["init"]["method"] == "dynamic" and summary["cameras"] == 1
+    assert np.all(np.diff(traj.t) > 0)
+    rows = np.loadtxt(timing, delimiter=",", skiprows=1)
+    assert rows.shape == (21, 5)
+
+
+def test_run_reports_missing_inputs(tmp_path: Path, capsys):
+    assert main(["run", str(tmp_path / "nowhere"), "--out", str(tmp_path / "t.txt")]) == 2
+    assert "not found" in capsys.readouterr().err
+    assert not (tmp_path / "t.txt").exists()
+
+
+def test_frame_time_going_backwards_is_refused():
+    vio = SlidingWindowVio(rig(False), np.arange(0, 2, 0.005),
+                           np.zeros((400, 3)), np.tile([0, 0, 9.81], (400, 1)), EUROC_IMU_NOISE, 450.0)
+    s = NavState(np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    none = (np.zeros(0, int), np.zeros(0, int), np.zeros((0, 2)))
+    vio.initialize(0.5, 0, *none, s)
+    vio.add_frame(0.6, 1, *none)
+    with pytest.raises(VinkitError, match="does not increase"):
+        vio.add_frame(0.55, 2, *none)
+
+
+def test_imu_gap_inside_the_camera_stream_stops_with_a_message(sim_dir: Path):
+    from vinkit.estimation.vio.pipeline import load_input
+
+    inp = load_input(sim_dir, mono=True)
+    t = inp.imu.t
+    keep = (t < t[0] + 0.8) | (t > t[0] + 1.2)  # a 0.4 s hole
+    inp = VioInput(ImuData(t[keep], inp.imu.gyro[keep], inp.imu.accel[keep], inp.imu.t_origin_ns),
+                   inp.noise, inp.features, inp.calibs, inp.t_origin_ns, "sim")
+    with pytest.raises(VinkitError, match="gap"):
+        run_vio(inp, VioConfig())
+
+
+def test_bad_config_names_the_argument():
+    with pytest.raises(VinkitError, match="--model"):
+        VioConfig(model="euler")
