@@ -60,3 +60,16 @@ def test_nees_in_the_95_percent_band(protocol, runs, duration):
         inside = np.mean((mean_t > lo) & (mean_t < hi))
         assert inside >= 0.8, (name, inside, mean_t.mean(), d)
         assert 0.8 * d < mean_t.mean() < 1.2 * d, (name, mean_t.mean(), d)
+
+
+def test_both_filters_estimate_the_same_observable_modes():
+    """From the same start, the two parametrizations (ICRA Sec. II vs Sec. V) agree on the
+    observable modes up to linearization effects: their difference is far below their error."""
+    from vinkit.estimation.ekf.studies import compare_trial, errors
+
+    trial = compare_trial("icra", 7, 8.0)
+    ef, eo = errors(trial.full, trial.scenario), errors(trial.observable, trial.scenario)
+    gap = np.abs(np.linalg.norm(trial.full.F0, axis=1) - np.linalg.norm(trial.observable.F0, axis=1))
+    assert np.max(gap) < 0.1 * np.max(ef["dist"]) and np.max(gap) < 0.1 * np.max(eo["dist"])
+    tilt_gap = np.degrees(np.arccos(np.clip(np.sum(trial.full.z * trial.observable.z, axis=1), -1, 1)))
+    assert np.max(tilt_gap) < 0.2 * np.max(ef["roll_pitch_deg"])
