@@ -51,3 +51,20 @@ def test_stereo_sim_closed_form_init_matches_true_init(sim):
     a_dyn, a_true = _ate(data, res_dyn), _ate(data, res_true)
     assert a_true < 0.02
     assert a_dyn < 2.0 * a_true + 0.005
+
+
+def test_pose_covariance_is_consistent_nees(sim):
+    """Average NEES of the per-frame poses (6 DoF, expected 6) within the documented band [2, 20]:
+    a sliding window that relinearizes everything but its prior is mildly overconfident (measured
+    mean 7-11 over seeds, 10 Hz stereo, 40 features); a covariance off by 5x in either direction
+    would leave the band."""
+    data, inp = sim
+    gt = data.ground_truth
+    s0 = NavState(gt.R[0], gt.p[0], gt.v[0], gt.bg[0], gt.ba[0])
+    res = run_vio(inp, VioConfig(covariance=True), init="given", initial_state=s0)
+    nees = []
+    for i in range(1, len(res.t)):
+        k = int(np.argmin(np.abs(gt.t - res.t[i])))
+        e = np.r_[Log(gt.R[k].T @ res.R[i]), res.p[i] - gt.p[k]]
+        nees.append(e @ np.linalg.solve(res.cov[i], e))
+    assert 2.0 < np.mean(nees) < 20.0

@@ -38,6 +38,8 @@ class VioConfig:
             closed-form (in-motion) initialization gives the start.
         init_window_s: window of the closed-form initialization [s].
         gravity: gravity magnitude [m/s^2].
+        covariance: also compute each new frame's marginal pose covariance (for NEES; costs one
+            more elimination per frame).
     """
 
     model: str = "cpi2"
@@ -64,6 +66,7 @@ class VioConfig:
     dynamic_sigma_bg: float = 5e-3
     init_window_s: float = 1.0
     gravity: float = 9.81
+    covariance: bool = False
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:

@@ -61,6 +61,7 @@ class FrameEstimate:
     state: NavState
     n_landmarks: int
     timing: dict[str, float]
+    cov: Array | None = None  # 6x6 covariance of [dtheta (right perturbation), p] when requested
 
 
 @dataclass
@@ -171,7 +172,8 @@ class SlidingWindowVio:
         self._add(gtsam.PriorFactorVector(B(0), np.concatenate([state.bg, state.ba]),
                                           gtsam.noiseModel.Diagonal.Sigmas(sig_b)))
         self._observe(0, obs_cams, obs_ids, obs_xy)
-        return FrameEstimate(t, t_ns, self.state(0), 0, {})
+        return FrameEstimate(t, t_ns, self.state(0), 0, {},
+                             self.pose_covariance(0) if self.cfg.covariance else None)
 
     def _insert_frame(self, k: int, t: float, s: NavState) -> None:
         self.values.insert(R(k), gtsam.Rot3(s.R))
@@ -210,7 +212,8 @@ class SlidingWindowVio:
         self._reintegrate()
         timing["optimization"] = time.perf_counter() - tic
 
-        est = FrameEstimate(t, t_ns, self.state(k), len(self.track_factor_ids), timing)
+        est = FrameEstimate(t, t_ns, self.state(k), len(self.track_factor_ids), timing,
+                            self.pose_covariance(k) if self.cfg.covariance else None)
         tic = time.perf_counter()
         self._marginalize()
         timing["marginalization"] = time.perf_counter() - tic
@@ -360,7 +363,12 @@ class SlidingWindowVio:
         params.setAbsoluteErrorTol(1e-9)
         opt = gtsam.LevenbergMarquardtOptimizer(self._graph(), self.values, params)
         self.values = opt.optimize()
-        self.last_iterations = opt.iterations()
+
+    def pose_covariance(self, k: int) -> Array:
+        """Marginal 6x6 covariance of frame ``k``'s ``[dtheta, p]`` (right perturbation of ``R_WB``,
+        world-frame position) given everything in the window, its prior included."""
+        marginals = gtsam.Marginals(self._graph(), self.values)
+        return marginals.jointMarginalCovariance(gtsam.KeyVector([R(k), P(k)])).fullMatrix()
 
     # -------------------------------------------------------------------------- marginalization
     def _marginalize(self) -> None:

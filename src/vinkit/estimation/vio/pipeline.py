@@ -59,6 +59,7 @@ class VioResult:
     ba: Array
     n_landmarks: np.ndarray
     timing: dict[str, Array]
+    cov: Array | None  # (F, 6, 6) pose covariances [dtheta, p] when ``config.covariance``
     wall_s: float
     cpu_s: float
     n_input_frames: int
@@ -184,6 +185,7 @@ def run_vio(
         ba=np.stack([e.state.ba for e in est]),
         n_landmarks=np.array([e.n_landmarks for e in est]),
         timing=timing,
+        cov=np.stack([e.cov for e in est]) if cfg.covariance else None,
         wall_s=wall,
         cpu_s=cpu,
         n_input_frames=n_input,
