@@ -1,17 +1,14 @@
-"""Helpers shared by the command modules: JSON output, vector arguments, progress bars."""
+"""Helpers shared by the command modules: JSON output and vector arguments."""
 
 from __future__ import annotations
 
 import json
 import sys
-from collections.abc import Iterable, Iterator
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
 from vinkit.errors import VinkitError
-
-T = TypeVar("T")
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -47,10 +44,3 @@ def parse_vector(text: str, n: int, name: str) -> np.ndarray:
     if values.size != n or not np.all(np.isfinite(values)):
         raise VinkitError(f"{name} expects {n} finite comma-separated numbers, got {text!r}")
     return values
-
-
-def progress(items: Iterable[T], total: int | None = None, desc: str = "", quiet: bool = False) -> Iterator[T]:
-    """Wrap ``items`` in a tqdm progress bar on stderr (hidden when ``quiet`` or not a TTY)."""
-    from tqdm import tqdm
-
-    yield from tqdm(items, total=total, desc=desc, disable=quiet or None, file=sys.stderr)

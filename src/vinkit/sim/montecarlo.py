@@ -32,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 from vinkit.errors import VinkitError
+from vinkit.progress import progress_bar
 
 #: Columns of :attr:`MonteCarloResult.table` that are not results.
 META_COLUMNS = ("trial", "seed", "error", "wall_s")
@@ -153,14 +154,6 @@ class MonteCarloResult:
         return json.dumps(doc, indent=2)
 
 
-def _progress(total: int, enabled: bool):
-    import sys
-
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc="trials", disable=not enabled or None, file=sys.stderr)
-
-
 def run_trials(
     fn: Callable[..., Any],
     params: Mapping[str, Iterable] | Iterable[Mapping] | None = None,
@@ -183,7 +176,7 @@ def run_trials(
     if int(workers) != workers or workers < 1:
         raise VinkitError(f"expected a whole number >= 1, got {workers!r}", source="workers")
     records: list[dict] = []
-    with _progress(len(trials), progress) as bar:
+    with progress_bar(len(trials), "trials", progress) as bar:
         for record in _execute(fn, trials, int(workers), scheduler):
             records.append(record)
             bar.update()

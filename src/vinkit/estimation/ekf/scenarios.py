@@ -115,28 +115,6 @@ def _sphere_bearings(F_C: Array, sigma: float, rng: np.random.Generator) -> Arra
     return out
 
 
-class _RightLimit:
-    """Private adapter: evaluate a piecewise-constant-input trajectory just after each knot.
-
-    ``RandomMotionTrajectory`` picks the step by ``floor(t / h)``, which for some knots
-    ``t = k h`` lands in step ``k - 1`` by rounding, so ``simulate_imu`` would then report the
-    previous step's input (an error of the size of the input jumps, ~1 m/s^2, far above the
-    papers' noise). The papers' IMU reading at step ``k`` is the input of step ``k``: the right
-    limit. Remove this adapter once the simulator evaluates knots that way.
-    """
-
-    def __init__(self, traj):
-        self._traj = traj
-        self.t_start, self.t_end, self.t_origin_ns = traj.t_start, traj.t_end, traj.t_origin_ns
-
-    def sample_times(self, rate_hz: float) -> Array:
-        return self._traj.sample_times(rate_hz)
-
-    def state(self, t):
-        t = np.minimum(np.asarray(t, dtype=float) + 1e-9, self.t_end)
-        return self._traj.state(t)
-
-
 def _frames(rate_hz: float, duration: float) -> Array:
     """Camera times ``0, 1/rate, ...`` up to ``duration``, snapped to the IMU grid."""
     n = int(np.floor(duration * rate_hz + 1e-9))
@@ -154,7 +132,7 @@ def icra_scenario(seed: int, duration: float = 30.0, gravity: float = GRAVITY) -
     R0 = _look_at(-p0, rng.uniform(-np.pi, np.pi))
     v0 = 0.3 * rng.standard_normal(3)
     traj = RandomMotionTrajectory.icra(duration=duration, seed=int(rng.integers(2**31)), p0=p0, v0=v0, R0=R0)
-    imu, _, _ = simulate_imu(_RightLimit(traj), IMU_RATE_HZ, ICRA_IMU_NOISE, random_walk=False, gravity=gravity,
+    imu, _, _ = simulate_imu(traj, IMU_RATE_HZ, ICRA_IMU_NOISE, random_walk=False, gravity=gravity,
                              seed=int(rng.integers(2**31)))
     frame_t = _frames(5.0, duration)
     st = traj.state(frame_t)
@@ -174,7 +152,7 @@ def fnt_scenario(seed: int, duration: float = 10.0, gravity: float = GRAVITY,
 
     rng = np.random.default_rng(seed)
     traj = RandomMotionTrajectory.fnt(duration=duration, seed=int(rng.integers(2**31)))
-    imu, _, _ = simulate_imu(_RightLimit(traj), IMU_RATE_HZ, XSENS_MTX_NOISE, bg0=XSENS_MTX_BG, ba0=XSENS_MTX_BA,
+    imu, _, _ = simulate_imu(traj, IMU_RATE_HZ, XSENS_MTX_NOISE, bg0=XSENS_MTX_BG, ba0=XSENS_MTX_BA,
                              random_walk=False, gravity=gravity, seed=int(rng.integers(2**31)))
     frame_t = _frames(10.0, duration)
     st = traj.state(frame_t)

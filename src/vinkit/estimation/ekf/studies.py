@@ -228,7 +228,7 @@ def compare(protocol: str = "icra", trials: int = 10, seed: int = 0, duration: f
     (means over the trials that ran; ``speed_err_slope_m_per_s`` is in ``info``), ``info`` the
     number of trials whose closed form failed and the skipped-input counters.
     """
-    from vinkit.cli._common import progress
+    from vinkit.progress import progress
 
     runs, failed = [], 0
     for i in progress(range(trials), total=trials, desc=f"ekf compare ({protocol})", quiet=quiet):
@@ -364,7 +364,7 @@ def init_study(scale_errors: list[float], attitude_errors_deg: list[float], tria
     closed form without a usable start counts as not converged); the closed-form initial errors
     are the largest over the trials that had a start.
     """
-    from vinkit.cli._common import progress
+    from vinkit.progress import progress
 
     cases = init_cases(scale_errors, attitude_errors_deg)
     runs = [init_trial(seed + i, cases, duration, keep_tracks=(i == 0), window_images=window_images)
