@@ -49,7 +49,7 @@ def test_unique_rows_recovered_exactly(n_i, n_f, T_BS):
 )
 def test_two_solution_rows_report_both(motion, n_i, n_f):
     terms, bearings, truth = exact_problem(motion, n_i, n_f, seed=n_i + n_f)
-    res = ClosedFormSolver().solve_terms(terms, bearings)
+    res = ClosedFormSolver(refine=False).solve_terms(terms, bearings)
     assert res.solvability == "two", res.explanation
     assert len(res.solutions) == 2
     errors = sorted(_err(s, truth) for s in res.solutions)
@@ -113,7 +113,7 @@ def _icra_quadratic(terms, bearings, g=9.81):
 
 def test_single_feature_four_images_matches_icra_quadratic():
     terms, bearings, truth = exact_problem(varying, 4, 1, seed=11)
-    res = ClosedFormSolver().solve_terms(terms, bearings)
+    res = ClosedFormSolver(refine=False).solve_terms(terms, bearings)
     icra = _icra_quadratic(terms, bearings)
     assert len(res.solutions) == 2
     for V, G, F in icra:

@@ -38,6 +38,7 @@ import numpy as np
 from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.geometry import GRAVITY
 from vinkit.geometry.so3 import Array
+from vinkit.init.gyro_init import gyro_bias_from_rotations, vision_rotations
 from vinkit.init.refine import bearing_residual, refine_on_bearings
 from vinkit.init.solvability import (
     InfiniteSolutionsError,
@@ -319,6 +320,9 @@ def imu_terms(
 # Solver
 
 
+#: Largest vision-based gyro-bias initialisation trusted [rad/s] (MEMS biases are ~0.01-0.1).
+_MAX_GYRO_BIAS_INIT = 0.5
+
 #: Maximum re-integrations of the IMU terms at the refined gyro bias (:meth:`ClosedFormSolver.solve`).
 _REINTEGRATIONS = 4
 
@@ -353,7 +357,7 @@ class ClosedFormSolver:
         refine: bool = True,
         estimate_accel_bias: bool = False,
         estimate_gyro_bias: bool = False,
-        iterations: int = 20,
+        iterations: int = 30,
         bearing_sigma: float | None = None,
         rank_tol: float | None = None,
         noise=None,
@@ -431,8 +435,13 @@ class ClosedFormSolver:
     def solve_terms(self, terms: ImuTerms, bearings: Array) -> ClosedFormResult:
         """Solve from precomputed IMU terms (``R_0j``, ``alpha_j``) and bearings (see :meth:`solve`)."""
         mu = unit_bearings(bearings)
-        if self.estimate_gyro_bias and (terms.J_R is None or terms.J_alpha is None):
-            raise VinkitError("gyro-bias estimation needs ImuTerms.J_R and J_alpha")
+        if self.estimate_gyro_bias:
+            if terms.J_R is None or terms.J_alpha is None:
+                raise VinkitError("gyro-bias estimation needs ImuTerms.J_R and J_alpha")
+            # Start from the bias that makes the IMU rotations agree with vision-only ones.
+            d = gyro_bias_from_rotations(terms, vision_rotations(mu, self.T_BS))
+            if d is not None and np.linalg.norm(d) < _MAX_GYRO_BIAS_INIT:
+                terms = terms.corrected(d)
         system = build_system(terms, mu, self.T_BS, self.estimate_accel_bias)
         solv = classify(system.A, system.layout, terms.n_images, self.rank_tol)
         if solv.kind == "infinite":
@@ -440,6 +449,13 @@ class ClosedFormSolver:
         starts = self._closed_form(system, solv)
         candidates = [self._finish(terms, mu, system, x) for x in starts]
         candidates.sort(key=lambda c: c[0].cost)
+        # Refinement can bring both closed-form solutions to the same point (e.g. when one of
+        # them puts features behind the camera): report distinct solutions only.
+        unique = [candidates[0]]
+        for c in candidates[1:]:
+            if all(np.linalg.norm(c[0].G - u[0].G) + np.linalg.norm(c[0].V - u[0].V) > 1e-6 for u in unique):
+                unique.append(c)
+        candidates = unique
         solutions = [c[0] for c in candidates]
         best, cov, iterations = candidates[0]
         return ClosedFormResult(
@@ -493,11 +509,15 @@ class ClosedFormSolver:
         refined = False
         if self.refine:
             start_terms = terms.accel_corrected(dba) if lay.accel_bias else terms
+            V, F = _best_scale(start_terms, mu, self.T_BS, G, V, F)
             ref = refine_on_bearings(
                 start_terms, mu, self.T_BS, G, V, F, self.gravity,
                 self.estimate_gyro_bias, self.estimate_accel_bias, self.iterations,
             )
-            refined = ref.converged and _same_scale(start_terms, mu, self.T_BS, (G, V, F), (ref.G, ref.V, ref.F))
+            ratio = _range_ratio(start_terms, mu, self.T_BS, (G, V, F), (ref.G, ref.V, ref.F))
+            # Accept unless the ranges ran away: still moving after the iteration limit and more
+            # than 3x away from the start.
+            refined = ref.converged or 1.0 / _MAX_SCALE_CHANGE < ratio < _MAX_SCALE_CHANGE
         if refined:
             G, V, F = ref.G, ref.V, ref.F
             bg = start_terms.bg + ref.dbg if self.estimate_gyro_bias else None
@@ -561,18 +581,33 @@ class ClosedFormSolver:
         return D @ cov_x @ D.T
 
 
-#: A refinement that changes the ranges by more than this factor has left the closed form's basin
-#: (typically sliding down the valley towards features at infinity when the motion barely excites
-#: the scale); the closed form is kept instead.
-_MAX_SCALE_CHANGE = 30.0
+#: A refinement still moving at its iteration limit with ranges this many times larger or smaller
+#: than at its start has left the closed form's basin (typically sliding down the valley towards
+#: features at infinity when the motion barely excites the scale): the closed form is kept instead.
+_MAX_SCALE_CHANGE = 3.0
 
 
-def _same_scale(terms: ImuTerms, mu: Array, T_BS: Array, start: tuple, end: tuple) -> bool:
-    """True when the median range ratio between the refined and the starting solution is moderate."""
+def _best_scale(terms: ImuTerms, mu: Array, T_BS: Array, G: Array, V: Array, F: Array) -> tuple[Array, Array]:
+    """``(s V, s F)`` with the scale ``s`` in [0.05, 500] that minimises the bearing cost.
+
+    With weak excitation the metric least squares of FnT eq. 3.9 shrinks the ranges (its noise
+    grows with them); on the bearings the scale is not so biased, so a 1-D search over a log grid
+    puts the refinement's start in the right basin.
+    """
+    p = T_BS[:3, 3]
+    best, best_cost = 1.0, np.inf
+    for s in np.geomspace(0.05, 500.0, 49):
+        cost = float(np.sum(bearing_residual(terms, mu, T_BS, G, s * V, s * (F - p) + p)[0] ** 2))
+        if cost < best_cost:
+            best, best_cost = s, cost
+    return best * V, best * (F - p) + p
+
+
+def _range_ratio(terms: ImuTerms, mu: Array, T_BS: Array, start: tuple, end: tuple) -> float:
+    """Median ratio of the refined to the starting ranges (both ``(G, V, F)`` on ``terms``)."""
     r0 = bearing_residual(terms, mu, T_BS, *start)[1]
     r1 = bearing_residual(terms, mu, T_BS, *end)[1]
-    ratio = float(np.median(r1 / np.maximum(r0, 1e-12)))
-    return 1.0 / _MAX_SCALE_CHANGE < ratio < _MAX_SCALE_CHANGE
+    return float(np.median(r1 / np.maximum(r0, 1e-12)))
 
 
 def _safe_inverse(H: Array) -> Array:

@@ -120,7 +120,15 @@ def refine_on_bearings(
     estimate_accel_bias: bool = False,
     iterations: int = 20,
 ) -> Refined:
-    """Levenberg-Marquardt on the bearing residuals (module docstring), started at the closed form."""
+    """Levenberg-Marquardt on the bearing residuals (module docstring), started at the closed form.
+
+    With bias unknowns the structure ``(G, V, F)`` is refined first with the biases held, then
+    everything together: from a poor closed form the first free-bias steps otherwise jump to
+    absurd biases (tenths of rad/s) and end in a wrong local minimum.
+    """
+    if estimate_gyro_bias or estimate_accel_bias:
+        first = refine_on_bearings(terms, mu, T_BS, G, V, F, gravity, False, False, iterations)
+        G, V, F = first.G, first.V, first.F
     n_f = mu.shape[1]
     dbg, dba = np.zeros(3), np.zeros(3)
     G, V, F = np.asarray(G, float), np.asarray(V, float), np.asarray(F, float)
@@ -169,7 +177,7 @@ def refine_on_bearings(
                 accepted = True
                 break
             damping *= 10.0
-        if not accepted or rel < 1e-10 or np.linalg.norm(step) < 1e-12:
+        if not accepted or rel < 1e-9 or np.linalg.norm(step) < 1e-12:
             converged = True
             break
     return Refined(G, V, F, dbg, dba, cost, J, B_G, done, converged)
