@@ -122,3 +122,21 @@ def test_bad_raw_inputs_raise_vinkit_errors(sim_window):
         solver.solve(imu.t, imu.gyro, imu.accel, np.full_like(t_images, 1.0), P)
     with pytest.raises(VinkitError, match="one feature"):
         solver.solve(imu.t, imu.gyro, imu.accel, t_images, P[:, :0])
+
+
+def test_vision_rotations_give_the_gyro_bias():
+    from vinkit.geometry import Exp
+    from vinkit.init.gyro_init import gyro_bias_from_rotations, vision_rotations
+
+    terms, bearings, _ = exact_problem(varying, 8, 20, duration=1.5, T_BS=T_BS_TEST, seed=6)
+    R_vis = vision_rotations(bearings, T_BS_TEST)
+    assert len(R_vis) >= 5
+    for j, R in R_vis.items():
+        assert np.linalg.norm(R - terms.R[j]) < 1e-6  # OpenCV's five-point on exact bearings
+    # IMU rotations integrated with a wrong bias: R_0j(b) = R_true Exp(-J_R d).
+    rng = np.random.default_rng(2)
+    J = np.stack([t * np.eye(3) + 0.05 * rng.standard_normal((3, 3)) for t in terms.t])
+    d = np.array([0.02, -0.05, 0.08])
+    R_biased = np.stack([R @ Exp(-Jj @ d) for R, Jj in zip(terms.R, J, strict=True)])
+    biased = ImuTerms(terms.t, R_biased, terms.alpha, J, np.zeros_like(J), np.zeros_like(J))
+    assert np.allclose(gyro_bias_from_rotations(biased, R_vis), d, atol=1e-6)
