@@ -18,6 +18,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", default="cpi2", choices=["cpi1", "cpi2", "discrete"],
                    help="preintegration model (default cpi2)")
     p.add_argument("--mono", action="store_true", help="use camera 0 only")
+    p.add_argument("--init", default="auto", choices=["auto", "static", "dynamic"],
+                   help="initialization: static (rest interval at the start), dynamic (closed-form "
+                   "solver in motion) or auto (static if at rest, else dynamic; default)")
     p.add_argument("--inertial-window", type=int, default=6, help="full-state frames (default 6)")
     p.add_argument("--pose-window", type=int, default=8, help="pose-only clones (default 8)")
     p.add_argument("--sigma-px", type=float, default=1.0, help="feature noise [px] (default 1)")
@@ -43,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
                     imu_noise_scale=args.imu_noise_scale)
     inp = load_input(args.dataset, mono=args.mono)
     bar = tqdm(total=len(inp.features.timestamps_ns), disable=args.quiet or None, desc="vio", unit="frame")
-    res = run_vio(inp, cfg, on_frame=lambda i, n: bar.update(1))
+    res = run_vio(inp, cfg, on_frame=lambda i, n: bar.update(1), init=args.init)
     bar.close()
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
