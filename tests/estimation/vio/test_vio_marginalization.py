@@ -24,6 +24,15 @@ def linear_factor(keys, A_blocks, b):
     return gtsam.CustomFactor(gtsam.noiseModel.Unit.Create(len(b)), gtsam.KeyVector(keys), err)
 
 
+def _keys_list(f) -> list[int]:
+    keys = f.keys()  # a gtsam KeyVector, not a dict
+    return list(keys)
+
+
+def _keys(f) -> set[int]:
+    return set(_keys_list(f))
+
+
 def problem(rng):
     keys = [V(0), V(1), L(2), L(3)]
     values = gtsam.Values()
@@ -45,7 +54,7 @@ def dense_system(factors, values, keys):
         lin = f.linearize(values)
         J, b = lin.jacobian()  # residual J dx - b, so r = -b at dx = 0
         r = -b
-        cols = np.concatenate([np.arange(3 * idx[k], 3 * idx[k] + 3) for k in lin.keys()])
+        cols = np.concatenate([np.arange(3 * idx[k], 3 * idx[k] + 3) for k in _keys_list(lin)])
         H[np.ix_(cols, cols)] += J.T @ J
         g[cols] += J.T @ r
     return H, g
@@ -69,10 +78,10 @@ def test_sequential_marginalization_absorbs_the_old_prior():
     """Marginalizing V0 then L2 (the second step sees the first prior) equals doing both at once."""
     rng = np.random.default_rng(1)
     keys, values, factors = problem(rng)
-    first = marginalize([f for f in factors if V(0) in f.keys()], values, [V(0)])
-    rest = [f for f in factors if V(0) not in f.keys()] + first
-    second = marginalize([f for f in rest if L(2) in f.keys()], values, [L(2)])
-    final = [f for f in rest if L(2) not in f.keys()] + second
+    first = marginalize([f for f in factors if V(0) in _keys(f)], values, [V(0)])
+    rest = [f for f in factors if V(0) not in _keys(f)] + first
+    second = marginalize([f for f in rest if L(2) in _keys(f)], values, [L(2)])
+    final = [f for f in rest if L(2) not in _keys(f)] + second
     joint = [f for f in factors if not {V(0), L(2)} & set(f.keys())]
     joint += marginalize([f for f in factors if {V(0), L(2)} & set(f.keys())], values, [V(0), L(2)])
     kept = [V(1), L(3)]
