@@ -509,15 +509,24 @@ class ClosedFormSolver:
         refined = False
         if self.refine:
             start_terms = terms.accel_corrected(dba) if lay.accel_bias else terms
-            V, F = _best_scale(start_terms, mu, self.T_BS, G, V, F)
-            ref = refine_on_bearings(
-                start_terms, mu, self.T_BS, G, V, F, self.gravity,
-                self.estimate_gyro_bias, self.estimate_accel_bias, self.iterations,
-            )
-            ratio = _range_ratio(start_terms, mu, self.T_BS, (G, V, F), (ref.G, ref.V, ref.F))
-            # Accept unless the ranges ran away: still moving after the iteration limit and more
-            # than 3x away from the start.
-            refined = ref.converged or 1.0 / _MAX_SCALE_CHANGE < ratio < _MAX_SCALE_CHANGE
+            # Two starts: the closed form itself and the closed form at its best bearing scale
+            # (_best_scale); the refined end with the lower cost wins, unless it ran away: ranges
+            # more than 30x from its start, or more than 3x and still moving at the iteration limit.
+            starts = [(V, F)]
+            V_s, F_s = _best_scale(start_terms, mu, self.T_BS, G, V, F)
+            if not np.allclose(V_s, V):
+                starts.append((V_s, F_s))
+            best_cost = np.inf
+            for V0, F0 in starts:
+                cand = refine_on_bearings(
+                    start_terms, mu, self.T_BS, G, V0, F0, self.gravity,
+                    self.estimate_gyro_bias, self.estimate_accel_bias, self.iterations,
+                )
+                ratio = _range_ratio(start_terms, mu, self.T_BS, (G, V0, F0), (cand.G, cand.V, cand.F))
+                limit = _MAX_SCALE_CHANGE * (10.0 if cand.converged else 1.0)
+                ok = 1.0 / limit < ratio < limit
+                if ok and cand.cost < best_cost:
+                    ref, best_cost, refined = cand, cand.cost, True
         if refined:
             G, V, F = ref.G, ref.V, ref.F
             bg = start_terms.bg + ref.dbg if self.estimate_gyro_bias else None
@@ -581,9 +590,9 @@ class ClosedFormSolver:
         return D @ cov_x @ D.T
 
 
-#: A refinement still moving at its iteration limit with ranges this many times larger or smaller
-#: than at its start has left the closed form's basin (typically sliding down the valley towards
-#: features at infinity when the motion barely excites the scale): the closed form is kept instead.
+#: A refinement still moving at its iteration limit with ranges this many times (10x that when it
+#: converged) larger or smaller than at its start has left the closed form's basin (typically
+#: sliding down the valley towards features at infinity when the motion barely excites the scale).
 _MAX_SCALE_CHANGE = 3.0
 
 
