@@ -22,11 +22,16 @@ Method (:mod:`vinkit.init.system` has the equations and frames):
 5. Roll and pitch from ``G`` (ICRA eq. 15 / 20). Because ``|G| = g`` holds exactly, eq. 15 already
    minimises the cost of eq. 16; without the constraint, the minimiser of eq. 16 is
    ``G / |G|`` (used then).
+6. Refinement (default; ``refine=False`` gives the papers' closed form): Levenberg-Marquardt on
+   the bearings (:mod:`vinkit.init.refine`), the maximum-likelihood cost for angular noise. The
+   metric least squares of step 4 shrinks the ranges when the excitation is weak (its noise grows
+   with them), so the refinement also starts from the closed form rescaled to its best bearing
+   cost, and keeps the better end unless it ran away in scale.
 
 Extensions: an unknown accelerometer bias as three extra linear unknowns (FnT refs [36-38]; more
-images needed), and the gyroscope bias by Levenberg-Marquardt steps around the closed form
-(variable projection: the closed form is re-solved for each bias, so only the 3 bias parameters
-are iterated; beyond the papers, whose closed form degrades badly with gyro bias).
+images needed); the gyroscope bias (beyond the papers: the closed form degrades badly with it and
+real IMUs have it) initialised from vision-only rotations (:mod:`vinkit.init.gyro_init`), refined
+with the structure, and the IMU terms re-integrated at the estimate until it settles.
 """
 
 from __future__ import annotations
