@@ -225,8 +225,8 @@ class _Track:
     def evaluate(self, values: gtsam.Values, H: list | None) -> Array:
         lm = values.atVector(self.keys[0])
         if len(self.keys) > 1:
-            Rs = np.stack([values.atRot3(R(f)).matrix() for f in self.frames])
-            ps = np.stack([values.atVector(P(f)) for f in self.frames])
+            Rs = np.array([values.atRot3(k).matrix() for k in self.keys[1::2]])
+            ps = np.array([values.atVector(k) for k in self.keys[2::2]])
         else:
             Rs, ps = np.eye(3)[None], np.zeros((1, 3))
         x = np.concatenate([lm, Rs.ravel(), ps.ravel()])
