@@ -75,3 +75,16 @@ def test_imu_gap_inside_the_camera_stream_stops_with_a_message(sim_dir: Path):
 def test_bad_config_names_the_argument():
     with pytest.raises(VinkitError, match="--model"):
         VioConfig(model="euler")
+
+
+def test_divergence_stops_with_a_message(sim_dir: Path):
+    """A gross accelerometer scale error (wrong units) stops the run (``vinkit run`` writes its
+    file only after a complete run) instead of producing a wrong trajectory."""
+    from vinkit.estimation.vio.pipeline import load_input
+
+    inp = load_input(sim_dir, mono=True)
+    bad = VioInput(ImuData(inp.imu.t, inp.imu.gyro, 30.0 * inp.imu.accel, inp.imu.t_origin_ns),
+                   inp.noise, inp.features, inp.calibs, inp.t_origin_ns, "sim")
+    s0 = NavState(np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    with pytest.raises(VinkitError, match="diverged"):
+        run_vio(bad, VioConfig(), init="given", initial_state=s0)

@@ -38,6 +38,7 @@ class VioConfig:
             closed-form (in-motion) initialization gives the start.
         init_window_s: window of the closed-form initialization [s].
         gravity: gravity magnitude [m/s^2].
+        max_speed: a speed estimate above this [m/s] stops the run as diverged.
         covariance: also compute each new frame's marginal pose covariance (for NEES; costs one
             more elimination per frame).
     """
@@ -66,6 +67,7 @@ class VioConfig:
     dynamic_sigma_bg: float = 5e-3
     init_window_s: float = 1.0
     gravity: float = 9.81
+    max_speed: float = 50.0
     covariance: bool = False
 
     def __post_init__(self) -> None:

@@ -212,12 +212,22 @@ class SlidingWindowVio:
         self._reintegrate()
         timing["optimization"] = time.perf_counter() - tic
 
+        self._check_divergence(t)
         est = FrameEstimate(t, t_ns, self.state(k), len(self.track_factor_ids), timing,
                             self.pose_covariance(k) if self.cfg.covariance else None)
         tic = time.perf_counter()
         self._marginalize()
         timing["marginalization"] = time.perf_counter() - tic
         return est
+
+    def _check_divergence(self, t: float) -> None:
+        """Stop with a message rather than emit a wrong trajectory (non-finite or absurd state)."""
+        s = self.state(self._k)
+        values = np.concatenate([s.R.ravel(), s.p, s.v, s.bg, s.ba])
+        if not np.all(np.isfinite(values)) or np.linalg.norm(s.v) > self.cfg.max_speed:
+            raise DegenerateProblemError(
+                f"the estimate diverged at t = {t:.3f} s (|v| = {np.linalg.norm(s.v):.1f} m/s); "
+                "check the IMU noise, the calibration and the time alignment of the streams")
 
     def _preintegrate(self, t0: float, t1: float, s: NavState):
         t, gyro, accel = self.imu
