@@ -1,0 +1,36 @@
+"""The stereo VIO on the real EuRoC V1_01 images (``euroc_v101_start``: 95 frames, rig at rest).
+
+Images go through the front end (``vinkit.vision``), the VIO initializes from the rest interval;
+ground truth is read only here, to check the drift (the rig does not move) and the gravity
+direction of the estimate against the ground truth's.
+
+    .venv/bin/python scripts/vio_real_images.py
+"""
+
+from __future__ import annotations
+
+
+def main() -> None:
+    import numpy as np
+
+    from vinkit.datasets import load_euroc, shared_dir
+    from vinkit.estimation.vio import VioConfig, load_input, run_vio
+
+    folder = shared_dir() / "data" / "euroc_v101_start"
+    res = run_vio(load_input(folder), VioConfig())
+    gt = load_euroc(folder, load_features=False).ground_truth
+    s = res.summary()
+    drift = np.linalg.norm(res.p - res.p[0], axis=1)
+    z = np.array([0.0, 0.0, 1.0])
+    k = int(np.argmin(np.abs(gt.t - res.t[0])))
+    g_gt = gt.R[k].T @ z
+    angles = [np.degrees(np.arccos(np.clip((R.T @ z) @ g_gt, -1.0, 1.0))) for R in res.R]
+    print(f"frames {s['frames_processed']}/{s['frames_in_input']}, init {s['init']['method']}, "
+          f"{s['mean_landmarks']:.0f} landmarks/window, RTF wall {s['real_time_factor']:.2f} / CPU "
+          f"{s['real_time_factor_cpu']:.2f}")
+    print(f"max drift {1e3 * drift.max():.1f} mm (check: < 20 mm); gravity direction vs ground truth "
+          f"{angles[0]:.2f} deg at the start, {angles[-1]:.2f} deg at the end (check: < 0.5 deg)")
+
+
+if __name__ == "__main__":
+    main()
