@@ -210,3 +210,18 @@ def test_bad_shapes_and_windows_raise_clear_errors():
     one = ImuTerms(np.zeros(1), np.eye(3)[None], np.zeros((1, 3)))
     with pytest.raises(InfiniteSolutionsError, match="n_i <= 2"):
         ClosedFormSolver().solve_terms(one, bearings[:1])
+
+
+def test_reject_outliers_drops_wrong_tracks():
+    terms, bearings, truth = exact_problem(varying, 10, 12, duration=1.5, seed=12)
+    rng = np.random.default_rng(5)
+    noisy = bearings + np.deg2rad(0.05) * rng.standard_normal(bearings.shape)
+    bad = [3, 8]
+    for i in bad:  # the track jumps to unrelated points in the second half of the window
+        noisy[5:, i] = rng.standard_normal((5, 3))
+    res = ClosedFormSolver(reject_outliers=True, bearing_sigma=np.deg2rad(0.05)).solve_terms(terms, noisy)
+    assert res.inliers is not None and not res.inliers[bad].any() and res.inliers.sum() >= 9
+    assert np.all(np.isnan(res.features[bad]))
+    assert np.linalg.norm(res.V - truth["V"]) < 0.02
+    plain = ClosedFormSolver().solve_terms(terms, noisy)
+    assert np.linalg.norm(plain.V - truth["V"]) > np.linalg.norm(res.V - truth["V"])

@@ -199,6 +199,7 @@ class Solution:
         bg: gyroscope bias [rad/s] when estimated, else None.
         ba: accelerometer bias [m/s^2] when estimated, else None.
         cost: sum of squared chordal bearing errors [rad^2] (:mod:`vinkit.init.refine`).
+        feature_rms: (N_f,) RMS chordal bearing error of each feature [rad].
     """
 
     V: Array
@@ -210,6 +211,7 @@ class Solution:
     bg: Array | None
     ba: Array | None
     cost: float
+    feature_rms: Array
 
 
 @dataclass(frozen=True)
@@ -226,13 +228,16 @@ class ClosedFormResult:
         covariance: covariance of ``[G (3), V (3), features (3 N_f), (b_g (3)), (b_a (3))]`` from
             the linearised problem (bearing space when refined, else the metric system of FnT
             eq. 3.9), scaled by ``bearing_sigma^2`` when given, else by the residual variance;
-            NaN without redundancy. ``G`` varies only on the tangent plane of its sphere.
+            NaN without redundancy. ``G`` varies only on the tangent plane of its sphere. With
+            ``reject_outliers`` the features block covers the inliers only.
         solvability: ``"unique"`` or ``"two"`` (``"infinite"`` raises instead).
         explanation: why (FnT Thm. 6 / Table 3.1).
         solutions: every admissible solution, best first (``solutions[0]`` is this one).
         bias_gyro: estimated gyroscope bias [rad/s] when refined, else None.
         bias_accel: estimated accelerometer bias [m/s^2] when estimated, else None.
         iterations: refinement iterations of the best solution (0 without refinement).
+        inliers: (N_f,) features kept by ``reject_outliers`` (None without it); the rejected ones
+            have NaN ``features``/``lambdas``.
         solvability_detail: the full :class:`Solvability` record.
     """
 
@@ -250,6 +255,7 @@ class ClosedFormResult:
     bias_gyro: Array | None = None
     bias_accel: Array | None = None
     iterations: int = 0
+    inliers: Array | None = None
     solvability_detail: Solvability | None = field(default=None, repr=False)
 
     @property
@@ -328,6 +334,9 @@ def imu_terms(
 #: Largest vision-based gyro-bias initialisation trusted [rad/s] (MEMS biases are ~0.01-0.1).
 _MAX_GYRO_BIAS_INIT = 0.5
 
+#: Minimum rounds of feature rejection with ``reject_outliers``.
+_REJECTION_ROUNDS = 3
+
 #: Maximum re-integrations of the IMU terms at the refined gyro bias (:meth:`ClosedFormSolver.solve`).
 _REINTEGRATIONS = 4
 
@@ -351,6 +360,10 @@ class ClosedFormSolver:
             scales the covariance.
         rank_tol: explicit relative rank tolerance (overrides the one from ``bearing_sigma``).
         noise: :class:`vinkit.sensors.ImuNoise` passed to the preintegration (covariance only).
+        reject_outliers: drop the feature with the largest RMS bearing error while it exceeds
+            ``3 bearing_sigma`` (without ``bearing_sigma``: 3x the median feature's), solving
+            again each time, for up to ``max(3, N_f / 4)`` rounds (wrong associations in real
+            tracks).
     """
 
     def __init__(
@@ -366,6 +379,7 @@ class ClosedFormSolver:
         bearing_sigma: float | None = None,
         rank_tol: float | None = None,
         noise=None,
+        reject_outliers: bool = False,
     ) -> None:
         if not (np.isfinite(gravity) and gravity > 0.0):
             raise VinkitError(f"gravity must be a positive magnitude [m/s^2], got {gravity!r}")
@@ -391,6 +405,7 @@ class ClosedFormSolver:
         self.bearing_sigma = bearing_sigma
         self.rank_tol = default_rank_tol(bearing_sigma) if rank_tol is None else float(rank_tol)
         self.noise = noise
+        self.reject_outliers = reject_outliers
 
     # -- public entry points ------------------------------------------------------------------
 
@@ -440,6 +455,30 @@ class ClosedFormSolver:
     def solve_terms(self, terms: ImuTerms, bearings: Array) -> ClosedFormResult:
         """Solve from precomputed IMU terms (``R_0j``, ``alpha_j``) and bearings (see :meth:`solve`)."""
         mu = unit_bearings(bearings)
+        if not self.reject_outliers:
+            return self._solve_terms(terms, mu)
+        keep = np.ones(mu.shape[1], dtype=bool)
+        result = self._solve_terms(terms, mu)
+        # One feature per round, the worst: wrong tracks contaminate the whole solution, so only
+        # the largest error is a reliable outlier sign until they are gone.
+        for _ in range(max(_REJECTION_ROUNDS, mu.shape[1] // 4)):
+            rms = result.solutions[0].feature_rms
+            # With a known noise level the test is absolute (a contaminated solution inflates the
+            # median of every feature's error); otherwise relative to the median feature.
+            sigma = self.bearing_sigma
+            limit = 3.0 * float(sigma) if sigma is not None else 3.0 * float(np.median(rms))
+            worst = int(np.argmax(rms))
+            if rms[worst] <= limit or keep.sum() <= 1:
+                break
+            trial = keep.copy()
+            trial[np.flatnonzero(keep)[worst]] = False
+            try:
+                result, keep = self._solve_terms(terms, mu[:, trial]), trial
+            except DegenerateProblemError:
+                break
+        return _expand(result, keep)
+
+    def _solve_terms(self, terms: ImuTerms, mu: Array) -> ClosedFormResult:
         if self.estimate_gyro_bias:
             if terms.J_R is None or terms.J_alpha is None:
                 raise VinkitError("gyro-bias estimation needs ImuTerms.J_R and J_alpha")
@@ -550,6 +589,7 @@ class ClosedFormSolver:
         sol = Solution(
             V=V.copy(), G=G.copy(), roll=roll, pitch=pitch, features=F.copy(), lambdas=ranges,
             bg=bg, ba=final_terms.ba if lay.accel_bias else None, cost=float(r @ r),
+            feature_rms=np.sqrt(np.mean(r.reshape(mu.shape) ** 2, axis=(0, 2)) * 1.5),
         )
         return sol, cov, iterations
 
@@ -622,6 +662,24 @@ def _range_ratio(terms: ImuTerms, mu: Array, T_BS: Array, start: tuple, end: tup
     r0 = bearing_residual(terms, mu, T_BS, *start)[1]
     r1 = bearing_residual(terms, mu, T_BS, *end)[1]
     return float(np.median(r1 / np.maximum(r0, 1e-12)))
+
+
+def _expand(result: ClosedFormResult, keep: Array) -> ClosedFormResult:
+    """Result on all ``N_f`` features: NaN positions/ranges for the rejected ones, ``inliers`` set."""
+    from dataclasses import replace
+
+    def grow(sol: Solution) -> Solution:
+        F = np.full((keep.size, 3), np.nan)
+        F[keep] = sol.features
+        lam = np.full((sol.lambdas.shape[0], keep.size), np.nan)
+        lam[:, keep] = sol.lambdas
+        rms = np.full(keep.size, np.nan)
+        rms[keep] = sol.feature_rms
+        return replace(sol, features=F, lambdas=lam, feature_rms=rms)
+
+    solutions = [grow(s) for s in result.solutions]
+    return replace(result, features=solutions[0].features, lambdas=solutions[0].lambdas,
+                   solutions=solutions, inliers=keep.copy())
 
 
 def _safe_inverse(H: Array) -> Array:
