@@ -142,12 +142,15 @@ def study_tracks(root, durations, quick) -> list[dict]:
 
     base = root / "data" / "euroc_v101_tracks30s"
     rec = load_tracks_csv(base / "eqvio_processed_30s.csv")
-    gt = read_tum(base / "groundtruth_200hz.txt")
-    t_gt = gt.t - rec.t_origin_ns * 1e-9
-    spline = CubicSpline(t_gt, gt.p)
-    slerp = Slerp(t_gt, Rotation.from_matrix(gt.R))
-    # Accelerometer bias of the EuRoC estimate (same recording, same time origin) for "ba=gt".
-    bias_gt = load_euroc(root / "data" / "euroc_v101_start", load_features=False).ground_truth
+    tum = read_tum(base / "groundtruth_200hz.txt")
+    t_tum = tum.t - rec.t_origin_ns * 1e-9
+    spline = CubicSpline(t_tum, tum.p)
+    slerp = Slerp(t_tum, Rotation.from_matrix(tum.R))
+    # The 200 Hz file's world frame is not gravity-aligned (it differs from EuRoC's
+    # state_groundtruth_estimate0, same recording and time origin, by 2-3 deg in tilt), so tilt,
+    # roll and pitch are scored against the EuRoC estimate; the body-frame velocity is invariant to
+    # the world frame and is scored against both. The EuRoC estimate also gives b_a for "ba=gt".
+    eu = load_euroc(root / "data" / "euroc_v101_start", load_features=False).ground_truth
     f = 458.0  # cam0 focal length [px]: tracks are normalised, 1 px ~ 1/458 rad
     out = []
     starts = np.arange(5.0, 28.0 - max(durations), 2.0 if quick else 1.0)
@@ -161,20 +164,25 @@ def study_tracks(root, durations, quick) -> list[dict]:
                             "failed": str(exc)[:120]})
                 continue
             ti = win.t_images[0]
-            R0 = slerp([ti]).as_matrix()[0]
-            k = int(np.argmin(np.abs(bias_gt.t - ti)))
+            k = int(np.argmin(np.abs(eu.t - ti)))
+            R_tum = slerp([ti]).as_matrix()[0]
+            v_body_tum = R_tum.T @ spline(ti, 1)
             for name, (opts, use_gt_ba) in VARIANTS.items():
                 r = {"study": "tracks", "duration": dur, "t0": float(t0), "variant": name, "failed": "",
                      "n_images": int(win.t_images.size), "n_features": int(win.feature_ids.size)}
-                solver = ClosedFormSolver(T_BS=rec.calib.T_BS, bearing_sigma=1.0 / f, **opts)
+                # Real tracks carry wrong associations: drop the worst-fitting ones.
+                solver = ClosedFormSolver(T_BS=rec.calib.T_BS, bearing_sigma=1.0 / f, reject_outliers=True, **opts)
                 try:
                     res = solver.solve(rec.imu.t, rec.imu.gyro, rec.imu.accel, win.t_images, win.xy,
-                                       ba=bias_gt.ba[k] if use_gt_ba else None)
+                                       ba=eu.ba[k] if use_gt_ba else None)
                 except VinkitError as exc:
                     out.append(r | {"failed": str(exc)[:120]})
                     continue
                 r["residual_deg"] = float(np.degrees(res.residual_rms))
-                r |= _errors(res, R0, spline(ti, 1))
+                r["n_inliers"] = int(res.inliers.sum())
+                r["gt_dt"] = float(eu.t[k] - ti)
+                r |= _errors(res, eu.R[k], eu.v[k])
+                r["E_v_pct_tum"] = 100.0 * float(np.linalg.norm(res.V - v_body_tum) / np.linalg.norm(v_body_tum))
                 out.append(r)
     return out
 
@@ -188,7 +196,9 @@ def summarize(rows: list[dict]) -> list[dict]:
         ok = g[g["failed"] == ""]
         entry = {"study": study, "duration_s": dur, "variant": variant, "windows": len(g),
                  "failed": int((g["failed"] != "").sum())}
-        for k in ("E_v_pct", "E_speed_pct", "E_tilt_deg", "E_roll_deg", "E_pitch_deg"):
+        for k in ("E_v_pct", "E_v_pct_tum", "E_speed_pct", "E_tilt_deg", "E_roll_deg", "E_pitch_deg"):
+            if k not in ok:
+                continue
             x = ok[k].to_numpy(dtype=float)
             entry[k] = {"median": float(np.median(x)), "p90": float(np.percentile(x, 90)),
                         "max": float(x.max()), "mean": float(x.mean())} if x.size else None
@@ -204,13 +214,18 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer windows")
     ap.add_argument("--json", default=None, help="write every window and the summary here")
+    ap.add_argument("--only", choices=("start", "tracks"), default=None, help="run one study")
     args = ap.parse_args()
     root = shared_dir()
     if root is None:
         print("shared data folder not found", file=sys.stderr)
         return 2
     start = time.time()
-    rows = study_start(root, (1.0, 2.0), 2.5, args.quick) + study_tracks(root, (1.0, 2.0), args.quick)
+    rows = []
+    if args.only in (None, "start"):
+        rows += study_start(root, (1.0, 2.0), 2.5, args.quick)
+    if args.only in (None, "tracks"):
+        rows += study_tracks(root, (1.0, 2.0), args.quick)
     summary = summarize(rows)
     consistency = imu_consistency(root)
     print(json.dumps({"imu_vs_ground_truth": consistency}))

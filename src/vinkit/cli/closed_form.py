@@ -36,6 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--gyro-bias", action="store_true", help="estimate the gyroscope bias (refinement)")
     s.add_argument("--accel-bias", action="store_true", help="add the accelerometer bias as unknowns")
     s.add_argument("--no-refine", action="store_true", help="return the papers' closed form without refinement")
+    s.add_argument("--reject-outliers", action="store_true",
+                   help="drop tracks whose bearing error exceeds 3 sigma (needs --bearing-sigma-deg to be absolute)")
     s.add_argument("--bearing-sigma-deg", type=float, default=None,
                    help="bearing noise [deg] (rank tolerance, covariance scale)")
     s.add_argument("--json", action="store_true", help="print JSON")
@@ -95,7 +97,7 @@ def run_solve(args: argparse.Namespace) -> int:
     solver = ClosedFormSolver(
         T_BS=data.cameras[0].calib.T_BS, model=args.model, refine=not args.no_refine,
         estimate_gyro_bias=args.gyro_bias, estimate_accel_bias=args.accel_bias,
-        bearing_sigma=sigma, noise=data.imu_noise,
+        bearing_sigma=sigma, noise=data.imu_noise, reject_outliers=args.reject_outliers,
     )
     report: dict = {
         "dataset": str(args.dataset), "t0": float(win.t_images[0] - data.imu.t[0]),
@@ -117,6 +119,8 @@ def run_solve(args: argparse.Namespace) -> int:
         "solutions": [_solution_dict(s) for s in res.solutions],
         "residual_rms_deg": float(np.degrees(res.residual_rms)),
     }
+    if res.inliers is not None:
+        report["inlier_feature_ids"] = win.feature_ids[res.inliers]
     gt = data.ground_truth
     if gt is not None and gt.t[0] <= win.t_images[0] <= gt.t[-1]:
         k = int(np.argmin(np.abs(gt.t - win.t_images[0])))
