@@ -87,9 +87,10 @@ def roll_pitch_from_rotation(R_WB: Array) -> tuple[float, float]:
 
 @dataclass(frozen=True)
 class _Stationary:
+    """A local minimum of the constrained problem: unknowns ``[G, V, (b_a), lambda_0]`` and cost [m^2]."""
+
     x: Array
     cost: float
-    local_min: bool
 
 
 def _sphere_newton(H: Array, h: Array, u: Array, iterations: int = 6) -> tuple[Array, float, bool]:
@@ -150,8 +151,10 @@ def gravity_constrained_lstsq(A: Array, b: Array, layout: Layout, g: float) -> l
     # of FnT Table 3.1) the eigen-direction of d_min is free; the sphere fixes it up to sign.
     # Listed first so that these exact points win the de-duplication below.
     if abs(e[0]) < 1e-4:
-        u_p = sum(e[k] / (d[k] - d[0]) * Qe[:, k] for k in (1, 2) if d[k] - d[0] > 1e-12)
-        u_p = np.asarray(u_p, dtype=float) * np.ones(3)
+        u_p = np.zeros(3)
+        for k in (1, 2):
+            if d[k] - d[0] > 1e-12:
+                u_p += e[k] / (d[k] - d[0]) * Qe[:, k]
         rest = 1.0 - float(u_p @ u_p)
         if rest > 0.0:
             for sign in (1.0, -1.0):
@@ -179,7 +182,7 @@ def gravity_constrained_lstsq(A: Array, b: Array, layout: Layout, g: float) -> l
         G = g * u
         y = np.linalg.solve(R1, Q1.T @ (b - A_G @ G)) if A_y.shape[1] else np.zeros(0)
         cost = max(const + s * g * g * f, 0.0)
-        found.append(_Stationary(np.concatenate([G, y]), cost, True))
+        found.append(_Stationary(np.concatenate([G, y]), cost))
     found.sort(key=lambda st: st.cost)
     return found
 
