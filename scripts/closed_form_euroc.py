@@ -36,6 +36,7 @@ VARIANTS = {
     "plain": ({}, False),
     "bg": ({"estimate_gyro_bias": True}, False),
     "bg+ba": ({"estimate_gyro_bias": True, "estimate_accel_bias": True}, False),
+    "bg+ba prior": ({"estimate_gyro_bias": True, "estimate_accel_bias": True, "accel_bias_sigma": 0.2}, False),
     "bg, ba=gt": ({"estimate_gyro_bias": True}, True),
 }
 

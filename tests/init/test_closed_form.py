@@ -225,3 +225,20 @@ def test_reject_outliers_drops_wrong_tracks():
     assert np.linalg.norm(res.V - truth["V"]) < 0.02
     plain = ClosedFormSolver().solve_terms(terms, noisy)
     assert np.linalg.norm(plain.V - truth["V"]) > np.linalg.norm(res.V - truth["V"])
+
+
+def test_accel_bias_prior_only_in_refinement():
+    terms, bearings, truth = exact_problem(varying, 12, 6, duration=1.5, T_BS=T_BS_TEST, seed=2)
+    H = np.stack([_H_alpha(varying, tj) for tj in terms.t])
+    ba = np.array([0.05, -0.08, 0.12])
+    biased = ImuTerms(terms.t, terms.R, terms.alpha - H @ ba, H_alpha=H)
+    kw = {"T_BS": T_BS_TEST, "estimate_accel_bias": True, "bearing_sigma": 1e-3}
+    # A vague prior leaves the exact data in charge; a tight one pulls b_a towards its mean (0):
+    # 1.5 s of this motion determines b_a only weakly, so the MAP estimate is a compromise.
+    vague = ClosedFormSolver(accel_bias_sigma=100.0, **kw).solve_terms(biased, bearings)
+    assert np.abs(vague.bias_accel - ba).max() < 1e-4
+    assert np.linalg.norm(vague.V - truth["V"]) < 1e-4
+    tight = ClosedFormSolver(accel_bias_sigma=0.2, **kw).solve_terms(biased, bearings)
+    assert 0.1 < np.linalg.norm(tight.bias_accel) / np.linalg.norm(ba) < 0.95
+    with pytest.raises(VinkitError, match="accel_bias_sigma"):
+        ClosedFormSolver(accel_bias_sigma=0.2)

@@ -357,6 +357,10 @@ class ClosedFormSolver:
         refine: after the closed form, Levenberg-Marquardt on the bearings
             (:mod:`vinkit.init.refine`); False returns the papers' closed form as is.
         estimate_accel_bias: ``b_a`` as three more linear unknowns (and refined).
+        accel_bias_sigma: with ``estimate_accel_bias``, a prior ``b_a ~ N(ba, sigma^2)``
+            [m/s^2] instead: the closed form keeps ``b_a`` at the given value and only the
+            refinement estimates it (needs ``bearing_sigma``; for short windows, where the
+            linear unknowns cannot separate ``b_a`` from gravity).
         estimate_gyro_bias: estimate ``b_g`` in the refinement (needs ``refine``).
         iterations: maximum refinement iterations.
         bearing_sigma: bearing noise [rad]: sets the rank tolerance (``default_rank_tol``) and
@@ -377,6 +381,7 @@ class ClosedFormSolver:
         constrain_gravity: bool = True,
         refine: bool = True,
         estimate_accel_bias: bool = False,
+        accel_bias_sigma: float | None = None,
         estimate_gyro_bias: bool = False,
         iterations: int = 30,
         bearing_sigma: float | None = None,
@@ -395,6 +400,10 @@ class ClosedFormSolver:
             raise VinkitError("T_BS rotation part is not orthonormal")
         if estimate_gyro_bias and not (refine and constrain_gravity):
             raise VinkitError("estimate_gyro_bias needs refine=True and constrain_gravity=True")
+        if accel_bias_sigma is not None and not (
+            estimate_accel_bias and refine and bearing_sigma is not None and accel_bias_sigma > 0.0
+        ):
+            raise VinkitError("accel_bias_sigma > 0 needs estimate_accel_bias, refine and bearing_sigma")
         if bearing_sigma is not None and not (np.isfinite(bearing_sigma) and bearing_sigma > 0.0):
             raise VinkitError(f"bearing_sigma must be a positive angle [rad], got {bearing_sigma!r}")
         self.gravity = float(gravity)
@@ -403,6 +412,9 @@ class ClosedFormSolver:
         self.constrain_gravity = constrain_gravity
         self.refine = refine and constrain_gravity
         self.estimate_accel_bias = estimate_accel_bias
+        self.accel_bias_sigma = accel_bias_sigma
+        # With a prior the closed form keeps b_a fixed (no linear unknowns): see accel_bias_sigma.
+        self._linear_ba = estimate_accel_bias and accel_bias_sigma is None
         self.estimate_gyro_bias = estimate_gyro_bias
         self.iterations = int(iterations)
         self.bearing_sigma = bearing_sigma
@@ -489,7 +501,7 @@ class ClosedFormSolver:
             d = gyro_bias_from_rotations(terms, vision_rotations(mu, self.T_BS))
             if d is not None and np.linalg.norm(d) < _MAX_GYRO_BIAS_INIT:
                 terms = terms.corrected(d)
-        system = build_system(terms, mu, self.T_BS, self.estimate_accel_bias)
+        system = build_system(terms, mu, self.T_BS, self._linear_ba)
         solv = classify(system.A, system.layout, terms.n_images, self.rank_tol)
         if solv.kind == "infinite":
             raise InfiniteSolutionsError(solv)
@@ -525,7 +537,7 @@ class ClosedFormSolver:
 
     def classify(self, terms: ImuTerms, bearings: Array) -> Solvability:
         """Solvability of the problem (FnT Thm. 6) without solving it."""
-        system = build_system(terms, unit_bearings(bearings), self.T_BS, self.estimate_accel_bias)
+        system = build_system(terms, unit_bearings(bearings), self.T_BS, self._linear_ba)
         return classify(system.A, system.layout, terms.n_images, self.rank_tol)
 
     # -- internals ----------------------------------------------------------------------------
@@ -568,6 +580,7 @@ class ClosedFormSolver:
                 cand = refine_on_bearings(
                     start_terms, mu, self.T_BS, G, V0, F0, self.gravity,
                     self.estimate_gyro_bias, self.estimate_accel_bias, self.iterations,
+                    0.0 if self.accel_bias_sigma is None else self.bearing_sigma / self.accel_bias_sigma,
                 )
                 ratio = _range_ratio(start_terms, mu, self.T_BS, (G, V0, F0), (cand.G, cand.V, cand.F))
                 limit = _MAX_SCALE_CHANGE * (10.0 if cand.converged else 1.0)
@@ -578,7 +591,7 @@ class ClosedFormSolver:
             G, V, F = ref.G, ref.V, ref.F
             bg = start_terms.bg + ref.dbg if self.estimate_gyro_bias else None
             final_terms = start_terms.corrected(ref.dbg) if self.estimate_gyro_bias else start_terms
-            if lay.accel_bias:
+            if self.estimate_accel_bias:
                 final_terms = final_terms.accel_corrected(ref.dba)
             cov = self._bearing_covariance(ref.jacobian, ref.tangent, ref.cost, n_f)
             iterations = ref.iterations
@@ -591,7 +604,7 @@ class ClosedFormSolver:
         roll, pitch = roll_pitch_from_gravity(G)
         sol = Solution(
             V=V.copy(), G=G.copy(), roll=roll, pitch=pitch, features=F.copy(), lambdas=ranges,
-            bg=bg, ba=final_terms.ba if lay.accel_bias else None, cost=float(r @ r),
+            bg=bg, ba=final_terms.ba if self.estimate_accel_bias else None, cost=float(r @ r),
             feature_rms=np.sqrt(np.mean(r.reshape(mu.shape) ** 2, axis=(0, 2)) * 1.5),
         )
         return sol, cov, iterations

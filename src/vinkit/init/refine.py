@@ -119,8 +119,12 @@ def refine_on_bearings(
     estimate_gyro_bias: bool = False,
     estimate_accel_bias: bool = False,
     iterations: int = 20,
+    accel_prior_weight: float = 0.0,
 ) -> Refined:
     """Levenberg-Marquardt on the bearing residuals (module docstring), started at the closed form.
+
+    ``accel_prior_weight`` ``w`` adds the prior rows ``w (b_a - terms.ba)``: with bearing noise
+    ``sigma`` and a prior ``b_a ~ N(terms.ba, s^2)`` it is ``sigma / s`` (cost scaled by ``sigma^2``).
 
     With bias unknowns the structure ``(G, V, F)`` is refined first with the biases held, then
     everything together: from a poor closed form the first free-bias steps otherwise jump to
@@ -137,7 +141,12 @@ def refine_on_bearings(
         t_k = terms.corrected(dbg) if estimate_gyro_bias else terms
         if estimate_accel_bias:
             t_k = t_k.accel_corrected(dba)
-        return _residual_jacobian(t_k, mu, T_BS, G, V, F, estimate_gyro_bias, estimate_accel_bias)
+        r, J, B_G = _residual_jacobian(t_k, mu, T_BS, G, V, F, estimate_gyro_bias, estimate_accel_bias)
+        if estimate_accel_bias and accel_prior_weight > 0.0:
+            prior = np.zeros((3, J.shape[1]))
+            prior[:, -3:] = accel_prior_weight * np.eye(3)
+            r, J = np.concatenate([r, accel_prior_weight * dba]), np.vstack([J, prior])
+        return r, J, B_G
 
     r, J, B_G = evaluate(G, V, F, dbg, dba)
     cost = float(r @ r)
