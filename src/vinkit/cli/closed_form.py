@@ -35,6 +35,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--model", choices=("cpi1", "cpi2", "discrete"), default="cpi1", help="preintegration model")
     s.add_argument("--gyro-bias", action="store_true", help="estimate the gyroscope bias (refinement)")
     s.add_argument("--accel-bias", action="store_true", help="add the accelerometer bias as unknowns")
+    s.add_argument("--accel-bias-sigma", type=float, default=None,
+                   help="with --accel-bias: zero-mean prior std [m/s^2], estimated in the refinement "
+                   "only (short windows; needs --bearing-sigma-deg)")
     s.add_argument("--no-refine", action="store_true", help="return the papers' closed form without refinement")
     s.add_argument("--reject-outliers", action="store_true",
                    help="drop tracks whose bearing error exceeds 3 sigma (needs --bearing-sigma-deg to be absolute)")
@@ -97,6 +100,7 @@ def run_solve(args: argparse.Namespace) -> int:
     solver = ClosedFormSolver(
         T_BS=data.cameras[0].calib.T_BS, model=args.model, refine=not args.no_refine,
         estimate_gyro_bias=args.gyro_bias, estimate_accel_bias=args.accel_bias,
+        accel_bias_sigma=args.accel_bias_sigma,
         bearing_sigma=sigma, noise=data.imu_noise, reject_outliers=args.reject_outliers,
     )
     report: dict = {
