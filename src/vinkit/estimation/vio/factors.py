@@ -104,23 +104,44 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac):
     The residual is whitened by ``sigma`` and, for ``k > 0``, Cauchy-robustified per observation
     (see :func:`cauchy_transform`). Returns ``r`` (2N,) and ``H`` (2N, 3 + 6F) with columns
     ``[lm, th_0, p_0, th_1, p_1, ...]`` (empty when ``jac`` is false).
+
+    Written with scalar loops over 3-vectors: numba's small-matrix ``@`` allocates and calls BLAS,
+    which made the kernel ~5x slower (``benchmarks/vio_bench.py``).
     """
     N = slot.shape[0]
     F = Rs.shape[0]
     alpha, beta, rho = lm[0], lm[1], lm[2]
     R0 = R_BC[0]
-    m = np.array([alpha, beta, 1.0])
-    u = R0 @ m + rho * p_BC[0]
     Ra, pa = Rs[0], ps[0]
-    Rau = Ra @ u
+    u = np.empty(3)
+    Rau = np.empty(3)
+    Rapb = np.empty(3)  # R_a p_BC0 + p_a
+    for i in range(3):
+        u[i] = R0[i, 0] * alpha + R0[i, 1] * beta + R0[i, 2] + rho * p_BC[0, i]
+    for i in range(3):
+        Rau[i] = Ra[i, 0] * u[0] + Ra[i, 1] * u[1] + Ra[i, 2] * u[2]
+        Rapb[i] = Ra[i, 0] * p_BC[0, 0] + Ra[i, 1] * p_BC[0, 1] + Ra[i, 2] * p_BC[0, 2] + pa[i]
     r = np.zeros(2 * N)
     H = np.zeros((2 * N, 3 + 6 * F)) if jac else np.zeros((0, 0))
+    w = np.empty(3)
+    q = np.empty(3)
+    h = np.empty(3)
+    dr = np.empty(3)
+    W = np.empty((2, 3))
+    WM = np.empty((2, 3))
+    WMRa = np.empty((2, 3))
     for n in range(N):
         s = slot[n]
+        c = cams[n]
         Rk, pk = Rs[s], ps[s]
-        RCB = R_BC[cams[n]].T
-        q = Rk.T @ (Rau + rho * (pa - pk))
-        h = RCB @ (q - rho * p_BC[cams[n]])
+        Rc, pc = R_BC[c], p_BC[c]
+        for i in range(3):
+            w[i] = Rau[i] + rho * (pa[i] - pk[i])
+        for i in range(3):  # q = R_k^T w
+            q[i] = Rk[0, i] * w[0] + Rk[1, i] * w[1] + Rk[2, i] * w[2]
+        for i in range(3):  # h = R_BC^T (q - rho p_BC)
+            h[i] = (Rc[0, i] * (q[0] - rho * pc[0]) + Rc[1, i] * (q[1] - rho * pc[1])
+                    + Rc[2, i] * (q[2] - rho * pc[2]))
         hz = h[2] if abs(h[2]) > 1e-9 else 1e-9
         e0 = (h[0] / hz - xy[n, 0]) / sigma
         e1 = (h[1] / hz - xy[n, 1]) / sigma
@@ -138,27 +159,42 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac):
         r[2 * n + 1] = g * e1
         if not jac:
             continue
-        D = np.array([[g + dg * e0 * e0, dg * e0 * e1], [dg * e0 * e1, g + dg * e1 * e1]]) / sigma
-        Hp = np.array([[1.0 / hz, 0.0, -h[0] / (hz * hz)], [0.0, 1.0 / hz, -h[1] / (hz * hz)]])
-        W = D @ Hp @ RCB  # (2, 3): robust weight, whitening, projection, camera rotation
-        WM = W @ Rk.T
-        WMRa = WM @ Ra
-        d_rho = Rk.T @ (Ra @ p_BC[0] + pa - pk) - p_BC[cams[n]]
-        rows = slice(2 * n, 2 * n + 2)
-        H[rows, 0:2] = WMRa @ R0[:, :2]
-        H[rows, 2] = W @ d_rho
-        if s > 0:
-            c = 3 + 6 * s
-            H[rows, c:c + 3] = W @ _skew(q)
-            H[rows, c + 3:c + 6] = -rho * WM
-            H[rows, 3:6] = -WMRa @ _skew(u)
-            H[rows, 6:9] = rho * WM
+        # A = D Hp (2x3): robust weight and whitening times the projection Jacobian.
+        d00 = (g + dg * e0 * e0) / sigma
+        d01 = dg * e0 * e1 / sigma
+        d11 = (g + dg * e1 * e1) / sigma
+        iz = 1.0 / hz
+        a00, a01, a02 = d00 * iz, d01 * iz, -(d00 * h[0] + d01 * h[1]) * iz * iz
+        a10, a11, a12 = d01 * iz, d11 * iz, -(d01 * h[0] + d11 * h[1]) * iz * iz
+        for j in range(3):  # W = A R_CB = A R_BC^T
+            W[0, j] = a00 * Rc[j, 0] + a01 * Rc[j, 1] + a02 * Rc[j, 2]
+            W[1, j] = a10 * Rc[j, 0] + a11 * Rc[j, 1] + a12 * Rc[j, 2]
+        for i in range(2):
+            for j in range(3):  # WM = W R_k^T
+                WM[i, j] = W[i, 0] * Rk[j, 0] + W[i, 1] * Rk[j, 1] + W[i, 2] * Rk[j, 2]
+            for j in range(3):  # WMRa = WM R_a
+                WMRa[i, j] = WM[i, 0] * Ra[0, j] + WM[i, 1] * Ra[1, j] + WM[i, 2] * Ra[2, j]
+        for i in range(3):  # d_rho = R_k^T (R_a p_BC0 + p_a - p_k) - p_BCj
+            dr[i] = (Rk[0, i] * (Rapb[0] - pk[0]) + Rk[1, i] * (Rapb[1] - pk[1])
+                     + Rk[2, i] * (Rapb[2] - pk[2]) - pc[i])
+        for i in range(2):
+            row = 2 * n + i
+            H[row, 0] = WMRa[i, 0] * R0[0, 0] + WMRa[i, 1] * R0[1, 0] + WMRa[i, 2] * R0[2, 0]
+            H[row, 1] = WMRa[i, 0] * R0[0, 1] + WMRa[i, 1] * R0[1, 1] + WMRa[i, 2] * R0[2, 1]
+            H[row, 2] = W[i, 0] * dr[0] + W[i, 1] * dr[1] + W[i, 2] * dr[2]
+            if s > 0:
+                col = 3 + 6 * s
+                # Row vector times [v]x is the cross product (row x v).
+                H[row, col] = W[i, 1] * q[2] - W[i, 2] * q[1]
+                H[row, col + 1] = W[i, 2] * q[0] - W[i, 0] * q[2]
+                H[row, col + 2] = W[i, 0] * q[1] - W[i, 1] * q[0]
+                H[row, 3] = -(WMRa[i, 1] * u[2] - WMRa[i, 2] * u[1])
+                H[row, 4] = -(WMRa[i, 2] * u[0] - WMRa[i, 0] * u[2])
+                H[row, 5] = -(WMRa[i, 0] * u[1] - WMRa[i, 1] * u[0])
+                for j in range(3):
+                    H[row, col + 3 + j] = -rho * WM[i, j]
+                    H[row, 6 + j] = rho * WM[i, j]
     return r, H
-
-
-@njit(cache=True)
-def _skew(v):
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 def inverse_depth_residuals(
@@ -228,10 +264,11 @@ class _Track:
             Rs = np.array([values.atRot3(k).matrix() for k in self.keys[1::2]])
             ps = np.array([values.atVector(k) for k in self.keys[2::2]])
         else:
-            Rs, ps = np.eye(3)[None], np.zeros((1, 3))
-        x = np.concatenate([lm, Rs.ravel(), ps.ravel()])
+            Rs, ps = _IDENTITY_POSE
         # LM evaluates the error at a trial point and, if accepted, linearizes there next: reuse.
-        if self._last is None or not np.array_equal(self._last[0], x):
+        # (Comparing raw bytes is the cheapest exact test of "same point".)
+        x = lm.tobytes() + Rs.tobytes() + ps.tobytes()
+        if self._last is None or self._last[0] != x:
             self._last = (x, _track_kernel(lm, Rs, ps, self.slot, self.cams, self.xy, self.ext.R_BC,
                                            self.ext.p_BC, self.sigma, self.k, True))
         r, J = self._last[1]
@@ -242,6 +279,7 @@ class _Track:
         return r
 
 
+_IDENTITY_POSE = (np.eye(3)[None], np.zeros((1, 3)))
 _UNIT_CACHE: dict[int, gtsam.noiseModel.Base] = {}
 
 
