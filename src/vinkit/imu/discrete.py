@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from vinkit.imu.closed_form import (
@@ -60,11 +59,6 @@ from vinkit.imu.layout import (
     blk,
 )
 from vinkit.imu.model1 import add_eye, zero_upper_q
-
-PATTERN_D = np.zeros((6, 6), dtype=np.int64)
-for _i, _j, _k in [(TH, TH, 2), (TH, BG, 2), (BG, BG, 1), (BE, TH, 2), (BE, BE, 1), (BE, BA, 2),
-                   (BA, BA, 1), (AL, TH, 2), (AL, BE, 3), (AL, BA, 2), (AL, AL, 1)]:  # fmt: skip
-    PATTERN_D[_i, _j] = _k
 
 
 @njit(cache=True, fastmath=True)

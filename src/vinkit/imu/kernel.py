@@ -5,8 +5,7 @@ State: ``alpha``, ``beta`` and the workspace ``M`` (:mod:`vinkit.imu.layout`) th
 ``[dtheta, b~_g, dbeta, b~_a, dalpha, clone]`` (the clone is Model 2's, eq. 93) and the
 Jacobians (``JQ`` = ``J_q`` with the paper's sign, ``dR(b) = dR(b*) Exp(-J_q (b - b*))``;
 ``JBE``, ``HBE``, ``JAL``, ``HAL``, ``OBE``, ``OAL``). Covariance propagation (eq. 69, 96)
-exploits the block sparsity of the transition: ``P <- Phi P Phi^T + Q`` touches only nonzero
-blocks.
+exploits the block structure of the transition shared by the models (:func:`propagate`).
 """
 
 from __future__ import annotations
@@ -14,11 +13,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from vinkit.imu.discrete import PATTERN_D, fill_discrete, update_mean_discrete
-from vinkit.imu.layout import AV, GK, N_MAT, N_VEC, NB, PB, PHI, QB, RK, WV
-from vinkit.imu.model1 import PATTERN, fill_model1, update_bias_jacobians, update_mean
+from vinkit.imu.closed_form import mm_add_into, mmt_add_into
+from vinkit.imu.discrete import fill_discrete, update_mean_discrete
+from vinkit.imu.layout import AL, AV, BA, BE, BG, GK, N_MAT, N_VEC, NB, PB, PHI, QB, RK, TC, TH, WV
+from vinkit.imu.model1 import fill_model1, update_bias_jacobians, update_mean
 from vinkit.imu.model2 import (
-    PATTERN2,
     apply_clone_terms,
     clone_orientation,
     fill_clone,
@@ -27,7 +26,6 @@ from vinkit.imu.model2 import (
 )
 
 MODEL_IDS = {"cpi1": 0, "cpi2": 1, "discrete": 2}
-_PATTERNS = np.stack([PATTERN, PATTERN2, PATTERN_D])
 
 
 def new_state() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -37,76 +35,131 @@ def new_state() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.zeros(3), np.zeros(3), M
 
 
-def _compact(pattern: np.ndarray) -> np.ndarray:
-    """Per block row ``i``: ``[count, m_1, kind_1, m_2, kind_2, ...]`` of the nonzero blocks."""
-    out = np.zeros((6, 13), dtype=np.int64)
-    for i in range(6):
-        nz = [(m, int(pattern[i, m])) for m in range(6) if pattern[i, m]]
-        out[i, 0] = len(nz)
-        for n, (m, k) in enumerate(nz):
-            out[i, 1 + 2 * n] = m
-            out[i, 2 + 2 * n] = k
-    return out
-
-
-ROWS = np.stack([_compact(p) for p in _PATTERNS])
+#: Per model: ``[count, m_1, m_2, ...]``, the block columns ``m`` where the ``dbeta``/``dalpha``
+#: rows of ``Phi`` hold general blocks (``C`` in :func:`propagate`).
+C_COLS = np.array([[3, TH, BG, BA, 0], [4, TH, BG, BA, TC], [2, TH, BA, 0, 0]])
+#: The "driver" states of :func:`propagate` (``x``): ``TC`` is Model 2's clone.
+X_STATES = np.array([TH, BG, BA, TC])
+# Scratch slots of propagate in the N grid, indexed by block id: Y[x, y] = _Y + 2 x + (y == AL),
+# T[x] = _T + x, U[bb, ba, aa] = _U + 0..2.
+_Y, _T, _U = NB, NB + 12, NB + 18
 
 
 @njit(cache=True, fastmath=True)
-def propagate(M, rows, dt, nb) -> None:
-    """``P <- Phi P Phi^T + Q`` on ``nb`` blocks; ``rows = ROWS[model]`` from :func:`_compact`.
+def _copy(M, src, dst, transpose) -> None:
+    """``M[dst] = M[src]`` (or its transpose)."""
+    for r in range(3):
+        for s in range(3):
+            M[dst, r, s] = M[src, s, r] if transpose else M[src, r, s]
 
-    Block kinds: 1 = identity, 2 = general, 3 = ``dt I``. Only the upper block triangle of
-    ``Phi P Phi^T`` is formed; the lower one is its transpose.
+
+@njit(cache=True, fastmath=True)
+def _store_upper(M, src, i, j) -> None:
+    """Write block ``(i, j)`` of ``P`` from ``M[src]`` into the stored upper triangle."""
+    if i <= j:
+        _copy(M, src, PB + 6 * i + j, False)
+    else:
+        _copy(M, src, PB + 6 * j + i, True)
+
+
+@njit(cache=True, fastmath=True)
+def _set_combination(M, o, a, ca, b, cb) -> None:
+    """``M[o] = ca M[a] + cb M[b]``."""
+    for r in range(3):
+        for s in range(3):
+            M[o, r, s] = ca * M[a, r, s] + cb * M[b, r, s]
+
+
+@njit(cache=True, fastmath=True)
+def propagate(M, cols, dt, nx) -> None:
+    """``P <- Phi P Phi^T + Q`` (eq. 69, 96) in the block structure shared by all models.
+
+    With the driver states ``x = X_STATES[:nx]`` (``[dtheta, b~_g, b~_a(, clone)]``) and
+    ``y = [dbeta, dalpha]``, every model's transition is ``Phi = [[A, 0], [C, D]]``: ``A`` is the
+    identity except its ``dtheta`` row ``[Phi_tt, Phi_tg]``, ``C`` is general on the columns
+    ``cols = C_COLS[model]`` and ``D = [[I, 0], [dt I, I]]``. With ``Y = P_xx C^T + P_xy D^T``
+    and ``U = P_yx C^T + P_yy D^T``::
+
+        P_xx' = A P_xx A^T,   P_xy' = A Y,   P_yy' = C Y + D U
+
+    which costs 48 3x3 products for Model 1 instead of 66 for ``(Phi P) Phi^T``. Only the upper
+    block triangle is formed; ``Q`` (upper) is added and the lower triangle mirrored.
     """
-    for i in range(nb):
-        for j in range(nb):
-            n_ij = NB + 6 * i + j
-            for r in range(3):
-                for s in range(3):
-                    M[n_ij, r, s] = 0.0
-            for t in range(rows[i, 0]):
-                m = rows[i, 1 + 2 * t]
-                k = rows[i, 2 + 2 * t]
-                p_mj = PB + 6 * m + j
-                if k == 2:
-                    f_im = PHI + 6 * i + m
-                    for r in range(3):
-                        a0, a1, a2 = M[f_im, r, 0], M[f_im, r, 1], M[f_im, r, 2]
-                        for s in range(3):
-                            M[n_ij, r, s] += a0 * M[p_mj, 0, s] + a1 * M[p_mj, 1, s] + a2 * M[p_mj, 2, s]
-                else:
-                    f = 1.0 if k == 1 else dt
-                    for r in range(3):
-                        for s in range(3):
-                            M[n_ij, r, s] += f * M[p_mj, r, s]
+    nc = cols[0]
+    # Y = P_xx C^T + P_xy D^T (reads the old P only).
+    for k in range(nx):
+        x = X_STATES[k]
+        yb, ya = _Y + 2 * x, _Y + 2 * x + 1
+        _copy(M, PB + 6 * x + BE, yb, False)
+        _set_combination(M, ya, PB + 6 * x + BE, dt, PB + 6 * x + AL, 1.0)
+        for t in range(nc):
+            m = cols[1 + t]
+            mmt_add_into(M, PB + 6 * x + m, PHI + 6 * BE + m, yb)
+            mmt_add_into(M, PB + 6 * x + m, PHI + 6 * AL + m, ya)
+    # U (upper blocks bb, ba, aa) = P_yx C^T + P_yy D^T.
+    ubb, uba, uaa = _U, _U + 1, _U + 2
+    _copy(M, PB + 6 * BE + BE, ubb, False)
+    _set_combination(M, uba, PB + 6 * BE + BE, dt, PB + 6 * BE + AL, 1.0)
+    _set_combination(M, uaa, PB + 6 * AL + BE, dt, PB + 6 * AL + AL, 1.0)
+    for t in range(nc):
+        m = cols[1 + t]
+        mmt_add_into(M, PB + 6 * BE + m, PHI + 6 * BE + m, ubb)
+        mmt_add_into(M, PB + 6 * BE + m, PHI + 6 * AL + m, uba)
+        mmt_add_into(M, PB + 6 * AL + m, PHI + 6 * AL + m, uaa)
+    # P_yy' = C Y + D U: aa first, it reads U_ba.
+    for r in range(3):
+        for s in range(3):
+            M[uaa, r, s] += dt * M[uba, r, s]
+    for t in range(nc):
+        m = cols[1 + t]
+        mm_add_into(M, PHI + 6 * AL + m, _Y + 2 * m + 1, uaa)
+        mm_add_into(M, PHI + 6 * BE + m, _Y + 2 * m + 1, uba)
+        mm_add_into(M, PHI + 6 * BE + m, _Y + 2 * m, ubb)
+    _copy(M, ubb, PB + 6 * BE + BE, False)
+    _copy(M, uba, PB + 6 * BE + AL, False)
+    _copy(M, uaa, PB + 6 * AL + AL, False)
+    # P_xy' = A Y: only the dtheta row mixes (Phi_tt Y_t + Phi_tg Y_g).
+    for l in range(2):
+        o = _T + l
+        for r in range(3):
+            for s in range(3):
+                M[o, r, s] = 0.0
+        mm_add_into(M, PHI + 6 * TH + TH, _Y + 2 * TH + l, o)
+        mm_add_into(M, PHI + 6 * TH + BG, _Y + 2 * BG + l, o)
+        _copy(M, o, PB + 6 * TH + (BE if l == 0 else AL), False)
+    for k in range(1, nx):
+        x = X_STATES[k]
+        _store_upper(M, _Y + 2 * x, x, BE)
+        _store_upper(M, _Y + 2 * x + 1, x, AL)
+    # P_xx' = A P_xx A^T: T_m = Phi_tt P_tm + Phi_tg P_gm; P_tt' = T_t Phi_tt^T + T_g Phi_tg^T.
+    for k in range(nx):
+        m = X_STATES[k]
+        o = _T + m
+        for r in range(3):
+            for s in range(3):
+                M[o, r, s] = 0.0
+        mm_add_into(M, PHI + 6 * TH + TH, PB + 6 * TH + m, o)
+        mm_add_into(M, PHI + 6 * TH + BG, PB + 6 * BG + m, o)
+    for k in range(1, nx):
+        m = X_STATES[k]
+        _copy(M, _T + m, PB + 6 * TH + m, False)
+    ptt = PB + 6 * TH + TH
+    for r in range(3):
+        for s in range(3):
+            M[ptt, r, s] = 0.0
+    mmt_add_into(M, _T + TH, PHI + 6 * TH + TH, ptt)
+    mmt_add_into(M, _T + BG, PHI + 6 * TH + BG, ptt)
+    # + Q on the upper triangle, mirrored; diagonal blocks symmetrized.
+    nb = 6 if nx == 4 else 5
     for i in range(nb):
         for j in range(i, nb):
             p_ij = PB + 6 * i + j
             q_ij = QB + 6 * i + j
             for r in range(3):
                 for s in range(3):
-                    M[p_ij, r, s] = M[q_ij, r, s]
-            for t in range(rows[j, 0]):
-                m = rows[j, 1 + 2 * t]
-                k = rows[j, 2 + 2 * t]
-                n_im = NB + 6 * i + m
-                if k == 2:
-                    f_jm = PHI + 6 * j + m
-                    for r in range(3):
-                        a0, a1, a2 = M[n_im, r, 0], M[n_im, r, 1], M[n_im, r, 2]
-                        for s in range(3):
-                            M[p_ij, r, s] += a0 * M[f_jm, s, 0] + a1 * M[f_jm, s, 1] + a2 * M[f_jm, s, 2]
-                else:
-                    f = 1.0 if k == 1 else dt
-                    for r in range(3):
-                        for s in range(3):
-                            M[p_ij, r, s] += f * M[n_im, r, s]
+                    M[p_ij, r, s] += M[q_ij, r, s]
             if j > i:
-                p_ji = PB + 6 * j + i
-                for r in range(3):
-                    for s in range(3):
-                        M[p_ji, s, r] = M[p_ij, r, s]
+                _copy(M, p_ij, PB + 6 * j + i, True)
             else:
                 for r in range(3):
                     for s in range(r + 1, 3):
@@ -121,10 +174,10 @@ def new_workspace() -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True, fastmath=True)
-def step(model, rows, dt, W, A, n, bg, ba, g_k, sig2, alpha, beta, M, V, c) -> None:
+def step(model, cols, dt, W, A, n, bg, ba, g_k, sig2, alpha, beta, M, V, c) -> None:
     """Integrate sample ``(W[n], A[n])`` held for ``dt`` into ``alpha``, ``beta``, ``M``.
 
-    ``rows = ROWS[model]``. Rows are indexed in place (no array views: see closed_form).
+    ``cols = C_COLS[model]``. Rows are indexed in place (no array views: see closed_form).
     """
     for i in range(3):
         V[WV, i] = W[n, i] - bg[i]
@@ -145,7 +198,7 @@ def step(model, rows, dt, W, A, n, bg, ba, g_k, sig2, alpha, beta, M, V, c) -> N
         if model == 1:
             apply_clone_terms(M)
         update_mean(M, V, alpha, beta, dt)
-    propagate(M, rows, dt, 6 if model == 1 else 5)
+    propagate(M, cols, dt, 4 if model == 1 else 3)
     if model == 1:
         clone_orientation(M)
 
@@ -153,6 +206,6 @@ def step(model, rows, dt, W, A, n, bg, ba, g_k, sig2, alpha, beta, M, V, c) -> N
 @njit(cache=True, fastmath=True)
 def integrate_segments(model, dts, W, A, bg, ba, g_k, sig2, alpha, beta, M, V, c) -> None:
     """Integrate the held samples ``(dts[i], W[i], A[i])`` with :func:`step`."""
-    rows = ROWS[model]
+    cols = C_COLS[model]
     for n in range(dts.shape[0]):
-        step(model, rows, dts[n], W, A, n, bg, ba, g_k, sig2, alpha, beta, M, V, c)
+        step(model, cols, dts[n], W, A, n, bg, ba, g_k, sig2, alpha, beta, M, V, c)

@@ -115,13 +115,6 @@ from vinkit.imu.layout import (
 _GL_X = np.array([-math.sqrt(0.6), 0.0, math.sqrt(0.6)])
 _GL_W = np.array([5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0])
 
-#: Nonzero blocks of the Model-1 transition: 1 = identity, 2 = general, 3 = scalar (``dt I``).
-PATTERN = np.zeros((6, 6), dtype=np.int64)
-for _i, _j, _k in [(TH, TH, 2), (TH, BG, 2), (BG, BG, 1), (BE, TH, 2), (BE, BG, 2), (BE, BE, 1),
-                   (BE, BA, 2), (BA, BA, 1), (AL, TH, 2), (AL, BG, 2), (AL, BE, 3), (AL, BA, 2),
-                   (AL, AL, 1)]:  # fmt: skip
-    PATTERN[_i, _j] = _k
-
 
 @njit(cache=True, fastmath=True)
 def add_eye(M, o, value) -> None:
@@ -208,7 +201,7 @@ def fill_model1(M, V, c, dt, sig2) -> None:
     """Closed-form transition and discrete noise of one interval (module docstring).
 
     Reads ``R = M[RK]``, ``w = V[WV]``, ``a = V[AV]``; fills the general ``Phi`` blocks of
-    :data:`PATTERN`, the upper ``Q`` blocks and ``DR, G1, G2, RG1, RG2, R1`` for the mean.
+    ``Phi`` (the structure of :func:`vinkit.imu.kernel.propagate`), the upper ``Q`` blocks and ``DR, G1, G2, RG1, RG2, R1`` for the mean.
     """
     wn = math.sqrt(V[WV, 0] ** 2 + V[WV, 1] ** 2 + V[WV, 2] ** 2)
     rate_coefficients(wn, dt, c)

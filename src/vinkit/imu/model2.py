@@ -22,9 +22,7 @@ from numba import njit
 
 from vinkit.imu.closed_form import cross_cols_into, mm_into
 from vinkit.imu.layout import (
-    AL,
     AV,
-    BE,
     F_AC,
     F_BC,
     GK,
@@ -46,12 +44,6 @@ from vinkit.imu.layout import (
     TMP2,
     blk,
 )
-from vinkit.imu.model1 import PATTERN
-
-PATTERN2 = PATTERN.copy()
-PATTERN2[BE, TC] = 2
-PATTERN2[AL, TC] = 2
-PATTERN2[TC, TC] = 1
 
 
 @njit(cache=True, fastmath=True)

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 
 from vinkit.errors import VinkitError
 from vinkit.geometry import Exp, Log, gravity_vector, is_rotation
-from vinkit.imu.kernel import MODEL_IDS, ROWS, integrate_segments, new_state, new_workspace, step
+from vinkit.imu.kernel import C_COLS, MODEL_IDS, integrate_segments, new_state, new_workspace, step
 from vinkit.imu.layout import HAL, HBE, JAL, JBE, JQ, OAL, OBE, PB, RK
 from vinkit.sensors import EUROC_IMU_NOISE, ImuNoise
 
@@ -185,7 +185,7 @@ class Preintegrator:
         self._sig2 = np.array([noise.sigma_g, noise.sigma_a, noise.sigma_bg, noise.sigma_ba]) ** 2
         self._alpha, self._beta, self._M = new_state()
         self._work = new_workspace()
-        self._rows = ROWS[self._model_id]
+        self._cols = C_COLS[self._model_id]
         self._chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self.dt = 0.0
 
@@ -198,7 +198,7 @@ class Preintegrator:
             raise VinkitError(f"w_m and a_m must be 3-vectors, got shapes {np.shape(w_m)} and {np.shape(a_m)}")
         if not (dt > 0.0 and math.isfinite(dt) and math.isfinite(w.sum() + a.sum())):
             raise VinkitError(f"sample needs a finite dt > 0 and finite values, got {dt!r}, {w[0]}, {a[0]}")
-        step(self._model_id, self._rows, dt, w, a, 0, self.bg, self.ba, self._g_k, self._sig2,
+        step(self._model_id, self._cols, dt, w, a, 0, self.bg, self.ba, self._g_k, self._sig2,
              self._alpha, self._beta, self._M, *self._work)  # fmt: skip
         self._chunks.append((np.array([dt]), w, a))
         self.dt += dt
