@@ -165,18 +165,18 @@ def _quadratic_moments(M, V, dt, wn) -> None:
     """Gauss-Legendre integrals over ``v`` in ``[0, dt]``.
 
     ``M[S11], M[S12], M[S22] = int [y_i]_x [y_j]_x^T dv`` and
-    ``M[S00] = int Gamma1(-w, v) Gamma1(-w, v)^T dv``.
+    ``M[S00] = int Gamma1(-w, v) Gamma1(-w, v)^T dv``: with ``K = [w]_x`` (``K^T = -K``,
+    ``K^4 = -|w|^2 K^2``), ``Gamma1 Gamma1^T = v^2 I + (2 v e3 - e2^2 - e3^2 |w|^2) K^2``, so
+    only two scalars are integrated.
     """
-    zero_slots(M, S00, 4)
+    zero_slots(M, S11, 3)
+    s0 = s2 = 0.0
     for q in range(3):
         v = 0.5 * dt * (1.0 + _GL_X[q])
         wq = 0.5 * dt * _GL_W[q]
         e2, e3, e4 = gamma_coefficients(wn, v)
-        series_into(v, -e2, e3, V, WV, M, TMP)
-        for i in range(3):
-            for j in range(3):
-                M[S00, i, j] += wq * (M[TMP, i, 0] * M[TMP, j, 0] + M[TMP, i, 1] * M[TMP, j, 1]
-                                      + M[TMP, i, 2] * M[TMP, j, 2])
+        s0 += wq * v * v
+        s2 += wq * (2.0 * v * e3 - e2 * e2 - e3 * e3 * wn * wn)
         series_vec_into(v, -e2, e3, V, WV, AV, Y1)
         series_vec_into(0.5 * v * v, -e3, e4, V, WV, AV, Y2)
         for i in range(3):
@@ -194,6 +194,7 @@ def _quadratic_moments(M, V, dt, wn) -> None:
             M[S11, i, i] += wq * d11
             M[S12, i, i] += wq * d12
             M[S22, i, i] += wq * d22
+    series_into(s0, 0.0, s2, V, WV, M, S00)
 
 
 @njit(cache=True, fastmath=True)

@@ -49,6 +49,20 @@ def _rotation(value: ArrayLike | None, name: str) -> np.ndarray:
     return R
 
 
+def _first_nonfinite(*arrays: np.ndarray) -> int | None:
+    """Row of the first NaN/inf value in any of the equally long ``arrays``, or None.
+
+    One sum per array is the fast path (a per-row ``isfinite(...).all(1)`` costs ~25 ns per row);
+    only a non-finite sum (a bad value, or an overflow of finite ones) takes the row scan.
+    """
+    if all(math.isfinite(a.sum()) for a in arrays):
+        return None
+    ok = np.ones(arrays[0].shape[0], dtype=bool)
+    for a in arrays:
+        ok &= np.isfinite(a).reshape(a.shape[0], -1).all(1)
+    return None if ok.all() else int(np.flatnonzero(~ok)[0])
+
+
 def _check_model(model: str) -> int:
     if model not in MODEL_IDS:
         raise VinkitError(f"model must be one of {sorted(MODEL_IDS)}, got {model!r}")
@@ -216,9 +230,13 @@ class Preintegrator:
             )
         if not (np.all(np.isfinite(dts)) and np.all(dts > 0.0)):
             raise VinkitError(f"sample durations must be finite and > 0, got {dts[~(dts > 0)][:3].tolist()}")
-        if not (np.all(np.isfinite(W)) and np.all(np.isfinite(A))):
-            bad = int(np.flatnonzero(~(np.isfinite(W).all(1) & np.isfinite(A).all(1)))[0])
+        bad = _first_nonfinite(W, A)
+        if bad is not None:
             raise VinkitError(f"gyro/accel sample {bad} is not finite: {W[bad].tolist()}, {A[bad].tolist()}")
+        self._integrate_checked(dts, W, A)
+
+    def _integrate_checked(self, dts: np.ndarray, W: np.ndarray, A: np.ndarray) -> None:
+        """:meth:`integrate_batch` on validated float arrays that the integrator may keep."""
         integrate_segments(
             self._model_id, dts, W, A, self.bg, self.ba, self._g_k, self._sig2,
             self._alpha, self._beta, self._M, *self._work,
@@ -275,9 +293,8 @@ def window_segments(
     n = t.shape[0]
     if W.shape != (n, 3) or A.shape != (n, 3):
         raise VinkitError(f"gyro and accel must have shape ({n}, 3), got {W.shape} and {A.shape}")
-    finite = np.isfinite(t) & np.isfinite(W).all(1) & np.isfinite(A).all(1)
-    if not finite.all():
-        bad = int(np.flatnonzero(~finite)[0])
+    bad = _first_nonfinite(t, W, A)
+    if bad is not None:
         raise VinkitError(f"IMU sample {bad} (t={t[bad]!r}) has a NaN or infinite value")
     steps = np.diff(t)
     if not (steps > 0.0).all():
@@ -331,6 +348,6 @@ def preintegrate(
         :class:`PreintegratedImu` with mean, 15x15 covariance and Jacobians.
     """
     integ = Preintegrator(model, bg, ba, noise, R_lin, gravity)
-    integ.integrate_batch(*window_segments(t, gyro, accel, t0, t1))
+    integ._integrate_checked(*window_segments(t, gyro, accel, t0, t1))  # fresh, checked arrays
     return integ.result()
 
