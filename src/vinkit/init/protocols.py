@@ -65,34 +65,13 @@ def bearings_from_trajectory(traj, t_images: Array, f_W: Array, T_BS: Array) -> 
     return np.einsum("jba,jib->jia", R_WC, f_W[None] - p_WC[:, None])
 
 
-def _knot_safe(traj):
-    """Evaluate ``traj`` 1 ns late so IMU samples that fall exactly on a 100 Hz knot see that step.
-
-    Private adapter: ``RandomMotionTrajectory._state`` locates the step with ``floor(t / h)``,
-    which for ``t = k / rate`` sometimes yields ``k - 1`` (e.g. ``0.29 / 0.01 = 28.999...``), so ~10 %
-    of the simulated gyro samples carry the previous step's rate and the integrated attitude
-    drifts by ~1 deg in 3 s. Shifting by 1 ns (far below every time scale here) avoids it.
-    """
-    from vinkit.sim import Trajectory
-
-    class _Shifted(Trajectory):
-        def __init__(self, inner):
-            self.inner = inner
-            self.t_start, self.t_end, self.t_origin_ns = inner.t_start, inner.t_end - 2e-9, inner.t_origin_ns
-
-        def _state(self, t):
-            return self.inner._state(t + 1e-9)
-
-    return _Shifted(traj)
-
-
 def _fnt_setup(n_features: int, rng: np.random.Generator, seed: int, n_images: int):
     from vinkit.sim import RandomMotionTrajectory
     from vinkit.sim.presets import FNT_EXTRINSIC_ERROR, XSENS_MTX_BA, XSENS_MTX_BG, XSENS_MTX_NOISE
 
     spec = SPECS["fnt"]
     duration = spec.cam_period * (n_images - 1) + 0.02
-    traj = _knot_safe(RandomMotionTrajectory.fnt(duration=duration, seed=seed))
+    traj = RandomMotionTrajectory.fnt(duration=duration, seed=seed)
     f_W = np.array([0.5, 0.5, 0.5]) + rng.uniform(-0.5, 0.5, (n_features, 3))
     return traj, f_W, XSENS_MTX_NOISE, XSENS_MTX_BG, XSENS_MTX_BA, FNT_EXTRINSIC_ERROR
 
@@ -108,14 +87,12 @@ def _icra_setup(n_features: int, rng: np.random.Generator, seed: int, n_images: 
     duration = spec.cam_period * (n_images - 1) + 0.02
     direction = rng.standard_normal(3)
     p0 = rng.uniform(1.0, 3.0) * direction / np.linalg.norm(direction)
-    traj = _knot_safe(
-        RandomMotionTrajectory.icra(
-            duration=duration,
-            seed=seed,
-            p0=p0,
-            v0=0.5 * rng.standard_normal(3),
-            omega0=np.deg2rad(10.0) * rng.standard_normal(3),
-        )
+    traj = RandomMotionTrajectory.icra(
+        duration=duration,
+        seed=seed,
+        p0=p0,
+        v0=0.5 * rng.standard_normal(3),
+        omega0=np.deg2rad(10.0) * rng.standard_normal(3),
     )
     f_W = np.zeros((n_features, 3)) + 0.2 * rng.standard_normal((n_features, 3)) * (np.arange(n_features) > 0)[:, None]
     return traj, f_W, ICRA_NOISE, np.zeros(3), np.zeros(3), np.eye(4)
