@@ -3,10 +3,14 @@
 Runs, in one process (so the ratios compare like with like on a shared machine):
 
 1. simulated stereo at EuRoC rates (20 Hz stereo, 200 Hz IMU, ``--features`` per frame) along the
-   real V1_01 trajectory, with the vectorized per-track visual factor (the default);
-2. the same sequence (first ``--baseline-s`` seconds) with one GTSAM CustomFactor per observation
-   and GTSAM's robust Cauchy noise model (the reference variant): the per-frame cost ratio;
-3. the real monocular EuRoC V1_01 tracks (30 s), if ``../shared`` is there.
+   real V1_01 trajectory, with the vectorized per-track visual factor and the Schur-complement
+   window solver (the defaults);
+2. the same sequence (first ``--baseline-s`` seconds) with ``gtsam.LevenbergMarquardtOptimizer``
+   on the same factor graph (``solver="gtsam"``, the previous path): the per-frame cost ratio and
+   the final-position difference of the two;
+3. the same prefix with one GTSAM CustomFactor per observation and GTSAM's robust Cauchy noise
+   model (the reference variant of the visual factor, GTSAM solver);
+4. the real monocular EuRoC V1_01 tracks (30 s), if ``../shared`` is there.
 
 Real-time factor = sequence duration / processing time (wall clock and process CPU time; the CPU
 figure is what the code costs when the machine is shared).
@@ -19,6 +23,8 @@ from __future__ import annotations
 import argparse
 import resource
 import time
+
+import numpy as np
 
 from vinkit.datasets import shared_dir
 from vinkit.estimation.vio.config import VioConfig
@@ -55,6 +61,10 @@ def _report(name: str, res) -> dict:
     return s
 
 
+def _per_frame(s: dict) -> float:
+    return s["cpu_s"] / s["frames_processed"]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
@@ -72,12 +82,18 @@ def main() -> None:
     run_vio(_prefix(inp, 0.5), VioConfig(), init="given", initial_state=s0)
     track = _report("stereo sim, per-track factors", run_vio(inp, VioConfig(), init="given", initial_state=s0))
     short = _prefix(inp, args.baseline_s)
-    t_track = _report(f"  same, first {args.baseline_s:.0f} s",
-                      run_vio(short, VioConfig(), init="given", initial_state=s0))
-    t_obs = _report("  baseline: per-observation factors (GTSAM Robust Cauchy)",
-                    run_vio(short, VioConfig(visual_factor="observation"), init="given", initial_state=s0))
-    ratio = (t_obs["cpu_s"] / t_obs["frames_processed"]) / (t_track["cpu_s"] / t_track["frames_processed"])
-    print(f"per-track factors are {ratio:.2f}x faster per frame than per-observation factors")
+    res_schur = run_vio(short, VioConfig(), init="given", initial_state=s0)
+    t_track = _report(f"  same, first {args.baseline_s:.0f} s", res_schur)
+    res_gtsam = run_vio(short, VioConfig(solver="gtsam"), init="given", initial_state=s0)
+    t_gtsam = _report("  baseline: GTSAM Levenberg-Marquardt on the same graph", res_gtsam)
+    dp = float(np.max(np.linalg.norm(res_schur.p - res_gtsam.p, axis=1)))
+    print(f"Schur solver is {_per_frame(t_gtsam) / _per_frame(t_track):.2f}x faster per frame than GTSAM LM "
+          f"(max position difference {1e3 * dp:.2f} mm)")
+    t_obs = _report("  baseline: per-observation factors (GTSAM Robust Cauchy, GTSAM LM)",
+                    run_vio(short, VioConfig(visual_factor="observation", solver="gtsam"), init="given",
+                            initial_state=s0))
+    print(f"per-track factors + Schur solver are {_per_frame(t_obs) / _per_frame(t_track):.2f}x faster per "
+          "frame than per-observation factors + GTSAM LM")
     if not args.no_real:
         path = shared_dir() / "data" / "euroc_v101_tracks30s" / "eqvio_processed_30s.csv"
         if path.is_file():

@@ -20,9 +20,14 @@ class VioConfig:
         sigma_px: feature measurement noise [px] (converted with the focal length).
         cauchy_k: Cauchy loss scale in units of ``sigma_px`` (``None``: quadratic).
         max_iterations: Levenberg–Marquardt iterations per window.
+        rel_error_tol: the window optimization stops when an iteration lowers the cost by less
+            than this fraction.
         visual_factor: ``track`` (one vectorized CustomFactor per feature track, Cauchy applied
             per observation inside) or ``observation`` (one CustomFactor per observation with
             GTSAM's ``noiseModel.Robust`` Cauchy; same cost, slower, kept as the reference).
+        solver: ``schur`` (our Gauss–Newton/LM with the landmarks eliminated analytically,
+            :mod:`vinkit.estimation.vio.solver`; needs ``visual_factor="track"``) or ``gtsam``
+            (``gtsam.LevenbergMarquardtOptimizer`` on the factor graph, the reference).
         min_track_frames: distinct frames a monocular track needs before it enters the window
             (a stereo-matched track needs 2).
         max_reproj_px: observations of an optimized landmark beyond this error [px] remove it.
@@ -49,7 +54,9 @@ class VioConfig:
     sigma_px: float = 1.0
     cauchy_k: float | None = 2.0
     max_iterations: int = 4
+    rel_error_tol: float = 1e-4
     visual_factor: str = "track"
+    solver: str = "schur"
     min_track_frames: int = 3
     max_reproj_px: float = 10.0
     min_depth: float = 0.1
@@ -75,6 +82,8 @@ class VioConfig:
             raise VinkitError(f"--model must be one of {', '.join(MODELS)}, got {self.model!r}")
         if self.visual_factor not in ("track", "observation"):
             raise VinkitError(f"visual_factor must be 'track' or 'observation', got {self.visual_factor!r}")
+        if self.solver not in ("schur", "gtsam"):
+            raise VinkitError(f"solver must be 'schur' or 'gtsam', got {self.solver!r}")
         if self.inertial_window < 2 or self.pose_window < 0:
             raise VinkitError(
                 f"inertial_window must be >= 2 and pose_window >= 0, got {self.inertial_window}, "

@@ -29,11 +29,12 @@ from vinkit.estimation.vio.factors import (
     R,
     TrackObservations,
     V,
+    _Track,
     inverse_depth_residuals,
     observation_factors,
-    track_factor,
 )
 from vinkit.estimation.vio.marginalization import marginalize
+from vinkit.estimation.vio.solver import LandmarkPrior, optimize_window
 from vinkit.geometry import gravity_vector
 from vinkit.geometry.so3 import Array
 from vinkit.sensors import ImuNoise
@@ -119,6 +120,8 @@ class SlidingWindowVio:
         self.values = gtsam.Values()
         self.factors: dict[int, tuple[gtsam.NonlinearFactor, frozenset[int]]] = {}
         self._next_factor = 0
+        # What the Schur solver evaluates itself: factor id -> its track or landmark prior.
+        self._native: dict[int, _Track | LandmarkPrior] = {}
         self.frames: list[tuple[int, float]] = []  # (frame index, t) in the window, oldest first
         self.inertial: list[int] = []  # frame indices that still have V, B
         self.imu_factors: dict[int, tuple[int, object]] = {}  # frame k -> (factor id, pim) of k -> k+1
@@ -278,9 +281,14 @@ class SlidingWindowVio:
         lm = feat.landmark
         for fid in self.track_factor_ids.get(lm, []):
             del self.factors[fid]
-        make = track_factor if self.cfg.visual_factor == "track" else observation_factors
-        made = make(feat.observations(), L(lm), self.ext, self.sigma, self.cfg.cauchy_k)
-        self.track_factor_ids[lm] = [self._add(f) for f in (made if isinstance(made, list) else [made])]
+        if self.cfg.visual_factor == "track":
+            track = _Track(feat.observations(), L(lm), self.ext, self.sigma, self.cfg.cauchy_k)
+            fid = self._add(track.custom_factor())
+            self._native[fid] = track
+            self.track_factor_ids[lm] = [fid]
+        else:
+            made = observation_factors(feat.observations(), L(lm), self.ext, self.sigma, self.cfg.cauchy_k)
+            self.track_factor_ids[lm] = [self._add(f) for f in made]
 
     def _try_create_landmark(self, feat: _Feature) -> None:
         frames = np.asarray(feat.frames)
@@ -296,8 +304,9 @@ class SlidingWindowVio:
         self._next_landmark += 1
         feat.landmark = key
         self.values.insert(L(key), lm)
-        self._add(gtsam.PriorFactorVector(
-            L(key), lm, gtsam.noiseModel.Diagonal.Sigmas(np.array([1.0, 1.0, self.cfg.rho_prior_sigma]))))
+        sigmas = np.array([1.0, 1.0, self.cfg.rho_prior_sigma])
+        fid = self._add(gtsam.PriorFactorVector(L(key), lm, gtsam.noiseModel.Diagonal.Sigmas(sigmas)))
+        self._native[fid] = LandmarkPrior(lm.copy(), 1.0 / sigmas**2)
         self._rebuild_track(feat)
 
     def _triangulate(self, obs: TrackObservations) -> Array | None:
@@ -367,12 +376,32 @@ class SlidingWindowVio:
         return graph
 
     def _optimize(self) -> None:
+        if self.cfg.solver == "schur" and self.cfg.visual_factor == "track":
+            self._optimize_schur()
+            return
         params = gtsam.LevenbergMarquardtParams()
         params.setMaxIterations(self.cfg.max_iterations)
-        params.setRelativeErrorTol(1e-4)
+        params.setRelativeErrorTol(self.cfg.rel_error_tol)
         params.setAbsoluteErrorTol(1e-9)
         opt = gtsam.LevenbergMarquardtOptimizer(self._graph(), self.values, params)
         self.values = opt.optimize()
+
+    def _optimize_schur(self) -> None:
+        """:func:`optimize_window` on the same factors as the GTSAM path."""
+        self._native = {fid: v for fid, v in self._native.items() if fid in self.factors}
+        priors: dict[int, LandmarkPrior] = {}
+        tracks: dict[int, _Track] = {}
+        others = gtsam.NonlinearFactorGraph()
+        for fid, (f, keys) in self.factors.items():
+            native = self._native.get(fid)
+            if isinstance(native, LandmarkPrior):
+                priors[next(iter(keys))] = native
+            elif native is not None:
+                tracks[native.keys[0]] = native
+            else:
+                others.add(f)
+        self.values = optimize_window(self.values, [(k, t, priors[k]) for k, t in tracks.items()], others,
+                                      self.cfg.max_iterations, self.cfg.rel_error_tol)
 
     def pose_covariance(self, k: int) -> Array:
         """Marginal 6x6 covariance of frame ``k``'s ``[dtheta, p]`` (right perturbation of ``R_WB``,

@@ -278,6 +278,14 @@ class _Track:
                 H[1 + i] = J[:, 3 + 3 * i:6 + 3 * i]
         return r
 
+    def custom_factor(self) -> gtsam.CustomFactor:
+        """The track as a GTSAM factor (see :func:`track_factor`)."""
+
+        def err(this: gtsam.CustomFactor, values: gtsam.Values, H: list | None) -> Array:
+            return self.evaluate(values, H)
+
+        return gtsam.CustomFactor(_unit(2 * len(self.obs.frames)), gtsam.KeyVector(self.keys), err)
+
 
 _IDENTITY_POSE = (np.eye(3)[None], np.zeros((1, 3)))
 _UNIT_CACHE: dict[int, gtsam.noiseModel.Base] = {}
@@ -303,12 +311,7 @@ def track_factor(
     i.e. pixels / focal length) and Cauchy-robustified per observation (``cauchy_k`` in sigmas;
     ``None`` for the plain quadratic loss).
     """
-    track = _Track(obs, lm_key, ext, sigma, cauchy_k)
-
-    def err(this: gtsam.CustomFactor, values: gtsam.Values, H: list | None) -> Array:
-        return track.evaluate(values, H)
-
-    return gtsam.CustomFactor(_unit(2 * len(obs.frames)), gtsam.KeyVector(track.keys), err)
+    return _Track(obs, lm_key, ext, sigma, cauchy_k).custom_factor()
 
 
 def observation_factors(

@@ -1,0 +1,254 @@
+"""Window optimizer with the landmarks eliminated analytically (Schur complement, CPI eq. 28).
+
+Same cost as GTSAM's Levenberg–Marquardt on the window's factor graph, solved differently:
+every track factor is evaluated directly by the numba kernel on numpy copies of the poses (no
+``CustomFactor`` round trip), and its 3-parameter inverse-depth landmark is eliminated on the spot,
+
+    S = H_pp - H_pl H_ll^-1 H_lp,    s = g_p - H_pl H_ll^-1 g_l,
+
+so the dense linear system holds only the frame states (``R, P`` of every frame, ``V, B`` of the
+inertial ones: at most ~140 unknowns). The remaining factors (IMU, priors, the marginalization
+prior) are linearized by GTSAM and added as their information matrices. The step is Gauss–Newton;
+a step that raises the cost is retried with Levenberg–Marquardt damping ``lambda diag(S)``.
+Landmark steps follow by back-substitution ``dl = H_ll^-1 (g_l - H_lp dp)``.
+
+``benchmarks/vio_bench.py`` compares it with ``gtsam.LevenbergMarquardtOptimizer`` on the same
+graph (``VioConfig(solver="gtsam")``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gtsam
+import numpy as np
+from gtsam.symbol_shorthand import P, R
+from numba import njit
+
+from vinkit.errors import DegenerateProblemError
+from vinkit.estimation.vio.factors import _Track, _track_kernel
+from vinkit.geometry.so3 import Array
+
+__all__ = ["LandmarkPrior", "optimize_window"]
+
+_DIMS = {"r": 3, "p": 3, "v": 3, "b": 6}
+
+
+@dataclass
+class LandmarkPrior:
+    """Diagonal Gaussian prior ``0.5 sum(((l - mean) / sigma)^2)`` on one landmark."""
+
+    mean: Array
+    inv_var: Array
+
+
+@njit(cache=True)
+def _eliminate(r, J, inv_var, d_prior, cols, lam, S, s, diag):
+    """Add one track's Schur complement to ``S``, ``s`` and its pose-Hessian diagonal to ``diag``
+    (in place); return ``H_ll^-1``, ``H_lp``, ``g_l`` for the back-substitution. ``J`` columns:
+    ``[l(3), poses...]``; ``cols`` maps pose column ``j`` to its row in ``S``;
+    ``d_prior = l - mean`` of the landmark prior; ``lam``: LM damping ``lam diag(H_ll)``."""
+    Jl = np.ascontiguousarray(J[:, :3])
+    Jp = np.ascontiguousarray(J[:, 3:])
+    Hll = Jl.T @ Jl
+    gl = -(Jl.T @ r)
+    for i in range(3):
+        Hll[i, i] = (Hll[i, i] + inv_var[i]) * (1.0 + lam)
+        gl[i] -= inv_var[i] * d_prior[i]
+    Hlp = Jl.T @ Jp
+    Hll_inv = np.linalg.inv(Hll)
+    K = Hlp.T @ Hll_inv  # (n_p, 3)
+    Hpp = Jp.T @ Jp - K @ Hlp
+    gp = -(Jp.T @ r) - K @ gl
+    n = cols.shape[0]
+    for a in range(n):
+        ca = cols[a]
+        s[ca] += gp[a]
+        for i in range(Jp.shape[0]):
+            diag[ca] += Jp[i, a] * Jp[i, a]
+        for b in range(n):
+            S[ca, cols[b]] += Hpp[a, b]
+    return Hll_inv, Hlp, gl
+
+
+@njit(cache=True)
+def _cholesky_solve(A, b):
+    """Solve ``A x = b`` for symmetric positive definite ``A`` (plain loops: LAPACK through a
+    multi-threaded BLAS costs ~100x more for these ~140x140 systems on a shared machine).
+    Returns ``(ok, x)``; ``ok`` is false when ``A`` is not positive definite."""
+    n = A.shape[0]
+    Lw = np.zeros((n, n))
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= Lw[j, k] * Lw[j, k]
+        if not d > 0.0:
+            return False, b
+        Lw[j, j] = np.sqrt(d)
+        for i in range(j + 1, n):
+            v = A[i, j]
+            for k in range(j):
+                v -= Lw[i, k] * Lw[j, k]
+            Lw[i, j] = v / Lw[j, j]
+    y = b.copy()
+    for i in range(n):
+        for k in range(i):
+            y[i] -= Lw[i, k] * y[k]
+        y[i] /= Lw[i, i]
+    for i in range(n - 1, -1, -1):
+        for k in range(i + 1, n):
+            y[i] -= Lw[k, i] * y[k]
+        y[i] /= Lw[i, i]
+    return True, y
+
+
+class _State:
+    """Frame states as a gtsam.Values plus numpy copies of the poses; landmarks as numpy rows."""
+
+    def __init__(self, values: gtsam.Values, state_keys: list[int], lm_keys: list[int]):
+        self.keys = state_keys
+        self.values = gtsam.Values()
+        for k in state_keys:
+            if gtsam.Symbol(k).chr() == ord("r"):
+                self.values.insert(k, values.atRot3(k))
+            else:
+                self.values.insert(k, values.atVector(k))
+        self.lms = np.array([values.atVector(k) for k in lm_keys]).reshape(-1, 3)
+        self._poses()
+
+    def _poses(self) -> None:
+        self.frames = [gtsam.Symbol(k).index() for k in self.keys if gtsam.Symbol(k).chr() == ord("r")]
+        self.Rs = np.array([self.values.atRot3(R(f)).matrix() for f in self.frames])
+        self.ps = np.array([self.values.atVector(P(f)) for f in self.frames])
+
+    def retract(self, dx: Array, offsets: dict[int, int], dl: Array) -> _State:
+        new = object.__new__(_State)
+        new.keys = self.keys
+        delta = gtsam.VectorValues()
+        for k in self.keys:
+            o = offsets[k]
+            delta.insert(k, dx[o:o + _DIMS[chr(gtsam.Symbol(k).chr())]])
+        new.values = self.values.retract(delta)
+        new.lms = self.lms + dl
+        new._poses()
+        return new
+
+
+def optimize_window(
+    values: gtsam.Values,
+    tracks: list[tuple[int, _Track, LandmarkPrior]],
+    others: gtsam.NonlinearFactorGraph,
+    max_iterations: int,
+    rel_tol: float = 1e-4,
+) -> gtsam.Values:
+    """Minimize the window cost; returns ``values`` updated at the optimum.
+
+    Args:
+        values: current estimate (every key of every factor).
+        tracks: ``(landmark key, track, its prior)`` of every visual track factor.
+        others: all remaining factors; none of them may involve a landmark.
+        max_iterations: accepted steps at most.
+        rel_tol: stop when the cost decreases by less than this fraction.
+    """
+    all_keys = values.keys()  # a KeyVector (ruff's SIM118 does not apply)
+    state_keys = sorted({k for k in others.keyVector()} | {k for _, t, _ in tracks for k in t.keys[1:]}
+                        | {k for k in all_keys if gtsam.Symbol(k).chr() in (ord("r"), ord("p"))},
+                        key=lambda k: (gtsam.Symbol(k).index(), "rpvb".index(chr(gtsam.Symbol(k).chr()))))
+    offsets, n = {}, 0
+    for k in state_keys:
+        offsets[k] = n
+        n += _DIMS[chr(gtsam.Symbol(k).chr())]
+    lm_keys = [lk for lk, _, _ in tracks]
+    x = _State(values, state_keys, lm_keys)
+    slot_of = {f: i for i, f in enumerate(x.frames)}
+    # Per track: which frames it uses (rows of Rs/ps) and which rows of S its pose columns are.
+    layout = []
+    for _, t, _ in tracks:
+        fr = np.array([slot_of[gtsam.Symbol(k).index()] for k in t.keys[1::2]], np.int64)
+        cols = np.array([offsets[k] + i for k in t.keys[1:] for i in range(3)], np.int64)
+        layout.append((fr, cols))
+    priors = [p for _, _, p in tracks]
+
+    def cost(st: _State) -> float:
+        c = others.error(st.values)
+        for j, (_, t, _) in enumerate(tracks):
+            r, _ = _kernel(t, st, layout[j][0], st.lms[j], False)
+            d = st.lms[j] - priors[j].mean
+            c += 0.5 * (r @ r + d @ (priors[j].inv_var * d))
+        return c
+
+    c0 = cost(x)
+    lam = 0.0
+    it = 0
+    while it < max_iterations:
+        lin = _linearize(x, tracks, layout, others, offsets, n)
+        while True:
+            A, s, back = _reduce(x, lin, layout, priors, lam)
+            ok, dx = _cholesky_solve(A, s)
+            if not ok:
+                if lam > 1e3:
+                    raise DegenerateProblemError("the window's normal equations are singular")
+                lam = max(1e-6, 10 * lam)
+                continue
+            dl = np.array([Hi @ (gl - Hlp @ dx[cols]) for (Hi, Hlp, gl), (_, cols) in zip(back, layout,
+                                                                                           strict=True)])
+            trial = x.retract(dx, offsets, dl.reshape(-1, 3))
+            c1 = cost(trial)
+            if c1 <= c0 or lam > 1e3:
+                break
+            lam = max(1e-6, 10 * lam)
+        if c1 > c0:
+            break
+        it += 1
+        x, decrease, c0 = trial, c0 - c1, c1
+        lam = lam / 10 if lam > 1e-6 else 0.0
+        if decrease < rel_tol * c1:
+            break
+    out = gtsam.Values(values)
+    out.update(x.values)
+    for k, lm in zip(lm_keys, x.lms, strict=True):
+        out.update(k, lm)
+    return out
+
+
+def _kernel(t: _Track, st: _State, fr: np.ndarray, lm: Array, jac: bool):
+    if len(fr):
+        Rs, ps = st.Rs[fr], st.ps[fr]
+    else:
+        Rs, ps = np.eye(3)[None], np.zeros((1, 3))
+    return _track_kernel(lm, Rs, ps, t.slot, t.cams, t.xy, t.ext.R_BC, t.ext.p_BC, t.sigma, t.k, jac)
+
+
+def _linearize(x: _State, tracks, layout, others: gtsam.NonlinearFactorGraph, offsets: dict[int, int],
+               n: int):
+    """Track residuals/Jacobians at ``x`` and the normal equations ``H dx = g`` of the other factors."""
+    jac = []
+    for j, (_, t, _) in enumerate(tracks):
+        fr = layout[j][0]
+        r, J = _kernel(t, x, fr, x.lms[j], True)
+        jac.append((r, J if len(fr) else J[:, :3]))
+    H = np.zeros((n, n))
+    g = np.zeros(n)
+    lin = others.linearize(x.values)
+    for i in range(lin.size()):
+        f = lin.at(i)
+        keys = f.keys()
+        idx = np.concatenate([np.arange(offsets[k], offsets[k] + _DIMS[chr(gtsam.Symbol(k).chr())])
+                              for k in keys])
+        aug = f.augmentedInformation()
+        H[np.ix_(idx, idx)] += aug[:-1, :-1]
+        g[idx] += aug[:-1, -1]
+    return jac, H, g
+
+
+def _reduce(x: _State, lin, layout, priors, lam: float):
+    """Damped reduced system ``S dx = s`` on the frame states and the back-substitution terms."""
+    jac, H, g = lin
+    S = H.copy()
+    s = g.copy()
+    diag = np.diag(H).copy()
+    back = [_eliminate(r, J, priors[j].inv_var, x.lms[j] - priors[j].mean, layout[j][1], lam, S, s, diag)
+            for j, (r, J) in enumerate(jac)]
+    if lam > 0:
+        S[np.diag_indices_from(S)] += lam * diag
+    return S, s, back
