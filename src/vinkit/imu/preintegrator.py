@@ -198,7 +198,7 @@ class Preintegrator:
         self._g_k = self.R_lin.T @ gravity_vector(self.gravity)
         self._sig2 = np.array([noise.sigma_g, noise.sigma_a, noise.sigma_bg, noise.sigma_ba]) ** 2
         self._alpha, self._beta, self._M = new_state()
-        self._work = new_workspace()
+        self._work = new_workspace(self._M)
         self._cols = C_COLS[self._model_id]
         self._chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self.dt = 0.0
