@@ -348,16 +348,17 @@ class SlidingWindowVio:
     def _reject_landmarks(self) -> None:
         """Remove landmarks behind/too close to a camera or with a gross reprojection error."""
         thr = self.cfg.max_reproj_px * self.sigma / self.cfg.sigma_px
+        # Every window pose read once (not once per observation).
+        poses = {k: (self.values.atRot3(R(k)).matrix(), self.values.atVector(P(k))) for k, _ in self.frames}
         for feat in self.features.values():
             lm = feat.landmark
             if lm is None or lm not in self.track_factor_ids:
                 continue
             obs = feat.observations()
             x = self.values.atVector(L(lm))
-            R_a = self.values.atRot3(R(obs.anchor)).matrix()
-            p_a = self.values.atVector(P(obs.anchor))
-            R_k = np.stack([self.values.atRot3(R(int(f))).matrix() for f in obs.frames])
-            p_k = np.stack([self.values.atVector(P(int(f))) for f in obs.frames])
+            R_a, p_a = poses[obs.anchor]
+            R_k = np.array([poses[f][0] for f in feat.frames])
+            p_k = np.array([poses[f][1] for f in feat.frames])
             e = inverse_depth_residuals(x, R_a, p_a, R_k, p_k, obs.cams, obs.xy, self.ext)
             bad = (x[2] < 1.0 / self.cfg.max_depth * 0.5 or x[2] > 1.0 / self.cfg.min_depth
                    or np.max(np.abs(e)) > thr)

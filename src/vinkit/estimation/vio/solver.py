@@ -43,31 +43,52 @@ class LandmarkPrior:
 
 
 @njit(cache=True)
-def _eliminate(r, J, inv_var, d_prior, cols, lam, S, s, diag):
+def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag):
     """Add one track's Schur complement to ``S``, ``s`` and its pose-Hessian diagonal to ``diag``
-    (in place); return ``H_ll^-1``, ``H_lp``, ``g_l`` for the back-substitution. ``J`` columns:
-    ``[l(3), poses...]``; ``cols`` maps pose column ``j`` to its row in ``S``;
-    ``d_prior = l - mean`` of the landmark prior; ``lam``: LM damping ``lam diag(H_ll)``."""
-    Jl = np.ascontiguousarray(J[:, :3])
-    Jp = np.ascontiguousarray(J[:, 3:])
-    Hll = Jl.T @ Jl
-    gl = -(Jl.T @ r)
+    (in place); return ``H_ll^-1``, ``H_lp``, ``g_l`` for the back-substitution.
+
+    ``J`` (2N, 3 + 6F) columns ``[l, th_0, p_0, th_1, p_1, ...]`` as :func:`_track_kernel` returns
+    them (observation ``n`` touches only the anchor block 0 and its own block ``slot[n]``, none at
+    the anchor time: the products are accumulated block-sparse); ``cols`` maps pose column ``j``
+    to its row in ``S``; ``d_prior = l - mean`` of the landmark prior; ``lam``: LM damping
+    ``lam diag(H_ll)``.
+    """
+    n_p = J.shape[1] - 3
+    Hll = np.zeros((3, 3))
+    gl = np.zeros(3)
+    Hlp = np.zeros((3, n_p))
+    Hpp = np.zeros((n_p, n_p))
+    gp = np.zeros(n_p)
+    for n in range(slot.shape[0]):
+        blocks = (0, 6 * slot[n]) if slot[n] > 0 else (-1, -1)
+        for row in (2 * n, 2 * n + 1):
+            rr = r[row]
+            for i in range(3):
+                gl[i] -= J[row, i] * rr
+                for j in range(3):
+                    Hll[i, j] += J[row, i] * J[row, j]
+            if blocks[0] < 0:
+                continue
+            for b0 in blocks:
+                for a in range(b0, b0 + 6):
+                    ja = J[row, 3 + a]
+                    gp[a] -= ja * rr
+                    for i in range(3):
+                        Hlp[i, a] += J[row, i] * ja
+                    for b1 in blocks:
+                        for b in range(b1, b1 + 6):
+                            Hpp[a, b] += ja * J[row, 3 + b]
     for i in range(3):
         Hll[i, i] = (Hll[i, i] + inv_var[i]) * (1.0 + lam)
         gl[i] -= inv_var[i] * d_prior[i]
-    Hlp = Jl.T @ Jp
     Hll_inv = np.linalg.inv(Hll)
     K = Hlp.T @ Hll_inv  # (n_p, 3)
-    Hpp = Jp.T @ Jp - K @ Hlp
-    gp = -(Jp.T @ r) - K @ gl
-    n = cols.shape[0]
-    for a in range(n):
+    for a in range(n_p):
         ca = cols[a]
-        s[ca] += gp[a]
-        for i in range(Jp.shape[0]):
-            diag[ca] += Jp[i, a] * Jp[i, a]
-        for b in range(n):
-            S[ca, cols[b]] += Hpp[a, b]
+        diag[ca] += Hpp[a, a]
+        s[ca] += gp[a] - (K[a, 0] * gl[0] + K[a, 1] * gl[1] + K[a, 2] * gl[2])
+        for b in range(n_p):
+            S[ca, cols[b]] += Hpp[a, b] - (K[a, 0] * Hlp[0, b] + K[a, 1] * Hlp[1, b] + K[a, 2] * Hlp[2, b])
     return Hll_inv, Hlp, gl
 
 
@@ -168,6 +189,7 @@ def optimize_window(
         cols = np.array([offsets[k] + i for k in t.keys[1:] for i in range(3)], np.int64)
         layout.append((fr, cols))
     priors = [p for _, _, p in tracks]
+    slots = [t.slot for _, t, _ in tracks]
 
     def cost(st: _State) -> float:
         c = others.error(st.values)
@@ -183,7 +205,7 @@ def optimize_window(
     while it < max_iterations:
         lin = _linearize(x, tracks, layout, others, offsets, n)
         while True:
-            A, s, back = _reduce(x, lin, layout, priors, lam)
+            A, s, back = _reduce(x, lin, layout, slots, priors, lam)
             ok, dx = _cholesky_solve(A, s)
             if not ok:
                 if lam > 1e3:
@@ -241,14 +263,14 @@ def _linearize(x: _State, tracks, layout, others: gtsam.NonlinearFactorGraph, of
     return jac, H, g
 
 
-def _reduce(x: _State, lin, layout, priors, lam: float):
+def _reduce(x: _State, lin, layout, slots, priors, lam: float):
     """Damped reduced system ``S dx = s`` on the frame states and the back-substitution terms."""
     jac, H, g = lin
     S = H.copy()
     s = g.copy()
     diag = np.diag(H).copy()
-    back = [_eliminate(r, J, priors[j].inv_var, x.lms[j] - priors[j].mean, layout[j][1], lam, S, s, diag)
-            for j, (r, J) in enumerate(jac)]
+    back = [_eliminate(r, J, slots[j], priors[j].inv_var, x.lms[j] - priors[j].mean, layout[j][1], lam, S, s,
+                       diag) for j, (r, J) in enumerate(jac)]
     if lam > 0:
         S[np.diag_indices_from(S)] += lam * diag
     return S, s, back
