@@ -182,11 +182,15 @@ def optimize_window(
     lm_keys = [lk for lk, _, _ in tracks]
     x = _State(values, state_keys, lm_keys)
     slot_of = {f: i for i, f in enumerate(x.frames)}
-    # Per track: which frames it uses (rows of Rs/ps) and which rows of S its pose columns are.
+    # Per track: which frames it uses (rows of Rs/ps) and which rows of S its pose columns are
+    # (a frame's P follows its R in the state vector).
+    off_R = {f: offsets[R(f)] for f in x.frames}
     layout = []
+    six = np.arange(6)
     for _, t, _ in tracks:
-        fr = np.array([slot_of[gtsam.Symbol(k).index()] for k in t.keys[1::2]], np.int64)
-        cols = np.array([offsets[k] + i for k in t.keys[1:] for i in range(3)], np.int64)
+        frames = t.frames if len(t.keys) > 1 else []
+        fr = np.array([slot_of[f] for f in frames], np.int64)
+        cols = (np.array([off_R[f] for f in frames], np.int64)[:, None] + six).ravel()
         layout.append((fr, cols))
     priors = [p for _, _, p in tracks]
     slots = [t.slot for _, t, _ in tracks]
@@ -199,11 +203,13 @@ def optimize_window(
             c += 0.5 * (r @ r + d @ (priors[j].inv_var * d))
         return c
 
-    c0 = cost(x)
+    c0 = None  # the cost at x (known from the linearization, then from the accepted trial)
     lam = 0.0
     it = 0
     while it < max_iterations:
-        lin = _linearize(x, tracks, layout, others, offsets, n)
+        lin = _linearize(x, tracks, layout, priors, others, offsets, n)
+        if c0 is None:
+            c0 = lin[3]
         while True:
             A, s, back = _reduce(x, lin, layout, slots, priors, lam)
             ok, dx = _cholesky_solve(A, s)
@@ -215,6 +221,12 @@ def optimize_window(
             dl = np.array([Hi @ (gl - Hlp @ dx[cols]) for (Hi, Hlp, gl), (_, cols) in zip(back, layout,
                                                                                            strict=True)])
             trial = x.retract(dx, offsets, dl.reshape(-1, 3))
+            if lam == 0.0:
+                # Gauss–Newton model decrease 0.5 dx^T g of the full system (landmarks included):
+                # a converged step is taken without paying for one more cost evaluation.
+                model = 0.5 * (dx @ s + sum(gl @ Hi @ gl for Hi, _, gl in back))
+                if model < rel_tol * c0:
+                    return _output(values, trial, lm_keys)
             c1 = cost(trial)
             if c1 <= c0 or lam > 1e3:
                 break
@@ -226,6 +238,10 @@ def optimize_window(
         lam = lam / 10 if lam > 1e-6 else 0.0
         if decrease < rel_tol * c1:
             break
+    return _output(values, x, lm_keys)
+
+
+def _output(values: gtsam.Values, x: _State, lm_keys: list[int]) -> gtsam.Values:
     out = gtsam.Values(values)
     out.update(x.values)
     for k, lm in zip(lm_keys, x.lms, strict=True):
@@ -241,14 +257,18 @@ def _kernel(t: _Track, st: _State, fr: np.ndarray, lm: Array, jac: bool):
     return _track_kernel(lm, Rs, ps, t.slot, t.cams, t.xy, t.ext.R_BC, t.ext.p_BC, t.sigma, t.k, jac)
 
 
-def _linearize(x: _State, tracks, layout, others: gtsam.NonlinearFactorGraph, offsets: dict[int, int],
-               n: int):
-    """Track residuals/Jacobians at ``x`` and the normal equations ``H dx = g`` of the other factors."""
+def _linearize(x: _State, tracks, layout, priors, others: gtsam.NonlinearFactorGraph,
+               offsets: dict[int, int], n: int):
+    """Track residuals/Jacobians at ``x``, the normal equations ``H dx = g`` of the other factors,
+    and the cost at ``x`` (a Gaussian factor's error at zero step is ``0.5 b^T b``)."""
     jac = []
+    c = 0.0
     for j, (_, t, _) in enumerate(tracks):
         fr = layout[j][0]
         r, J = _kernel(t, x, fr, x.lms[j], True)
         jac.append((r, J if len(fr) else J[:, :3]))
+        d = x.lms[j] - priors[j].mean
+        c += 0.5 * (r @ r + d @ (priors[j].inv_var * d))
     H = np.zeros((n, n))
     g = np.zeros(n)
     lin = others.linearize(x.values)
@@ -260,12 +280,13 @@ def _linearize(x: _State, tracks, layout, others: gtsam.NonlinearFactorGraph, of
         aug = f.augmentedInformation()
         H[np.ix_(idx, idx)] += aug[:-1, :-1]
         g[idx] += aug[:-1, -1]
-    return jac, H, g
+        c += 0.5 * aug[-1, -1]
+    return jac, H, g, c
 
 
 def _reduce(x: _State, lin, layout, slots, priors, lam: float):
     """Damped reduced system ``S dx = s`` on the frame states and the back-substitution terms."""
-    jac, H, g = lin
+    jac, H, g, _ = lin
     S = H.copy()
     s = g.copy()
     diag = np.diag(H).copy()
