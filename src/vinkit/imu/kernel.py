@@ -189,7 +189,7 @@ def new_workspace(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return M.reshape(-1), np.zeros((N_VEC, 3)), np.zeros(8)
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, inline="always")
 def step(model, cols, dt, W, A, n, bg, ba, g_k, sig2, alpha, beta, M, F, V, c) -> None:
     """Integrate sample ``(W[n], A[n])`` held for ``dt`` into ``alpha``, ``beta``, ``M``.
 
@@ -220,9 +220,25 @@ def step(model, cols, dt, W, A, n, bg, ba, g_k, sig2, alpha, beta, M, F, V, c) -
         clone_orientation(M)
 
 
-@njit(cache=True, fastmath=True)
+def _segment_loop(model: int):
+    """The loop of :func:`integrate_segments` compiled for one model.
+
+    ``model`` is a closure constant, so the model branches of :func:`step` (inlined) and the
+    block counts of :func:`propagate` are compile-time constants in the loop.
+    """
+
+    @njit(cache=True, fastmath=True)
+    def loop(dts, W, A, bg, ba, g_k, sig2, alpha, beta, M, F, V, c) -> None:
+        cols = C_COLS[model]
+        for n in range(dts.shape[0]):
+            step(model, cols, dts[n], W, A, n, bg, ba, g_k, sig2, alpha, beta, M, F, V, c)
+
+    return loop
+
+
+_LOOPS = tuple(_segment_loop(m) for m in range(3))
+
+
 def integrate_segments(model, dts, W, A, bg, ba, g_k, sig2, alpha, beta, M, F, V, c) -> None:
     """Integrate the held samples ``(dts[i], W[i], A[i])`` with :func:`step`."""
-    cols = C_COLS[model]
-    for n in range(dts.shape[0]):
-        step(model, cols, dts[n], W, A, n, bg, ba, g_k, sig2, alpha, beta, M, F, V, c)
+    _LOOPS[model](dts, W, A, bg, ba, g_k, sig2, alpha, beta, M, F, V, c)
