@@ -53,7 +53,7 @@ def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag):
     to its row in ``S``; ``d_prior = l - mean`` of the landmark prior; ``lam``: LM damping
     ``lam diag(H_ll)``.
     """
-    n_p = J.shape[1] - 3
+    n_p = cols.shape[0]
     Hll = np.zeros((3, 3))
     gl = np.zeros(3)
     Hlp = np.zeros((3, n_p))
@@ -181,52 +181,35 @@ def optimize_window(
         n += _DIMS[chr(gtsam.Symbol(k).chr())]
     lm_keys = [lk for lk, _, _ in tracks]
     x = _State(values, state_keys, lm_keys)
-    slot_of = {f: i for i, f in enumerate(x.frames)}
-    # Per track: which frames it uses (rows of Rs/ps) and which rows of S its pose columns are
-    # (a frame's P follows its R in the state vector).
-    off_R = {f: offsets[R(f)] for f in x.frames}
-    layout = []
-    six = np.arange(6)
-    for _, t, _ in tracks:
-        frames = t.frames if len(t.keys) > 1 else []
-        fr = np.array([slot_of[f] for f in frames], np.int64)
-        cols = (np.array([off_R[f] for f in frames], np.int64)[:, None] + six).ravel()
-        layout.append((fr, cols))
-    priors = [p for _, _, p in tracks]
-    slots = [t.slot for _, t, _ in tracks]
+    pk = _Packed(tracks, x.frames, {f: offsets[R(f)] for f in x.frames})
 
     def cost(st: _State) -> float:
-        c = others.error(st.values)
-        for j, (_, t, _) in enumerate(tracks):
-            r, _ = _kernel(t, st, layout[j][0], st.lms[j], False)
-            d = st.lms[j] - priors[j].mean
-            c += 0.5 * (r @ r + d @ (priors[j].inv_var * d))
-        return c
+        return others.error(st.values) + pk.cost(st)
 
     c0 = None  # the cost at x (known from the linearization, then from the accepted trial)
     lam = 0.0
     it = 0
     while it < max_iterations:
-        lin = _linearize(x, tracks, layout, priors, others, offsets, n)
-        if c0 is None:
-            c0 = lin[3]
+        H, g, c_others = _linearize_others(x, others, offsets, n)
         while True:
-            A, s, back = _reduce(x, lin, layout, slots, priors, lam)
-            ok, dx = _cholesky_solve(A, s)
+            S, s = H.copy(), g.copy()
+            diag = np.diag(H).copy()
+            c_tracks, gHg = pk.eliminate(x, lam, S, s, diag)
+            if c0 is None:
+                c0 = c_others + c_tracks
+            if lam > 0:
+                S[np.diag_indices_from(S)] += lam * diag
+            ok, dx = _cholesky_solve(S, s)
             if not ok:
                 if lam > 1e3:
                     raise DegenerateProblemError("the window's normal equations are singular")
                 lam = max(1e-6, 10 * lam)
                 continue
-            dl = np.array([Hi @ (gl - Hlp @ dx[cols]) for (Hi, Hlp, gl), (_, cols) in zip(back, layout,
-                                                                                           strict=True)])
-            trial = x.retract(dx, offsets, dl.reshape(-1, 3))
-            if lam == 0.0:
+            trial = x.retract(dx, offsets, pk.back_substitute(dx))
+            if lam == 0.0 and 0.5 * (dx @ s + gHg) < rel_tol * c0:
                 # Gauss–Newton model decrease 0.5 dx^T g of the full system (landmarks included):
                 # a converged step is taken without paying for one more cost evaluation.
-                model = 0.5 * (dx @ s + sum(gl @ Hi @ gl for Hi, _, gl in back))
-                if model < rel_tol * c0:
-                    return _output(values, trial, lm_keys)
+                return _output(values, trial, lm_keys)
             c1 = cost(trial)
             if c1 <= c0 or lam > 1e3:
                 break
@@ -249,28 +232,130 @@ def _output(values: gtsam.Values, x: _State, lm_keys: list[int]) -> gtsam.Values
     return out
 
 
-def _kernel(t: _Track, st: _State, fr: np.ndarray, lm: Array, jac: bool):
-    if len(fr):
-        Rs, ps = st.Rs[fr], st.ps[fr]
-    else:
-        Rs, ps = np.eye(3)[None], np.zeros((1, 3))
-    return _track_kernel(lm, Rs, ps, t.slot, t.cams, t.xy, t.ext.R_BC, t.ext.p_BC, t.sigma, t.k, jac)
+class _Packed:
+    """All tracks of the window in flat arrays, so that one numba call handles all of them."""
+
+    def __init__(self, tracks: list[tuple[int, _Track, LandmarkPrior]], frames: list[int],
+                 off_R: dict[int, int]):
+        row = {f: i for i, f in enumerate(frames)}
+        trk = [t for _, t, _ in tracks]
+        # Frames of each track (rows of the pose arrays; none for an anchor-time-only track).
+        fr = [[row[f] for f in t.frames] if len(t.keys) > 1 else [] for t in trk]
+        self.fr = np.array([i for f in fr for i in f], np.int64)
+        self.fr_start = np.cumsum([0] + [len(f) for f in fr]).astype(np.int64)
+        self.obs_start = np.cumsum([0] + [len(t.slot) for t in trk]).astype(np.int64)
+        self.hp_start = 18 * self.fr_start  # H_lp is 3 x 6 per frame
+        T = len(trk)
+        self.slot = np.concatenate([t.slot for t in trk]).astype(np.int64) if T else np.zeros(0, np.int64)
+        self.cams = np.concatenate([t.cams for t in trk]) if T else np.zeros(0, np.int64)
+        self.xy = np.concatenate([t.xy for t in trk]) if T else np.zeros((0, 2))
+        self.mean = np.array([p.mean for _, _, p in tracks]).reshape(-1, 3)
+        self.iv = np.array([p.inv_var for _, _, p in tracks]).reshape(-1, 3)
+        self.frame_off = np.array([off_R[f] for f in frames], np.int64)
+        ext = trk[0].ext if T else None
+        self.R_BC, self.p_BC = (ext.R_BC, ext.p_BC) if T else (np.zeros((1, 3, 3)), np.zeros((1, 3)))
+        self.sigma = trk[0].sigma if T else 1.0
+        self.k = trk[0].k if T else 0.0
+        if any(t.sigma != self.sigma or t.k != self.k or t.ext is not ext for t in trk):
+            raise ValueError("all tracks of a window must share the camera rig, sigma and loss")
+        self.Hinv = np.zeros((T, 3, 3))
+        self.gl = np.zeros((T, 3))
+        self.Hlp = np.zeros(int(self.hp_start[-1]))
+
+    def _args(self, st: _State) -> tuple:
+        return (st.lms, st.Rs, st.ps, self.fr, self.fr_start, self.slot, self.cams, self.xy, self.obs_start,
+                self.R_BC, self.p_BC, self.sigma, self.k, self.mean, self.iv)
+
+    def cost(self, st: _State) -> float:
+        return _tracks_cost(*self._args(st))
+
+    def eliminate(self, st: _State, lam: float, S: Array, s: Array, diag: Array) -> tuple[float, float]:
+        """Add every track's damped Schur complement to ``S, s, diag``; returns the tracks' cost at
+        ``st`` and ``sum g_l^T H_ll^-1 g_l`` (the landmarks' part of the model decrease)."""
+        return _tracks_eliminate(*self._args(st), self.frame_off, lam, S, s, diag, self.Hinv, self.gl,
+                                 self.Hlp, self.hp_start)
+
+    def back_substitute(self, dx: Array) -> Array:
+        """Landmark steps ``dl = H_ll^-1 (g_l - H_lp dp)`` (T, 3) of the last elimination."""
+        return _tracks_back(dx, self.Hinv, self.gl, self.Hlp, self.hp_start, self.fr, self.fr_start,
+                            self.frame_off)
 
 
-def _linearize(x: _State, tracks, layout, priors, others: gtsam.NonlinearFactorGraph,
-               offsets: dict[int, int], n: int):
-    """Track residuals/Jacobians at ``x``, the normal equations ``H dx = g`` of the other factors,
-    and the cost at ``x`` (a Gaussian factor's error at zero step is ``0.5 b^T b``)."""
-    jac = []
+@njit(cache=True)
+def _track_poses(Rs, ps, fr, f0, f1):
+    if f1 > f0:
+        idx = fr[f0:f1]
+        return Rs[idx], ps[idx]
+    return np.eye(3).reshape(1, 3, 3), np.zeros((1, 3))
+
+
+@njit(cache=True)
+def _prior_cost(lm, mean, iv):
     c = 0.0
-    for j, (_, t, _) in enumerate(tracks):
-        fr = layout[j][0]
-        r, J = _kernel(t, x, fr, x.lms[j], True)
-        jac.append((r, J if len(fr) else J[:, :3]))
-        d = x.lms[j] - priors[j].mean
-        c += 0.5 * (r @ r + d @ (priors[j].inv_var * d))
+    for i in range(3):
+        d = lm[i] - mean[i]
+        c += iv[i] * d * d
+    return c
+
+
+@njit(cache=True)
+def _tracks_cost(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv):
+    c = 0.0
+    for t in range(lms.shape[0]):
+        Rt, pt = _track_poses(Rs, ps, fr, fr_start[t], fr_start[t + 1])
+        o0, o1 = obs_start[t], obs_start[t + 1]
+        r, _ = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, False)
+        c += 0.5 * (r @ r + _prior_cost(lms[t], mean[t], iv[t]))
+    return c
+
+
+@njit(cache=True)
+def _tracks_eliminate(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv,
+                      frame_off, lam, S, s, diag, Hinv, gl_out, Hlp_out, hp_start):
+    c = 0.0
+    gHg = 0.0
+    for t in range(lms.shape[0]):
+        f0, f1 = fr_start[t], fr_start[t + 1]
+        Rt, pt = _track_poses(Rs, ps, fr, f0, f1)
+        o0, o1 = obs_start[t], obs_start[t + 1]
+        r, J = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, True)
+        c += 0.5 * (r @ r + _prior_cost(lms[t], mean[t], iv[t]))
+        cols = np.empty(6 * (f1 - f0), np.int64)
+        for i in range(f1 - f0):
+            for j in range(6):
+                cols[6 * i + j] = frame_off[fr[f0 + i]] + j
+        d = lms[t] - mean[t]
+        Hi, Hlp, gl = _eliminate(r, J, slot[o0:o1], iv[t], d, cols, lam, S, s, diag)
+        Hinv[t] = Hi
+        gl_out[t] = gl
+        Hlp_out[hp_start[t]:hp_start[t + 1]] = Hlp.ravel()
+        gHg += gl @ (Hi @ gl)
+    return c, gHg
+
+
+@njit(cache=True)
+def _tracks_back(dx, Hinv, gl, Hlp, hp_start, fr, fr_start, frame_off):
+    T = gl.shape[0]
+    dl = np.zeros((T, 3))
+    for t in range(T):
+        f0, f1 = fr_start[t], fr_start[t + 1]
+        n_p = 6 * (f1 - f0)
+        rhs = gl[t].copy()
+        base = hp_start[t]
+        for a in range(n_p):
+            xa = dx[frame_off[fr[f0 + a // 6]] + a % 6]
+            for i in range(3):
+                rhs[i] -= Hlp[base + i * n_p + a] * xa
+        dl[t] = Hinv[t] @ rhs
+    return dl
+
+
+def _linearize_others(x: _State, others: gtsam.NonlinearFactorGraph, offsets: dict[int, int], n: int):
+    """Normal equations ``H dx = g`` of the non-visual factors at ``x`` and their cost there (a
+    Gaussian factor's error at zero step is ``0.5 b^T b``)."""
     H = np.zeros((n, n))
     g = np.zeros(n)
+    c = 0.0
     lin = others.linearize(x.values)
     for i in range(lin.size()):
         f = lin.at(i)
@@ -281,17 +366,4 @@ def _linearize(x: _State, tracks, layout, priors, others: gtsam.NonlinearFactorG
         H[np.ix_(idx, idx)] += aug[:-1, :-1]
         g[idx] += aug[:-1, -1]
         c += 0.5 * aug[-1, -1]
-    return jac, H, g, c
-
-
-def _reduce(x: _State, lin, layout, slots, priors, lam: float):
-    """Damped reduced system ``S dx = s`` on the frame states and the back-substitution terms."""
-    jac, H, g, _ = lin
-    S = H.copy()
-    s = g.copy()
-    diag = np.diag(H).copy()
-    back = [_eliminate(r, J, slots[j], priors[j].inv_var, x.lms[j] - priors[j].mean, layout[j][1], lam, S, s,
-                       diag) for j, (r, J) in enumerate(jac)]
-    if lam > 0:
-        S[np.diag_indices_from(S)] += lam * diag
-    return S, s, back
+    return H, g, c
