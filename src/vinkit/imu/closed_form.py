@@ -173,8 +173,8 @@ def d_series_vec_into(
 
 
 @njit(cache=True, fastmath=True)
-def _product(M: np.ndarray, ia: int, ib: int, o: int, scale: float, transpose_b: bool, add: bool) -> None:
-    """``M[o] (+)= scale M[ia] @ op(M[ib])``, ``op`` the identity or the transpose.
+def _product(M: np.ndarray, ia: int, ib: int, o: int, scale: float, transpose_b: bool) -> None:
+    """``M[o] = scale M[ia] @ op(M[ib])``, ``op`` the identity or the transpose.
 
     ``M[ib]`` and each row of ``M[ia]`` are read into locals first: the stores into ``M[o]`` may
     alias them as far as LLVM knows, which would otherwise reload every operand after each store.
@@ -189,40 +189,21 @@ def _product(M: np.ndarray, ia: int, ib: int, o: int, scale: float, transpose_b:
         b20, b21, b22 = M[ib, 2, 0], M[ib, 2, 1], M[ib, 2, 2]
     for i in range(3):
         a0, a1, a2 = M[ia, i, 0], M[ia, i, 1], M[ia, i, 2]
-        c0 = scale * (a0 * b00 + a1 * b10 + a2 * b20)
-        c1 = scale * (a0 * b01 + a1 * b11 + a2 * b21)
-        c2 = scale * (a0 * b02 + a1 * b12 + a2 * b22)
-        if add:
-            c0 += M[o, i, 0]
-            c1 += M[o, i, 1]
-            c2 += M[o, i, 2]
-        M[o, i, 0] = c0
-        M[o, i, 1] = c1
-        M[o, i, 2] = c2
+        M[o, i, 0] = scale * (a0 * b00 + a1 * b10 + a2 * b20)
+        M[o, i, 1] = scale * (a0 * b01 + a1 * b11 + a2 * b21)
+        M[o, i, 2] = scale * (a0 * b02 + a1 * b12 + a2 * b22)
 
 
 @njit(cache=True, fastmath=True)
 def mm_into(M: np.ndarray, ia: int, ib: int, o: int, scale: float) -> None:
     """``M[o] = scale M[ia] @ M[ib]`` (``o`` must differ from ``ia`` and ``ib``)."""
-    _product(M, ia, ib, o, scale, False, False)
+    _product(M, ia, ib, o, scale, False)
 
 
 @njit(cache=True, fastmath=True)
 def mmt_into(M: np.ndarray, ia: int, ib: int, o: int, scale: float) -> None:
     """``M[o] = scale M[ia] @ M[ib]^T`` (``o`` must differ from ``ia`` and ``ib``)."""
-    _product(M, ia, ib, o, scale, True, False)
-
-
-@njit(cache=True, fastmath=True)
-def mm_add_into(M: np.ndarray, ia: int, ib: int, o: int) -> None:
-    """``M[o] += M[ia] @ M[ib]`` (``o`` must differ from ``ia`` and ``ib``)."""
-    _product(M, ia, ib, o, 1.0, False, True)
-
-
-@njit(cache=True, fastmath=True)
-def mmt_add_into(M: np.ndarray, ia: int, ib: int, o: int) -> None:
-    """``M[o] += M[ia] @ M[ib]^T`` (``o`` must differ from ``ia`` and ``ib``)."""
-    _product(M, ia, ib, o, 1.0, True, True)
+    _product(M, ia, ib, o, scale, True)
 
 
 @njit(cache=True, fastmath=True)
