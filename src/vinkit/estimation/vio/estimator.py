@@ -320,24 +320,20 @@ class SlidingWindowVio:
         p_C0 = R_a @ self.ext.p_BC[0] + p_a
         anchor_obs = np.flatnonzero((obs.frames == a) & (obs.cams == 0))
         alpha, beta = obs.xy[anchor_obs[0]]
-        rows, rhs = [], []
-        for f, c, z in zip(obs.frames, obs.cams, obs.xy, strict=True):
-            R_k = self.values.atRot3(R(int(f))).matrix()
-            p_k = self.values.atVector(P(int(f)))
-            R_WC = R_k @ self.ext.R_BC[c]
-            p_WC = R_k @ self.ext.p_BC[c] + p_k
-            # Point in anchor camera: X = d * [alpha, beta, 1]; in camera (f, c): R_CA X + p_CA.
-            R_CA = R_WC.T @ R_C0
-            p_CA = R_WC.T @ (p_C0 - p_WC)
-            b = R_CA @ np.array([alpha, beta, 1.0])
-            # Cross-product constraints z x (d b + p_CA) = 0 (two independent rows).
-            zz = np.array([z[0], z[1], 1.0])
-            A = np.cross(zz, b)
-            c0 = -np.cross(zz, p_CA)
-            rows.append(A[:2])
-            rhs.append(c0[:2])
-        A = np.concatenate(rows)
-        y = np.concatenate(rhs)
+        poses = {int(f): (self.values.atRot3(R(int(f))).matrix(), self.values.atVector(P(int(f))))
+                 for f in np.unique(obs.frames)}
+        R_k = np.array([poses[int(f)][0] for f in obs.frames])
+        p_k = np.array([poses[int(f)][1] for f in obs.frames])
+        R_WC = R_k @ self.ext.R_BC[obs.cams]  # (N, 3, 3)
+        p_WC = np.einsum("nij,nj->ni", R_k, self.ext.p_BC[obs.cams]) + p_k
+        # Point in anchor camera: X = d * [alpha, beta, 1]; in camera n: R_CA X + p_CA with
+        # R_CA = R_WC^T R_C0, p_CA = R_WC^T (p_C0 - p_WC).
+        b = np.einsum("nji,j->ni", R_WC, R_C0 @ np.array([alpha, beta, 1.0]))
+        p_CA = np.einsum("nji,nj->ni", R_WC, p_C0 - p_WC)
+        # Cross-product constraints z x (d b + p_CA) = 0 (two independent rows per observation).
+        zz = np.column_stack([obs.xy, np.ones(len(obs.xy))])
+        A = np.cross(zz, b)[:, :2].ravel()
+        y = -np.cross(zz, p_CA)[:, :2].ravel()
         denom = float(A @ A)
         d = self.cfg.max_depth if denom < 1e-12 else float(A @ y) / denom
         if not np.isfinite(d) or d <= 0:
