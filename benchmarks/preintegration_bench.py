@@ -2,7 +2,8 @@
 
 Every number is measured in this run on the same samples (N at 200 Hz, random motion); the
 printed ratio is ``vinkit time / GTSAM PreintegratedImuMeasurements time`` (target <= 1.0 for
-Model 1 with covariance and Jacobians). The contenders run interleaved, ``ROUNDS`` times, and
+Model 1 with covariance and Jacobians); "kernel only" is the numba loop alone, so its gap to
+"cpi1 batch" is the Python front end. The contenders run interleaved, ``ROUNDS`` times, and
 each keeps its fastest round, so that load from other processes affects all of them alike.
 Usage: ``python benchmarks/preintegration_bench.py [N] [ROUNDS]``.
 """
@@ -15,7 +16,8 @@ import time
 import gtsam
 import numpy as np
 
-from vinkit.imu import MODELS, Preintegrator, preintegrate
+from vinkit.imu import MODELS, Preintegrator, preintegrate, window_segments
+from vinkit.imu.kernel import MODEL_IDS, integrate_segments, new_state, new_workspace
 from vinkit.sensors import EUROC_IMU_NOISE
 
 
@@ -57,6 +59,16 @@ def main(n: int = 2000, rounds: int = 15) -> None:
         "gtsam PreintegratedImuMeasurements (Python loop)": gtsam_loop(gtsam.PreintegratedImuMeasurements),
         "gtsam ...Manifold (Python loop)": gtsam_loop(gtsam.PreintegratedImuMeasurementsManifold),
     }
+    segments = window_segments(t, gyro, accel, t[0], t[-1])
+    noise = EUROC_IMU_NOISE
+    sig2 = np.array([noise.sigma_g, noise.sigma_a, noise.sigma_bg, noise.sigma_ba]) ** 2
+
+    def kernel_only():  # the numba loop without the Python front end (checks, result)
+        alpha, beta, M = new_state()
+        z = np.zeros(3)
+        integrate_segments(MODEL_IDS["cpi1"], *segments, z, z, z, sig2, alpha, beta, M, *new_workspace(M))
+
+    contenders["vinkit cpi1 kernel only (integrate_segments)"] = kernel_only
     for model in MODELS:
 
         def incremental(m=model):
