@@ -122,6 +122,8 @@ class SlidingWindowVio:
         self._next_factor = 0
         # What the Schur solver evaluates itself: factor id -> its track or landmark prior.
         self._native: dict[int, _Track | LandmarkPrior] = {}
+        # Landmark key -> largest reprojection error after the last Schur-solver optimization.
+        self._max_error: dict[int, float] = {}
         self.frames: list[tuple[int, float]] = []  # (frame index, t) in the window, oldest first
         self.inertial: list[int] = []  # frame indices that still have V, B
         self.imu_factors: dict[int, tuple[int, object]] = {}  # frame k -> (factor id, pim) of k -> k+1
@@ -350,14 +352,15 @@ class SlidingWindowVio:
             lm = feat.landmark
             if lm is None or lm not in self.track_factor_ids:
                 continue
-            obs = feat.observations()
             x = self.values.atVector(L(lm))
-            R_a, p_a = poses[obs.anchor]
-            R_k = np.array([poses[f][0] for f in feat.frames])
-            p_k = np.array([poses[f][1] for f in feat.frames])
-            e = inverse_depth_residuals(x, R_a, p_a, R_k, p_k, obs.cams, obs.xy, self.ext)
-            bad = (x[2] < 1.0 / self.cfg.max_depth * 0.5 or x[2] > 1.0 / self.cfg.min_depth
-                   or np.max(np.abs(e)) > thr)
+            e_max = self._max_error.get(L(lm))
+            if e_max is None:
+                obs = feat.observations()
+                R_a, p_a = poses[obs.anchor]
+                R_k = np.array([poses[f][0] for f in feat.frames])
+                p_k = np.array([poses[f][1] for f in feat.frames])
+                e_max = np.max(np.abs(inverse_depth_residuals(x, R_a, p_a, R_k, p_k, obs.cams, obs.xy, self.ext)))
+            bad = x[2] < 1.0 / self.cfg.max_depth * 0.5 or x[2] > 1.0 / self.cfg.min_depth or e_max > thr
             if bad:
                 self._remove_landmark(lm)
                 # Restart the track from the newest frame (its older observations are spent).
@@ -373,6 +376,7 @@ class SlidingWindowVio:
         return graph
 
     def _optimize(self) -> None:
+        self._max_error = {}
         if self.cfg.solver == "schur" and self.cfg.visual_factor == "track":
             self._optimize_schur()
             return
@@ -397,8 +401,9 @@ class SlidingWindowVio:
                 tracks[native.keys[0]] = native
             else:
                 others.add(f)
-        self.values = optimize_window(self.values, [(k, t, priors[k]) for k, t in tracks.items()], others,
-                                      self.cfg.max_iterations, self.cfg.rel_error_tol)
+        self.values, self._max_error = optimize_window(
+            self.values, [(k, t, priors[k]) for k, t in tracks.items()], others, self.cfg.max_iterations,
+            self.cfg.rel_error_tol)
 
     def pose_covariance(self, k: int) -> Array:
         """Marginal 6x6 covariance of frame ``k``'s ``[dtheta, p]`` (right perturbation of ``R_WB``,

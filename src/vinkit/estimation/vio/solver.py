@@ -161,8 +161,10 @@ def optimize_window(
     others: gtsam.NonlinearFactorGraph,
     max_iterations: int,
     rel_tol: float = 1e-4,
-) -> gtsam.Values:
-    """Minimize the window cost; returns ``values`` updated at the optimum.
+) -> tuple[gtsam.Values, dict[int, float]]:
+    """Minimize the window cost; returns ``values`` updated at the optimum and, per landmark key,
+    the largest absolute reprojection error component of its track there (normalized
+    coordinates, no whitening or robust loss: what the outlier test needs).
 
     Args:
         values: current estimate (every key of every factor).
@@ -209,7 +211,7 @@ def optimize_window(
             if lam == 0.0 and 0.5 * (dx @ s + gHg) < rel_tol * c0:
                 # Gauss–Newton model decrease 0.5 dx^T g of the full system (landmarks included):
                 # a converged step is taken without paying for one more cost evaluation.
-                return _output(values, trial, lm_keys)
+                return _output(values, trial, lm_keys, pk)
             c1 = cost(trial)
             if c1 <= c0 or lam > 1e3:
                 break
@@ -221,15 +223,15 @@ def optimize_window(
         lam = lam / 10 if lam > 1e-6 else 0.0
         if decrease < rel_tol * c1:
             break
-    return _output(values, x, lm_keys)
+    return _output(values, x, lm_keys, pk)
 
 
-def _output(values: gtsam.Values, x: _State, lm_keys: list[int]) -> gtsam.Values:
+def _output(values: gtsam.Values, x: _State, lm_keys: list[int], pk: _Packed):
     out = gtsam.Values(values)
     out.update(x.values)
     for k, lm in zip(lm_keys, x.lms, strict=True):
         out.update(k, lm)
-    return out
+    return out, dict(zip(lm_keys, pk.max_error(x).tolist(), strict=True))
 
 
 class _Packed:
@@ -269,6 +271,12 @@ class _Packed:
     def cost(self, st: _State) -> float:
         return _tracks_cost(*self._args(st))
 
+    def max_error(self, st: _State) -> Array:
+        """Per track: the largest ``|Pi(h) - z|`` component at ``st`` (T,)."""
+        args = list(self._args(st))
+        args[11], args[12] = 1.0, 0.0  # sigma 1, no robust loss
+        return _tracks_max_error(*args)
+
     def eliminate(self, st: _State, lam: float, S: Array, s: Array, diag: Array) -> tuple[float, float]:
         """Add every track's damped Schur complement to ``S, s, diag``; returns the tracks' cost at
         ``st`` and ``sum g_l^T H_ll^-1 g_l`` (the landmarks' part of the model decrease)."""
@@ -307,6 +315,17 @@ def _tracks_cost(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_B
         r, _ = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, False)
         c += 0.5 * (r @ r + _prior_cost(lms[t], mean[t], iv[t]))
     return c
+
+
+@njit(cache=True)
+def _tracks_max_error(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv):
+    out = np.zeros(lms.shape[0])
+    for t in range(lms.shape[0]):
+        Rt, pt = _track_poses(Rs, ps, fr, fr_start[t], fr_start[t + 1])
+        o0, o1 = obs_start[t], obs_start[t + 1]
+        r, _ = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, False)
+        out[t] = np.max(np.abs(r))
+    return out
 
 
 @njit(cache=True)
