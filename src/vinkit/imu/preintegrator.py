@@ -248,11 +248,12 @@ class Preintegrator:
         """Snapshot of the preintegrated measurement so far (the integrator can continue)."""
         M = self._M
         cpi2 = self.model == "cpi2"
-        segments = (
-            tuple(np.concatenate(parts) for parts in zip(*self._chunks, strict=True))
-            if self._chunks
-            else (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)))
-        )
+        if len(self._chunks) == 1:  # the integrator's own copy, never written again: no new copy
+            segments = self._chunks[0]
+        elif self._chunks:
+            segments = tuple(np.concatenate(parts) for parts in zip(*self._chunks, strict=True))
+        else:
+            segments = (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)))
         P = M[PB:PB + 36].reshape(6, 6, 3, 3)[:5, :5]
         return PreintegratedImu(
             model=self.model,
