@@ -31,11 +31,14 @@ REINTEGRATE_BA = 0.1
 REINTEGRATE_THETA = 0.05
 
 _ZERO3 = (0.0, 0.0, 0.0)
+#: Workspace slots copied out by :meth:`Preintegrator.result`, in its unpacking order.
+_RESULT_SLOTS = np.array([RK, JQ, JAL, JBE, HAL, HBE, OAL, OBE])
 
 
 def _vector3(value: ArrayLike, name: str) -> np.ndarray:
-    v = np.asarray(value, dtype=float)
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
+    v = np.array(value, dtype=float)  # a copy: the caller's array may change later
+    # One sum is the fast check; only a non-finite sum (or overflow) looks at the elements.
+    if v.shape != (3,) or not (math.isfinite(v.sum()) or np.isfinite(v).all()):
         raise VinkitError(f"{name} must be 3 finite numbers, got {np.asarray(value).tolist()!r}")
     return v
 
@@ -255,20 +258,21 @@ class Preintegrator:
         else:
             segments = (np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)))
         P = M[PB:PB + 36].reshape(6, 6, 3, 3)[:5, :5]
+        dR, J_q, J_alpha, J_beta, H_alpha, H_beta, O_alpha, O_beta = M[_RESULT_SLOTS]  # one copy
         return PreintegratedImu(
             model=self.model,
             dt=self.dt,
-            dR=M[RK].copy(),
+            dR=dR,
             alpha=self._alpha.copy(),
             beta=self._beta.copy(),
-            cov=P.transpose(0, 2, 1, 3).reshape(15, 15).copy(),
-            J_q=M[JQ].copy(),
-            J_alpha=M[JAL].copy(),
-            J_beta=M[JBE].copy(),
-            H_alpha=M[HAL].copy(),
-            H_beta=M[HBE].copy(),
-            O_alpha=M[OAL].copy() if cpi2 else None,
-            O_beta=M[OBE].copy() if cpi2 else None,
+            cov=P.transpose(0, 2, 1, 3).reshape(15, 15),  # reshape of a transpose: a copy
+            J_q=J_q,
+            J_alpha=J_alpha,
+            J_beta=J_beta,
+            H_alpha=H_alpha,
+            H_beta=H_beta,
+            O_alpha=O_alpha if cpi2 else None,
+            O_beta=O_beta if cpi2 else None,
             bg_lin=self.bg.copy(),
             ba_lin=self.ba.copy(),
             R_lin=self.R_lin.copy(),
