@@ -301,10 +301,10 @@ def window_segments(
     bad = _first_nonfinite(t, W, A)
     if bad is not None:
         raise VinkitError(f"IMU sample {bad} (t={t[bad]!r}) has a NaN or infinite value")
-    steps = np.diff(t)
-    if not (steps > 0.0).all():
-        bad = int(np.flatnonzero(~(steps > 0.0))[0])
-        kind = "duplicate" if steps[bad] == 0.0 else "unsorted"
+    increasing = t[1:] > t[:-1]  # no float diff array: this runs on the caller's whole record
+    if not increasing.all():
+        bad = int(np.flatnonzero(~increasing)[0])
+        kind = "duplicate" if t[bad + 1] == t[bad] else "unsorted"
         raise VinkitError(
             f"timestamps must be strictly increasing: {kind} at samples {bad}, {bad + 1} "
             f"(t={t[bad]!r}, {t[bad + 1]!r})"
