@@ -195,11 +195,11 @@ class Preintegrator:
             raise VinkitError(f"noise must be a vinkit.sensors.ImuNoise, got {type(noise).__name__}")
         self.noise = noise
         self.R_lin = _rotation(R_lin, "R_lin")
-        if not np.isfinite(gravity) or gravity < 0.0:
+        if not math.isfinite(gravity) or gravity < 0.0:
             raise VinkitError(f"gravity must be a finite magnitude >= 0 [m/s^2], got {gravity!r}")
         self.gravity = float(gravity)
         self._g_k = self.R_lin.T @ gravity_vector(self.gravity)
-        self._sig2 = np.array([noise.sigma_g, noise.sigma_a, noise.sigma_bg, noise.sigma_ba]) ** 2
+        self._sig2 = np.array([noise.sigma_g**2, noise.sigma_a**2, noise.sigma_bg**2, noise.sigma_ba**2])
         self._alpha, self._beta, self._M = new_state()
         self._work = new_workspace(self._M)
         self._cols = C_COLS[self._model_id]
@@ -310,7 +310,7 @@ def window_segments(
             f"(t={t[bad]!r}, {t[bad + 1]!r})"
         )
     t0, t1 = float(t0), float(t1)
-    if not (np.isfinite(t0) and np.isfinite(t1) and t0 < t1):
+    if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
         raise VinkitError(f"window needs finite t0 < t1, got t0={t0!r}, t1={t1!r}")
     if t0 < t[0] or t1 > t[-1]:
         raise VinkitError(
