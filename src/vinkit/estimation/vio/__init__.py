@@ -13,7 +13,8 @@ Public API::
 
 Modules: :mod:`.factors` (inverse-depth track factor, IMU factor wrapper), :mod:`.imu_adapter`
 (bridge to ``vinkit.imu``), :mod:`.marginalization` (Schur complement into a linear prior),
-:mod:`.estimator` (the window), :mod:`.initialization` (static / closed-form), :mod:`.pipeline`
+:mod:`.solver` (the window optimizer: landmarks eliminated analytically; ``VioConfig(solver="gtsam")``
+selects GTSAM's Levenberg–Marquardt instead), :mod:`.estimator` (the window), :mod:`.initialization` (static / closed-form), :mod:`.pipeline`
 (inputs, frame loop), :mod:`.config`.
 """
 

@@ -4,8 +4,8 @@ The window holds an *inertial window* of the newest frames with full states ``R,
 connected by our preintegrated IMU factors, and a *pose window* of older pose-only clones
 ``R, P``. Features enter as inverse-depth landmarks anchored in camera 0 at their first in-window
 frame (eq. 108–111) with one robust (Cauchy) track factor each. Every frame: predict with the IMU,
-add the new factors, run Levenberg–Marquardt on the whole window (eq. 107), reject bad
-landmarks, then marginalize (eq. 25–35): first the oldest inertial frame's velocity and biases
+add the new factors, optimize the whole window (eq. 107; Gauss–Newton/LM with the landmarks
+eliminated analytically, :mod:`.solver`, or GTSAM's Levenberg–Marquardt), reject bad landmarks, then marginalize (eq. 25–35): first the oldest inertial frame's velocity and biases
 (it joins the pose window), then, when the pose window is full, its oldest pose with every
 landmark that pose has seen. The new prior absorbs the old one.
 """

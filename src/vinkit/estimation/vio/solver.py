@@ -9,11 +9,15 @@ every track factor is evaluated directly by the numba kernel on numpy copies of 
 so the dense linear system holds only the frame states (``R, P`` of every frame, ``V, B`` of the
 inertial ones: at most ~140 unknowns). The remaining factors (IMU, priors, the marginalization
 prior) are linearized by GTSAM and added as their information matrices. The step is Gauss–Newton;
-a step that raises the cost is retried with Levenberg–Marquardt damping ``lambda diag(S)``.
-Landmark steps follow by back-substitution ``dl = H_ll^-1 (g_l - H_lp dp)``.
+a step that raises the cost is retried with Levenberg–Marquardt damping (``lambda`` times the
+diagonal of the full Hessian, on ``H_ll`` before elimination and on the frame block). Landmark
+steps follow by back-substitution ``dl = H_ll^-1 (g_l - H_lp dp)``. All tracks of a window are
+packed into flat arrays so that one numba call per iteration evaluates and eliminates them all.
 
-``benchmarks/vio_bench.py`` compares it with ``gtsam.LevenbergMarquardtOptimizer`` on the same
-graph (``VioConfig(solver="gtsam")``).
+Why not GTSAM's optimizer (``benchmarks/vio_bench.py`` compares both in one run,
+``VioConfig(solver="gtsam")``): with ~100 Python ``CustomFactor`` s per window its linearization
+and error evaluations cost ~4x this solver's whole iteration at the same optimum (max position
+difference 0.1 mm on the 3 s stereo benchmark prefix).
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ import numpy as np
 from gtsam.symbol_shorthand import P, R
 from numba import njit
 
-from vinkit.errors import DegenerateProblemError
+from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.estimation.vio.factors import _Track, _track_kernel
 from vinkit.geometry.so3 import Array
 
@@ -259,7 +263,7 @@ class _Packed:
         self.sigma = trk[0].sigma if T else 1.0
         self.k = trk[0].k if T else 0.0
         if any(t.sigma != self.sigma or t.k != self.k or t.ext is not ext for t in trk):
-            raise ValueError("all tracks of a window must share the camera rig, sigma and loss")
+            raise VinkitError("all tracks of a window must share the camera rig, sigma and Cauchy scale")
         self.Hinv = np.zeros((T, 3, 3))
         self.gl = np.zeros((T, 3))
         self.Hlp = np.zeros(int(self.hp_start[-1]))
