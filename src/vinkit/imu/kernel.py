@@ -49,7 +49,7 @@ _Y, _T, _U = NB, NB + 12, NB + 18
 
 
 @njit(cache=True, fastmath=True)
-def _product(F, ia, ib, o, transpose_b) -> None:
+def _add_product(F, ia, ib, o, transpose_b) -> None:
     """``F[o] += F[ia] @ op(F[ib])`` on flat slots (operands in locals, as ``closed_form.mm_into``)."""
     a, b, c = 9 * ia, 9 * ib, 9 * o
     if transpose_b:
@@ -124,8 +124,8 @@ def propagate(F, cols, dt, nx) -> None:
         _combination(F, ya, PB + 6 * x + BE, dt, PB + 6 * x + AL, 1.0)
         for t in range(nc):
             m = cols[1 + t]
-            _product(F, PB + 6 * x + m, PHI + 6 * BE + m, yb, True)
-            _product(F, PB + 6 * x + m, PHI + 6 * AL + m, ya, True)
+            _add_product(F, PB + 6 * x + m, PHI + 6 * BE + m, yb, True)
+            _add_product(F, PB + 6 * x + m, PHI + 6 * AL + m, ya, True)
     # U (upper blocks bb, ba, aa) = P_yx C^T + P_yy D^T.
     ubb, uba, uaa = _U, _U + 1, _U + 2
     _copy(F, PB + 6 * BE + BE, ubb, False)
@@ -133,24 +133,24 @@ def propagate(F, cols, dt, nx) -> None:
     _combination(F, uaa, PB + 6 * AL + BE, dt, PB + 6 * AL + AL, 1.0)
     for t in range(nc):
         m = cols[1 + t]
-        _product(F, PB + 6 * BE + m, PHI + 6 * BE + m, ubb, True)
-        _product(F, PB + 6 * BE + m, PHI + 6 * AL + m, uba, True)
-        _product(F, PB + 6 * AL + m, PHI + 6 * AL + m, uaa, True)
+        _add_product(F, PB + 6 * BE + m, PHI + 6 * BE + m, ubb, True)
+        _add_product(F, PB + 6 * BE + m, PHI + 6 * AL + m, uba, True)
+        _add_product(F, PB + 6 * AL + m, PHI + 6 * AL + m, uaa, True)
     # P_yy' = C Y + D U, written into P (the old P_yy is no longer read).
     _combination(F, PB + 6 * AL + AL, uaa, 1.0, uba, dt)
     _copy(F, uba, PB + 6 * BE + AL, False)
     _copy(F, ubb, PB + 6 * BE + BE, False)
     for t in range(nc):
         m = cols[1 + t]
-        _product(F, PHI + 6 * AL + m, _Y + 2 * m + 1, PB + 6 * AL + AL, False)
-        _product(F, PHI + 6 * BE + m, _Y + 2 * m + 1, PB + 6 * BE + AL, False)
-        _product(F, PHI + 6 * BE + m, _Y + 2 * m, PB + 6 * BE + BE, False)
+        _add_product(F, PHI + 6 * AL + m, _Y + 2 * m + 1, PB + 6 * AL + AL, False)
+        _add_product(F, PHI + 6 * BE + m, _Y + 2 * m + 1, PB + 6 * BE + AL, False)
+        _add_product(F, PHI + 6 * BE + m, _Y + 2 * m, PB + 6 * BE + BE, False)
     # P_xy' = A Y: only the dtheta row mixes (Phi_tt Y_t + Phi_tg Y_g).
     for l in range(2):
         o = PB + 6 * TH + (BE if l == 0 else AL)
         _zero(F, o)
-        _product(F, PHI + 6 * TH + TH, _Y + 2 * TH + l, o, False)
-        _product(F, PHI + 6 * TH + BG, _Y + 2 * BG + l, o, False)
+        _add_product(F, PHI + 6 * TH + TH, _Y + 2 * TH + l, o, False)
+        _add_product(F, PHI + 6 * TH + BG, _Y + 2 * BG + l, o, False)
     for k in range(1, nx):
         x = X_STATES[k]
         _store_upper(F, _Y + 2 * x, x, BE)
@@ -160,15 +160,15 @@ def propagate(F, cols, dt, nx) -> None:
         m = X_STATES[k]
         o = _T + m
         _zero(F, o)
-        _product(F, PHI + 6 * TH + TH, PB + 6 * TH + m, o, False)
-        _product(F, PHI + 6 * TH + BG, PB + 6 * BG + m, o, False)
+        _add_product(F, PHI + 6 * TH + TH, PB + 6 * TH + m, o, False)
+        _add_product(F, PHI + 6 * TH + BG, PB + 6 * BG + m, o, False)
     for k in range(1, nx):
         m = X_STATES[k]
         _copy(F, _T + m, PB + 6 * TH + m, False)
     ptt = PB + 6 * TH + TH
     _zero(F, ptt)
-    _product(F, _T + TH, PHI + 6 * TH + TH, ptt, True)
-    _product(F, _T + BG, PHI + 6 * TH + BG, ptt, True)
+    _add_product(F, _T + TH, PHI + 6 * TH + TH, ptt, True)
+    _add_product(F, _T + BG, PHI + 6 * TH + BG, ptt, True)
     # + Q on the upper triangle, mirrored; diagonal blocks symmetrized.
     nb = 6 if nx == 4 else 5
     for i in range(nb):
