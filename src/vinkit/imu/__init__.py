@@ -32,6 +32,7 @@ from vinkit.imu.preintegrator import (
     Preintegrator,
     preintegrate,
     window_segments,
+    window_slice,
 )
 
 MODELS = ("cpi1", "cpi2", "discrete")
@@ -49,4 +50,5 @@ __all__ = [
     "imu_residual",
     "preintegrate",
     "window_segments",
+    "window_slice",
 ]

@@ -282,6 +282,22 @@ class Preintegrator:
         )
 
 
+def window_slice(t: np.ndarray, t0: float, t1: float) -> slice:
+    """Indices of the samples that bracket ``[t0, t1]`` in a sorted record ``t`` [s].
+
+    The last sample at or before ``t0`` through the first at or after ``t1``: exactly what
+    :func:`window_segments` needs, so callers holding a long record (a whole flight) can pass
+    ``t[sl], gyro[sl], accel[sl]`` and the input checks run on the window, not the record.
+    A window not inside ``[t[0], t[-1]]`` gives the whole record, so that the caller's
+    preintegration reports it as outside the data.
+    """
+    if len(t) == 0 or not (t[0] <= t0 and t1 <= t[-1]):
+        return slice(None)
+    i0 = max(0, int(np.searchsorted(t, t0, "right")) - 1)
+    i1 = min(len(t), int(np.searchsorted(t, t1, "left")) + 1)
+    return slice(i0, i1)
+
+
 def window_segments(
     t: ArrayLike, gyro: ArrayLike, accel: ArrayLike, t0: float, t1: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -298,7 +298,7 @@ def imu_terms(
             ``R_lin^T g_W`` CPI Model 2 puts inside its integrals; it is taken out again here
             (``alpha = Delta p - R_lin^T g_W t^2 / 2``, CPI eq. 79) so all models give FnT's ``S_j``.
     """
-    from vinkit.imu import Preintegrator, window_segments
+    from vinkit.imu import Preintegrator, window_segments, window_slice
 
     t_images = np.asarray(t_images, dtype=float)
     if t_images.ndim != 1 or t_images.size < 1 or not np.all(np.isfinite(t_images)):
@@ -320,8 +320,10 @@ def imu_terms(
     J_R, J_a, H_a = np.zeros((n, 3, 3)), np.zeros((n, 3, 3)), np.zeros((n, 3, 3))
     # One incremental integration over the window, read out at every image time.
     integ = Preintegrator(model, **kwargs)
+    t, gyro, accel = (np.asarray(x, dtype=float) for x in (t, gyro, accel))
     for j in range(1, n):
-        integ.integrate_batch(*window_segments(t, gyro, accel, t_images[j - 1], t_images[j]))
+        sl = window_slice(t, t_images[j - 1], t_images[j])
+        integ.integrate_batch(*window_segments(t[sl], gyro[sl], accel[sl], t_images[j - 1], t_images[j]))
         pre = integ.result()
         dt = t_images[j] - t_images[0]
         R[j], alpha[j] = pre.dR, pre.alpha - 0.5 * dt * dt * g_k

@@ -95,7 +95,7 @@ def gyro_camera_rotations(dataset: EurocDataset, t: Array, bias: Array | None,
     ``bias`` (len(t), 3) is the gyroscope bias [rad/s] at each frame (zero if None); the bias at
     the start of an interval is used for it.
     """
-    from vinkit.imu import preintegrate
+    from vinkit.imu import preintegrate, window_slice
 
     imu = dataset.imu
     out: list[Array | None] = [None]
@@ -104,11 +104,9 @@ def gyro_camera_rotations(dataset: EurocDataset, t: Array, bias: Array | None,
         if t0 < imu.t[0] or t1 > imu.t[-1]:
             raise VinkitError(f"IMU data ({imu.t[0]:.3f}-{imu.t[-1]:.3f} s) does not cover the "
                               f"frame interval {t0:.3f}-{t1:.3f} s", dataset.root / "imu0")
-        # Only the samples around the interval (preintegrate checks what it is given).
-        i0 = max(0, int(np.searchsorted(imu.t, t0, "right")) - 1)
-        i1 = min(len(imu.t), int(np.searchsorted(imu.t, t1, "left")) + 1)
+        sl = window_slice(imu.t, t0, t1)
         bg = np.zeros(3) if bias is None else bias[k - 1]
-        pim = preintegrate(imu.t[i0:i1], imu.gyro[i0:i1], imu.accel[i0:i1], t0, t1, bg=bg)
+        pim = preintegrate(imu.t[sl], imu.gyro[sl], imu.accel[sl], t0, t1, bg=bg)
         out.append(camera_rotation(pim.dR, T_BC))
     return out
 

@@ -37,6 +37,7 @@ from vinkit.estimation.vio.marginalization import marginalize
 from vinkit.estimation.vio.solver import LandmarkPrior, optimize_window
 from vinkit.geometry import gravity_vector
 from vinkit.geometry.so3 import Array
+from vinkit.imu import window_slice
 from vinkit.sensors import ImuNoise
 
 __all__ = ["FrameEstimate", "NavState", "SlidingWindowVio"]
@@ -241,8 +242,9 @@ class SlidingWindowVio:
                 f"no IMU data covering the camera interval [{t0:.6f}, {t1:.6f}] s "
                 f"(IMU spans [{t[0]:.6f}, {t[-1]:.6f}] s)"
             )
-        return imu_adapter.preintegrate(t, gyro, accel, t0, t1, self.cfg.model, s.bg, s.ba, self.noise,
-                                        self.cfg.gravity, R_lin=s.R)
+        sl = window_slice(t, t0, t1)
+        return imu_adapter.preintegrate(t[sl], gyro[sl], accel[sl], t0, t1, self.cfg.model, s.bg, s.ba,
+                                        self.noise, self.cfg.gravity, R_lin=s.R)
 
     def _reintegrate(self) -> None:
         """Re-preintegrate IMU factors whose bias estimate moved beyond first-order validity."""
