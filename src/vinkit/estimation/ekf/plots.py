@@ -9,7 +9,7 @@ import numpy as np
 from vinkit.estimation.ekf.studies import CompareTrial, InitTrial, errors, slope
 
 
-def _figure(nrows: int, ncols: int, size: tuple[float, float]):
+def _figure(size: tuple[float, float]):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -22,7 +22,7 @@ def plot_compare(runs: list[CompareTrial], path: str | Path) -> None:
     """Fig. 5 (3-D trajectory, truth vs full EKF), Fig. 6 (distance to the feature over time for
     the truth, the full EKF and the observable-mode EKF) on the first trial, and the mean errors of
     ``|F|``, ``|V|`` and roll/pitch over all trials with their fitted slopes."""
-    plt, fig = _figure(2, 3, (16, 9))
+    plt, fig = _figure((16, 9))
     first = runs[0]
     sc = first.scenario
     ax = fig.add_subplot(2, 3, 1, projection="3d")
@@ -69,7 +69,7 @@ def plot_compare(runs: list[CompareTrial], path: str | Path) -> None:
 def plot_init_study(runs: list[InitTrial], summary: dict, path: str | Path) -> None:
     """FnT Fig. 3.2 on the first trial (x-y view of truth, IMU-only, perturbed starts, closed-form
     start) and the fraction of diverged runs per case over all trials."""
-    plt, fig = _figure(1, 2, (14, 6))
+    plt, fig = _figure((14, 6))
     first = runs[0]
     sc = first.scenario
     ax = fig.add_subplot(1, 2, 1)
