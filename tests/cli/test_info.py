@@ -50,3 +50,13 @@ def test_static_detection_synthetic():
     iv = detect_static_intervals(ImuData(t, gyro, accel))
     assert len(iv) == 2
     assert iv[0][0] == 0.0 and 3.4 < iv[0][1] <= 4.1 and 6.9 <= iv[1][0] < 7.6
+
+
+def test_steady_circle_is_not_rest():
+    """Constant-rate motion has constant readings too; the means tell it from rest."""
+    from vinkit.sensors import EUROC_IMU_NOISE
+    from vinkit.sim import circle, simulate_imu
+
+    traj = circle()
+    imu, _, _ = simulate_imu(traj, 200.0, EUROC_IMU_NOISE, seed=0)
+    assert detect_static_intervals(imu) == []

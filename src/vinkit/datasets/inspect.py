@@ -46,6 +46,9 @@ def detect_static_intervals(
     gyro_std_max: float = 0.01,
     accel_std_max: float = 0.15,
     min_duration_s: float = 1.0,
+    gyro_rate_max: float = 0.2,
+    gravity: float = 9.81,
+    accel_norm_tol: float = 0.5,
 ) -> list[tuple[float, float]]:
     """Intervals ``[(t0, t1), ...]`` [s] where the IMU is at rest.
 
@@ -53,8 +56,11 @@ def detect_static_intervals(
     (tens of Hz, up to 1 m/s^2 on a MAV standing on the ground) averages out; a window of
     ``window_s`` is static when the per-axis standard deviation of the block means stays below
     ``gyro_std_max`` [rad/s] and ``accel_std_max`` [m/s^2]. Deviations, not means, are tested, so
-    constant biases and gravity do not matter. Static windows are merged; intervals shorter than
-    ``min_duration_s`` are dropped.
+    constant biases and gravity do not matter. Steady motion with constant readings (a circle at
+    constant speed) is told apart by the means: at rest the mean rate is only the gyro bias
+    (``|w| < gyro_rate_max`` [rad/s], larger than any MEMS bias) and the mean specific force has
+    the magnitude of gravity within ``accel_norm_tol`` [m/s^2]. Static windows are merged;
+    intervals shorter than ``min_duration_s`` are dropped.
     """
     t = imu.t
     if len(t) < 3:
@@ -71,7 +77,14 @@ def detect_static_intervals(
     win = np.lib.stride_tricks.sliding_window_view
     g_std = win(g, blocks_per_window, axis=0).std(axis=-1).max(axis=1)
     a_std = win(a, blocks_per_window, axis=0).std(axis=-1).max(axis=1)
-    static = (g_std < gyro_std_max) & (a_std < accel_std_max)
+    g_mean = win(g, blocks_per_window, axis=0).mean(axis=-1)
+    a_mean = win(a, blocks_per_window, axis=0).mean(axis=-1)
+    static = (
+        (g_std < gyro_std_max)
+        & (a_std < accel_std_max)
+        & (np.linalg.norm(g_mean, axis=1) < gyro_rate_max)
+        & (np.abs(np.linalg.norm(a_mean, axis=1) - gravity) < accel_norm_tol)
+    )
     # Window w covers blocks [w, w + blocks_per_window); merge runs of static windows.
     intervals: list[tuple[float, float]] = []
     padded = np.concatenate([[False], static, [False]])
@@ -148,7 +161,7 @@ def _moving(static: list[tuple[float, float]], imu: StreamStats) -> list[dict]:
     edges = [imu.t_first] + [x for iv in static for x in iv] + [imu.t_last]
     out = []
     for a, b in zip(edges[0::2], edges[1::2], strict=False):
-        if b - a > 1e-6:
+        if b - a > 2.0 * imu.median_gap_s:  # not the one-sample seam at a rest interval's edge
             out.append({"t0_s": a, "t1_s": b})
     return out
 
