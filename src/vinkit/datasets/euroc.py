@@ -162,7 +162,8 @@ class CameraStream:
         import cv2
 
         path = self.image_path(k)
-        img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+        # Checked first so OpenCV does not print its own warning for an absent file.
+        img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE) if path.is_file() else None
         if img is None:
             raise VinkitError("image missing or unreadable (expected a PNG listed in data.csv)", path)
         w, h = self.calib.resolution
