@@ -22,15 +22,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vinkit.datasets.inspect import detect_static_intervals
+from vinkit.datasets.inspect import rest_at
 from vinkit.datasets.types import FeatureTracks, ImuData
 from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.estimation.vio.estimator import NavState
 from vinkit.geometry import GRAVITY, Exp
 from vinkit.geometry.so3 import Array
-
-#: Margin [s] dropped at the edges of a detected rest interval (the detector works on 0.5 s windows).
-_EDGE_S = 0.25
 
 __all__ = [
     "DynamicInit",
@@ -68,22 +65,18 @@ def gravity_aligned_rotation(f_B: Array) -> Array:
 def static_initialization(imu: ImuData, t_start: float, max_lead_s: float = 0.5) -> StaticInit:
     """State at ``t_start`` [s] from the rest interval that contains it.
 
-    The rest interval is found by :func:`vinkit.datasets.inspect.detect_static_intervals`
-    (vibration-robust block statistics). It must contain ``t_start`` (or begin at most
-    ``max_lead_s`` after it, for a rig that is still while the first images arrive).
+    The rest interval and its mean readings come from :func:`vinkit.datasets.inspect.rest_at`
+    (vibration-robust block statistics, edges trimmed). It must contain ``t_start`` (or begin at
+    most ``max_lead_s`` after it, for a rig that is still while the first images arrive).
 
     Raises:
         DegenerateProblemError: when the rig is not at rest around ``t_start``.
     """
-    for t0, t1 in detect_static_intervals(imu):
-        if t0 - max_lead_s <= t_start <= t1:
-            # The detector's interval edges are only block-accurate: keep clear of the motion.
-            m = (imu.t >= t0 + _EDGE_S * (t0 > imu.t[0])) & (imu.t <= t1 - _EDGE_S)
-            f = imu.accel[m].mean(axis=0)
-            bg = imu.gyro[m].mean(axis=0)
-            R = gravity_aligned_rotation(f)
-            state = NavState(R, np.zeros(3), np.zeros(3), bg, np.zeros(3))
-            return StaticInit(state, (float(t0), float(t1)), float(np.linalg.norm(f)))
+    rest = rest_at(imu, t_start, max_lead_s=max_lead_s)
+    if rest is not None:
+        R = gravity_aligned_rotation(rest.accel_mean)
+        state = NavState(R, np.zeros(3), np.zeros(3), rest.gyro_mean, np.zeros(3))
+        return StaticInit(state, (float(rest.t0), float(rest.t1)), float(np.linalg.norm(rest.accel_mean)))
     raise DegenerateProblemError(
         f"the IMU is not at rest around the first frame (t = {t_start:.3f} s): no static interval "
         "of >= 1 s found there, so the static initialization cannot be used"
