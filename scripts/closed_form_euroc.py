@@ -94,19 +94,18 @@ def imu_consistency(root) -> dict:
             for j, e in err.items()}
 
 
-def study_start(root, durations, step, quick) -> list[dict]:
-    data = load_euroc(root / "data" / "euroc_v101_start", load_features=False)
-    gt, imu, calib = data.ground_truth, data.imu, data.cameras[0].calib
+def _start_windows(data, durations, step, quick):
+    """Study A windows: ``(dur, t0, ks, f_W, keep, xy)`` with 10 Hz images on ground-truth stamps and
+    up to 25 random landmarks 2-6 m in front of the first camera that stay in view."""
+    gt, calib = data.ground_truth, data.cameras[0].calib
     T_BS = calib.T_BS
-    f = float(np.mean(calib.intrinsics[:2]))
     rng = np.random.default_rng(0)
-    out = []
     t_end = gt.t[-1] - max(durations) - 0.1
     starts = np.arange(gt.t[0] + 6.0, min(t_end, gt.t[0] + (40.0 if quick else 140.0)), step)
     for dur in durations:
         for t0 in starts:
             k0 = int(np.searchsorted(gt.t, t0))
-            ks = np.arange(k0, k0 + int(round(dur * 20)) + 1, 2)  # 10 Hz images on GT stamps
+            ks = np.arange(k0, k0 + int(round(dur * 20)) + 1, 2)
             R_WC = gt.R[ks] @ T_BS[:3, :3]
             p_WC = gt.p[ks] + gt.R[ks] @ T_BS[:3, 3]
             f_W = _landmarks(rng, calib, R_WC[0], p_WC[0], 200)
@@ -120,20 +119,53 @@ def study_start(root, durations, step, quick) -> list[dict]:
                 continue
             uv = uv[:, keep] + rng.standard_normal((len(ks), keep.size, 2))
             xy = np.stack([undistort(calib, u) for u in uv])
-            for name, (opts, use_gt_ba) in VARIANTS.items():
-                solver = ClosedFormSolver(T_BS=T_BS, bearing_sigma=1.0 / f, noise=data.imu_noise, **opts)
-                rec = {"study": "start", "duration": dur, "t0": float(t0 - gt.t[0]), "variant": name,
-                       "n_images": len(ks), "n_features": int(keep.size), "failed": ""}
-                ba = gt.ba[ks[0]] if use_gt_ba else None
-                try:
-                    res = solver.solve(imu.t, imu.gyro, imu.accel, gt.t[ks], xy, ba=ba)
-                except VinkitError as exc:
-                    out.append(rec | {"failed": str(exc)[:120]})
-                    continue
-                rec |= _errors(res, gt.R[ks[0]], gt.v[ks[0]])
-                if res.bias_gyro is not None:
-                    rec["E_bg"] = float(np.linalg.norm(res.bias_gyro - gt.bg[ks[0]]))
-                out.append(rec)
+            yield dur, t0, ks, f_W[keep], xy
+
+
+def study_start(root, durations, step, quick) -> list[dict]:
+    data = load_euroc(root / "data" / "euroc_v101_start", load_features=False)
+    gt, imu, calib = data.ground_truth, data.imu, data.cameras[0].calib
+    f = float(np.mean(calib.intrinsics[:2]))
+    out = []
+    for dur, t0, ks, _, xy in _start_windows(data, durations, step, quick):
+        for name, (opts, use_gt_ba) in VARIANTS.items():
+            solver = ClosedFormSolver(T_BS=calib.T_BS, bearing_sigma=1.0 / f, noise=data.imu_noise, **opts)
+            rec = {"study": "start", "duration": dur, "t0": float(t0 - gt.t[0]), "variant": name,
+                   "n_images": len(ks), "n_features": int(xy.shape[1]), "failed": ""}
+            ba = gt.ba[ks[0]] if use_gt_ba else None
+            try:
+                res = solver.solve(imu.t, imu.gyro, imu.accel, gt.t[ks], xy, ba=ba)
+            except VinkitError as exc:
+                out.append(rec | {"failed": str(exc)[:120]})
+                continue
+            rec |= _errors(res, gt.R[ks[0]], gt.v[ks[0]])
+            if res.bias_gyro is not None:
+                rec["E_bg"] = float(np.linalg.norm(res.bias_gyro - gt.bg[ks[0]]))
+            out.append(rec)
+    return out
+
+
+def study_bound(root, durations, step, quick) -> list[dict]:
+    """Cramer-Rao bounds of the study A windows (``vinkit.init.bounds``): the IMU terms from the
+    real IMU with the ground-truth biases, the true state from the ground truth, 1 px bearings;
+    with the accelerometer bias known, and with it as three more unknowns of the window."""
+    from vinkit.init import imu_terms
+    from vinkit.init.bounds import cramer_rao
+
+    data = load_euroc(root / "data" / "euroc_v101_start", load_features=False)
+    gt, imu, calib = data.ground_truth, data.imu, data.cameras[0].calib
+    f = float(np.mean(calib.intrinsics[:2]))
+    out = []
+    for dur, t0, ks, f_B0, _ in _start_windows(data, durations, step, quick):
+        R0, p0 = gt.R[ks[0]], gt.p[ks[0]]
+        terms = imu_terms(imu.t, imu.gyro, imu.accel, gt.t[ks], bg=gt.bg[ks[0]], ba=gt.ba[ks[0]])
+        G, V, F = R0.T @ np.array([0.0, 0.0, -9.81]), R0.T @ gt.v[ks[0]], (f_B0 - p0) @ R0
+        speed = float(np.linalg.norm(V))
+        for name, with_ba in (("CRLB", False), ("CRLB b_a unknown", True)):
+            b = cramer_rao(terms, calib.T_BS, G, V, F, 1.0 / f, accel_bias=with_ba)
+            out.append({"study": "start", "duration": dur, "t0": float(t0 - gt.t[0]), "variant": name,
+                        "failed": "", "E_v_pct": 100.0 * b.E_v / speed, "E_tilt_deg": b.E_tilt_deg,
+                        "E_roll_deg": b.E_roll_deg, "E_pitch_deg": b.E_pitch_deg})
     return out
 
 
@@ -215,7 +247,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer windows")
     ap.add_argument("--json", default=None, help="write every window and the summary here")
-    ap.add_argument("--only", choices=("start", "tracks"), default=None, help="run one study")
+    ap.add_argument("--only", choices=("start", "tracks", "bound"), default=None, help="run one study")
     args = ap.parse_args()
     root = shared_dir()
     if root is None:
@@ -225,6 +257,8 @@ def main() -> int:
     rows = []
     if args.only in (None, "start"):
         rows += study_start(root, (1.0, 2.0), 2.5, args.quick)
+    if args.only in (None, "bound"):
+        rows += study_bound(root, (1.0, 2.0), 2.5, args.quick)
     if args.only in (None, "tracks"):
         rows += study_tracks(root, (1.0, 2.0), args.quick)
     summary = summarize(rows)

@@ -6,6 +6,7 @@ Usage (all print JSON lines; ``--out DIR`` also writes the tables and figures)::
     .venv/bin/python scripts/closed_form_mc.py icra     --trials 1000 --workers 2
     .venv/bin/python scripts/closed_form_mc.py outliers --trials 200  --workers 2
     .venv/bin/python scripts/closed_form_mc.py sweep    --trials 40   --workers 2   # window length
+    .venv/bin/python scripts/closed_form_mc.py bound    --trials 200  --workers 2   # Cramer-Rao
 
 Seeds are ``0 .. trials-1``; every trial depends only on its seed (``vinkit.init.protocols``).
 """
@@ -96,9 +97,30 @@ def sweep(args) -> dict:
     return out
 
 
+def bound(args) -> dict:
+    """Mean (and median) Cramer-Rao bounds over the same trials (exact IMU, exact extrinsics)."""
+    from vinkit.init.bounds import protocol_bound
+
+    keys = ("E_v", "E_scale_pct", "E_roll_deg", "E_pitch_deg")
+    cases = [("fnt", n_f, n_i) for n_i in (6, 11, 21, 31, 51, 101) for n_f in (1, 2, 5)]
+    cases += [("icra", 1, n_i) for n_i in (5, 16, 26)]
+    out = {"paper_table32": PAPER_TABLE32, "paper_icra": PAPER_ICRA}
+    for protocol, n_f, n_i in cases:
+        res = run_trials(partial(protocol_bound, n_images=n_i),
+                         params={"protocol": [protocol], "n_features": [n_f]},
+                         seeds=args.trials, workers=args.workers, progress=False)
+        ok = res.table[res.table["error"].isna()]
+        finite = ok[np.isfinite(ok["E_scale_pct"])]
+        out[f"{protocol} N_f={n_f} n_i={n_i}"] = {
+            "mean": {k: float(finite[k].mean()) for k in keys},
+            "median": {k: float(np.median(ok[k])) for k in keys},
+            "trials": len(res.table), "unobservable": len(ok) - len(finite)}
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("study", choices=("table32", "icra", "outliers", "sweep"))
+    ap.add_argument("study", choices=("table32", "icra", "outliers", "sweep", "bound"))
     ap.add_argument("--trials", type=int, default=100)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=None, help="folder for tables and figures")
@@ -108,7 +130,8 @@ def main() -> int:
     start = time.time()
     doc = {"study": args.study, "trials": args.trials, "seeds": f"0..{args.trials - 1}",
            "command": " ".join(sys.argv)}
-    doc |= {"table32": table32, "icra": icra, "outliers": outliers, "sweep": sweep}[args.study](args)
+    doc |= {"table32": table32, "icra": icra, "outliers": outliers, "sweep": sweep,
+            "bound": bound}[args.study](args)
     doc["wall_s"] = round(time.time() - start, 1)
     text = json.dumps(doc, indent=1)
     print(text)

@@ -7,8 +7,9 @@ n_features, seed)`` so :func:`vinkit.sim.montecarlo.run_trials` can farm it out.
 
 Choices the papers leave open (stated here and in the CLI output):
 
-* FnT: ``n_i = 6`` images at 10 Hz (``[0, 0.5]`` s; Sec. 3.4 uses "the first 6 camera
-  observations"), bearings omnidirectional (the features fill a 1 m box around the start, some
+* FnT: ``n_i = 31`` images at 10 Hz (3 s; the paper states no window for Table 3.2, Sec. 3.4
+  uses "the first 6 camera observations", which :mod:`vinkit.init.bounds` shows cannot fix the
+  scale with this motion), bearings omnidirectional (the features fill a 1 m box around the start, some
   behind the camera), the solver assumes ``T_BS = I`` while the true camera pose is
   ``FNT_EXTRINSIC_ERROR``; Xsens MTx noise and constant biases uncorrected. The scale error is
   ``100 |s - 1|`` with ``s`` the least-squares ratio of estimated to true ranges.
@@ -98,16 +99,12 @@ def _icra_setup(n_features: int, rng: np.random.Generator, seed: int, n_images: 
     return traj, f_W, ICRA_NOISE, np.zeros(3), np.zeros(3), np.eye(4)
 
 
-def simulate_trial(protocol: str, n_features: int, seed: int, n_images: int | None = None):
-    """Inputs and truth of one trial: ``(imu, t_images, bearings, truth)``.
+def trial_world(protocol: str, n_features: int, seed: int, n_images: int | None = None):
+    """The random world of one trial: ``(traj, f_W, noise, bg, ba, T_BS_true, t_images, rng)``.
 
-    ``n_images`` overrides the protocol's number of images (module docstring).
-
-    ``truth`` has ``V``, ``G`` (IMU frame at the first image), ``roll``, ``pitch`` [rad],
-    ``lambdas`` (n_i, N_f) ranges [m] and ``features`` (N_f, 3) in the IMU frame.
+    ``rng`` is the trial's generator, already advanced past the trajectory and features, so that
+    :func:`simulate_trial` and :mod:`vinkit.init.bounds` see the same world for the same seed.
     """
-    from vinkit.sim import simulate_imu
-
     if protocol not in PROTOCOLS:
         raise VinkitError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
     if int(n_features) < 1:
@@ -119,14 +116,33 @@ def simulate_trial(protocol: str, n_features: int, seed: int, n_images: int | No
     if n_images < 2:
         raise VinkitError(f"n_images must be >= 2, got {n_images}")
     traj, f_W, noise, bg, ba, T_BS_true = setup(int(n_features), rng, int(seed), n_images)
+    return traj, f_W, noise, bg, ba, T_BS_true, spec.cam_period * np.arange(n_images), rng
+
+
+def simulate_trial(protocol: str, n_features: int, seed: int, n_images: int | None = None):
+    """Inputs and truth of one trial: ``(imu, t_images, bearings, truth)``.
+
+    ``n_images`` overrides the protocol's number of images (module docstring).
+
+    ``truth`` has ``V``, ``G`` (IMU frame at the first image), ``roll``, ``pitch`` [rad],
+    ``lambdas`` (n_i, N_f) ranges [m] and ``features`` (N_f, 3) in the IMU frame.
+    """
+    from vinkit.sim import simulate_imu
+
+    traj, f_W, noise, bg, ba, T_BS_true, t_images, rng = trial_world(protocol, n_features, seed, n_images)
+    spec = SPECS[protocol]
     imu, _, _ = simulate_imu(traj, spec.imu_rate_hz, noise, bg0=bg, ba0=ba, random_walk=False, seed=rng)
-    t_images = spec.cam_period * np.arange(n_images)
     P_C = bearings_from_trajectory(traj, t_images, f_W, T_BS_true)
     bearings = noisy_bearings(P_C, np.deg2rad(spec.bearing_sigma_deg), rng)
+    return imu, t_images, bearings, trial_truth(traj, t_images, f_W, P_C)
+
+
+def trial_truth(traj, t_images: Array, f_W: Array, P_C: Array) -> dict:
+    """Truth of :func:`simulate_trial` from the world of :func:`trial_world` and camera vectors ``P_C``."""
     st = traj.state(t_images[:1])
     R0, p0 = st.R_WB[0], st.p_W[0]
     roll, pitch = roll_pitch_from_rotation(R0)
-    truth = {
+    return {
         "V": R0.T @ st.v_W[0],
         "G": R0.T @ np.array([0.0, 0.0, -9.81]),
         "roll": roll,
@@ -134,7 +150,6 @@ def simulate_trial(protocol: str, n_features: int, seed: int, n_images: int | No
         "lambdas": np.linalg.norm(P_C, axis=-1),
         "features": (f_W - p0) @ R0,
     }
-    return imu, t_images, bearings, truth
 
 
 def trial_errors(result, truth: dict) -> dict:
