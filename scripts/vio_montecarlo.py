@@ -22,9 +22,10 @@ import numpy as np
 
 #: Paper Table 1 position RMSE [m] (Model 1, Model 2, discrete) where quoted by the issue.
 PAPER = {100: (0.096, 0.093, 0.107), 800: (0.030, None, None)}
+MODELS = ("cpi1", "cpi2", "discrete")
 
 
-def trial(seed: int, rate: int, model: str, duration: float, t_offset: float) -> dict:
+def trial(seed: int, rate: int, model: str, duration: float, t_offset: float, closed_form: bool = True) -> dict:
     """One simulated run; returns RMSEs for the true-state and the closed-form initialization."""
     from vinkit.datasets import groundtruth_to_tum, shared_dir
     from vinkit.estimation.vio.config import VioConfig
@@ -49,6 +50,8 @@ def trial(seed: int, rate: int, model: str, duration: float, t_offset: float) ->
     a_none, a_py = ate(est, r, "none"), ate(est, r, "posyaw")
     out = {"pos_rmse_m": a_none.rmse_m, "ori_rmse_deg": a_none.rot_rmse_deg, "ate_posyaw_true_init": a_py.rmse_m,
            "rtf_cpu": res.summary()["real_time_factor_cpu"]}
+    if not closed_form:
+        return out
     try:
         dyn = run_vio(inp, cfg, init="dynamic")
         est, r = associate(dyn.trajectory(), ref)
@@ -65,14 +68,17 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=3, help="runs per setting (paper: 50)")
     ap.add_argument("--rates", type=int, nargs="+", default=[100, 200, 400, 800], help="IMU rates [Hz]")
-    ap.add_argument("--models", nargs="+", default=["cpi1", "cpi2", "discrete"])
+    ap.add_argument("--models", nargs="+", default=list(MODELS), choices=MODELS)
     ap.add_argument("--duration", type=float, default=40.0, help="simulated seconds (default 40)")
     ap.add_argument("--t-offset", type=float, default=20.0, help="start into the trajectory [s]")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--csv", help="write every trial here")
+    ap.add_argument("--no-closed-form", action="store_true",
+                    help="only the true-state runs (the model-ordering study; half the time)")
     args = ap.parse_args()
     res = run_trials(trial, {"rate": args.rates, "model": args.models, "duration": args.duration,
-                             "t_offset": args.t_offset}, seeds=args.runs, workers=args.workers)
+                             "t_offset": args.t_offset, "closed_form": not args.no_closed_form},
+                     seeds=args.runs, workers=args.workers)
     t = res.table
     if args.csv:
         t.to_csv(args.csv, index=False)
@@ -80,14 +86,31 @@ def main() -> None:
           f"{'ATE true init':>14} {'ATE closed form':>16} {'ratio':>6} {'fails':>6}")
     for (rate, model), g in t.groupby(["rate", "model"], sort=False):
         ok = g[g["error"].isna()]
-        paper = PAPER.get(int(rate), (None, None, None))[args.models.index(model)] if model in (
-            "cpi1", "cpi2", "discrete") and model in args.models else None
-        cf = ok["ate_posyaw_closed_form"].to_numpy(float)
+        paper = PAPER.get(int(rate), (None, None, None))[MODELS.index(model)]
+        cf = ok["ate_posyaw_closed_form"].to_numpy(float) if "ate_posyaw_closed_form" in ok else np.full(len(ok), np.nan)
         tr = ok["ate_posyaw_true_init"].to_numpy(float)
         ratio = np.nanmean(cf) / np.mean(tr) if len(tr) else np.nan
         print(f"{rate:>5} {model:>9} {ok['pos_rmse_m'].mean():>13.4f} {ok['ori_rmse_deg'].mean():>15.3f} "
               f"{paper if paper is not None else '-':>10} {np.mean(tr):>14.4f} {np.nanmean(cf):>16.4f} "
               f"{ratio:>6.2f} {len(g) - len(ok) + int(np.isnan(cf).sum()):>6}")
+    paired_differences(t)
+
+
+def paired_differences(t) -> None:
+    """Model 2 and discrete minus Model 1 on the same seeds (same simulated data): the ordering
+    of the paper's Table 1 is a statement about these differences, far smaller than the spread
+    of the RMSE over seeds."""
+    ok = t[t["error"].isna()]
+    for rate, g in ok.groupby("rate", sort=False):
+        wide = g.pivot(index="seed", columns="model", values="pos_rmse_m").dropna()
+        if "cpi1" not in wide:
+            continue
+        for other in ("cpi2", "discrete"):
+            if other in wide:
+                d = (wide[other] - wide["cpi1"]).to_numpy()
+                se = d.std(ddof=1) / np.sqrt(len(d)) if len(d) > 1 else np.nan
+                print(f"{rate:>5} {other} - cpi1: {d.mean() * 1000:+.2f} mm +- {se * 1000:.2f} (1 s.e., "
+                      f"{len(d)} paired runs, {other} lower in {int(np.sum(d < 0))})")
 
 
 if __name__ == "__main__":

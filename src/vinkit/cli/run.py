@@ -27,6 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--imu-noise-scale", type=float, default=1.0,
                    help="factor on the IMU noise densities (default 1; ~3 suits real MAV data)")
     p.add_argument("--timing", help="write per-frame timing CSV here")
+    p.add_argument("--rerun", metavar="FILE.rrd",
+                   help="also write a Rerun recording of the poses and landmarks (needs vinkit[viz])")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(func=run)
@@ -41,6 +43,10 @@ def run(args: argparse.Namespace) -> int:
     from vinkit.estimation.vio.config import VioConfig
     from vinkit.estimation.vio.pipeline import TIMING_KEYS, load_input, run_vio
 
+    if args.rerun:  # fail before the run, not after it
+        from vinkit.eval.recording import require_rerun
+
+        require_rerun()
     cfg = VioConfig(model=args.model, inertial_window=args.inertial_window,
                     pose_window=args.pose_window, sigma_px=args.sigma_px,
                     imu_noise_scale=args.imu_noise_scale)
@@ -58,6 +64,10 @@ def run(args: argparse.Namespace) -> int:
         np.savetxt(args.timing, cols, delimiter=",", fmt=["%d"] + ["%.6f"] * len(TIMING_KEYS),
                    header="timestamp_ns," + ",".join(f"{k}_s" for k in TIMING_KEYS), comments="")
         summary["timing"] = args.timing
+    if args.rerun:
+        from vinkit.eval.recording import write_rerun
+
+        summary["rerun"] = str(write_rerun(args.rerun, res.t, res.R, res.p, [p_W for _, p_W in res.landmarks]))
     if args.json:
         emit_json(summary)
         return 0

@@ -43,6 +43,27 @@ def test_run_writes_a_tum_trajectory_of_every_frame(sim_dir: Path, tmp_path: Pat
     assert rows.shape == (21, 5)
 
 
+def test_run_writes_a_rerun_recording_of_every_frame(sim_dir: Path, tmp_path: Path, capsys):
+    pytest.importorskip("rerun", reason="rerun-sdk (the viz extra) is not installed")
+    from rerun.chunk import RrdReader
+
+    rrd = tmp_path / "run.rrd"
+    assert main(["run", str(sim_dir), "--out", str(tmp_path / "t.txt"), "--mono", "--quiet", "--json",
+                 "--rerun", str(rrd)]) == 0
+    assert json.loads(capsys.readouterr().out)["rerun"] == str(rrd)
+    rows = {c.entity_path: 0 for c in RrdReader(rrd).stream()}
+    for c in RrdReader(rrd).stream():
+        rows[c.entity_path] += c.num_rows
+    assert rows["/world/body"] == 21 and rows["/world/landmarks"] == 21
+
+
+def test_run_without_rerun_sdk_fails_before_running(sim_dir: Path, tmp_path: Path, capsys, monkeypatch):
+    monkeypatch.setitem(__import__("sys").modules, "rerun", None)  # import rerun -> ImportError
+    assert main(["run", str(sim_dir), "--out", str(tmp_path / "t.txt"), "--rerun", str(tmp_path / "r.rrd")]) == 2
+    assert "pip install 'vinkit[viz]'" in capsys.readouterr().err
+    assert not (tmp_path / "t.txt").exists()
+
+
 def test_run_reports_missing_inputs(tmp_path: Path, capsys):
     assert main(["run", str(tmp_path / "nowhere"), "--out", str(tmp_path / "t.txt")]) == 2
     assert "not found" in capsys.readouterr().err

@@ -38,6 +38,11 @@ def test_noise_free_window_with_marginalization_reproduces_the_truth(model, tol)
     assert len(vio.frames) == 6  # both windows full: marginalization happened
     assert min(e.n_landmarks for e in out) >= 5
     assert ep.max() < tol and er.max() < tol
+    # The landmarks the window reports (inverse depth -> world) are the true points.
+    for e in out:
+        ids, p_W = e.landmarks
+        assert len(ids) == e.n_landmarks
+        np.testing.assert_allclose(p_W, seq.landmarks[ids], atol=50 * tol)
 
 
 @pytest.mark.parametrize("stereo", [False, True])

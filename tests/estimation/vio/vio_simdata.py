@@ -27,6 +27,7 @@ class Sequence:
     v: np.ndarray
     obs: list[tuple[np.ndarray, np.ndarray, np.ndarray]]  # per frame (cams, ids, xy)
     ext: CameraExtrinsics
+    landmarks: np.ndarray  # (N, 3) true world points; feature id = row
 
 
 def rig(stereo: bool = True) -> CameraExtrinsics:
@@ -69,4 +70,4 @@ def circle_sequence(duration: float = 4.0, imu_hz: float = 200.0, cam_hz: float 
             ids.append(idx)
             xy.append(x[idx] + rng.normal(0.0, pixel_sigma / focal, (len(idx), 2)))
         obs.append((np.concatenate(cams), np.concatenate(ids), np.concatenate(xy)))
-    return Sequence(imu_t, gyro, accel, frame_t, R, p, v, obs, ext)
+    return Sequence(imu_t, gyro, accel, frame_t, R, p, v, obs, ext, lms)

@@ -64,6 +64,7 @@ class FrameEstimate:
     n_landmarks: int
     timing: dict[str, float]
     cov: Array | None = None  # 6x6 covariance of [dtheta (right perturbation), p] when requested
+    landmarks: tuple[np.ndarray, Array] | None = None  # in-window (ids (M,), p_W (M, 3) [m])
 
 
 @dataclass
@@ -149,6 +150,21 @@ class SlidingWindowVio:
         for fid in [f for f, (_, keys) in self.factors.items() if key in keys]:
             del self.factors[fid]
 
+    def landmarks_world(self) -> tuple[np.ndarray, Array]:
+        """Feature ids (M,) and positions (M, 3) in W [m] of the landmarks now in the graph (eq. 108 inverted:
+        ``p_C = [alpha, beta, 1] / rho`` in the anchor's camera 0, then ``p_W = R_WB (R_BC p_C +
+        p_BC) + p_WB`` with the anchor frame's current pose)."""
+        ids, out = [], []
+        for fid, feat in self.features.items():
+            if feat.landmark is None or feat.landmark not in self.track_factor_ids:
+                continue
+            alpha, beta, rho = self.values.atVector(L(feat.landmark))
+            a = feat.frames[0]
+            p_B = self.ext.R_BC[0] @ (np.array([alpha, beta, 1.0]) / rho) + self.ext.p_BC[0]
+            ids.append(fid)
+            out.append(self.values.atRot3(R(a)).matrix() @ p_B + self.values.atVector(P(a)))
+        return np.array(ids, dtype=np.int64), np.array(out).reshape(-1, 3)
+
     def state(self, k: int) -> NavState:
         """Current estimate of frame ``k`` (velocity/biases of the newest inertial frame if gone)."""
         kv = k if k in self.inertial else self.inertial[0]
@@ -220,7 +236,8 @@ class SlidingWindowVio:
 
         self._check_divergence(t)
         est = FrameEstimate(t, t_ns, self.state(k), len(self.track_factor_ids), timing,
-                            self.pose_covariance(k) if self.cfg.covariance else None)
+                            self.pose_covariance(k) if self.cfg.covariance else None,
+                            self.landmarks_world())
         tic = time.perf_counter()
         self._marginalize()
         timing["marginalization"] = time.perf_counter() - tic

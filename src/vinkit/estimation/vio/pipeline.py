@@ -60,6 +60,7 @@ class VioResult:
     n_landmarks: np.ndarray
     timing: dict[str, Array]
     cov: Array | None  # (F, 6, 6) pose covariances [dtheta, p] when ``config.covariance``
+    landmarks: list[tuple[np.ndarray, Array]]  # per frame, in-window (ids (M,), p_W (M, 3) [m])
     wall_s: float
     cpu_s: float
     n_input_frames: int
@@ -186,6 +187,7 @@ def run_vio(
         n_landmarks=np.array([e.n_landmarks for e in est]),
         timing=timing,
         cov=np.stack([e.cov for e in est]) if cfg.covariance else None,
+        landmarks=[e.landmarks or (np.zeros(0, np.int64), np.zeros((0, 3))) for e in est],
         wall_s=wall,
         cpu_s=cpu,
         n_input_frames=n_input,
