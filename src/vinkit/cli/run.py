@@ -26,12 +26,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sigma-px", type=float, default=1.0, help="feature noise [px] (default 1)")
     p.add_argument("--imu-noise-scale", type=float, default=1.0,
                    help="factor on the IMU noise densities (default 1; ~3 suits real MAV data)")
+    p.add_argument("--accel-bias", metavar="BX,BY,BZ", type=_vector3,
+                   help="known accelerometer bias [m/s^2, IMU frame], e.g. final_bias of a run with "
+                   "motion on the same IMU (at rest it is indistinguishable from tilt)")
     p.add_argument("--timing", help="write per-frame timing CSV here")
     p.add_argument("--rerun", metavar="FILE.rrd",
                    help="also write a Rerun recording of the poses and landmarks (needs vinkit[viz])")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(func=run)
+
+
+def _vector3(text: str) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected three comma-separated numbers, got {text!r}")
+    return values
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         require_rerun()
     cfg = VioConfig(model=args.model, inertial_window=args.inertial_window,
                     pose_window=args.pose_window, sigma_px=args.sigma_px,
-                    imu_noise_scale=args.imu_noise_scale)
+                    imu_noise_scale=args.imu_noise_scale, accel_bias=args.accel_bias)
     inp = load_input(args.dataset, mono=args.mono)
     bar = tqdm(total=len(inp.features.timestamps_ns), disable=args.quiet or None, desc="vio", unit="frame")
     res = run_vio(inp, cfg, on_frame=lambda i, n: bar.update(1), init=args.init)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from vinkit.errors import VinkitError
 
 MODELS = ("cpi1", "cpi2", "discrete")
@@ -39,6 +41,11 @@ class VioConfig:
             from gravity; yaw fixes the gauge).
         init_sigma_p, init_sigma_v: std [m], [m/s] of the initial position/velocity prior.
         init_sigma_bg, init_sigma_ba: std [rad/s], [m/s^2] of the initial bias prior.
+        accel_bias: a known accelerometer bias [m/s^2] (IMU frame), e.g. the final estimate of an
+            earlier run with motion on the same IMU; the mean of the initial ``b_a`` prior and what
+            the static initialization subtracts before taking gravity (at rest the bias and the
+            tilt cannot be told apart, so without it the tilt error is ``|b_a,horizontal| / g``).
+            None: zero.
         dynamic_sigma_tilt, dynamic_sigma_v, dynamic_sigma_bg: the same prior sigmas when the
             closed-form (in-motion) initialization gives the start.
         init_window_s: window of the closed-form initialization [s].
@@ -69,6 +76,7 @@ class VioConfig:
     init_sigma_v: float = 0.02
     init_sigma_bg: float = 2e-3
     init_sigma_ba: float = 0.1
+    accel_bias: tuple[float, float, float] | None = None
     dynamic_sigma_tilt: float = 0.03
     dynamic_sigma_v: float = 0.1
     dynamic_sigma_bg: float = 5e-3
@@ -89,5 +97,8 @@ class VioConfig:
                 f"inertial_window must be >= 2 and pose_window >= 0, got {self.inertial_window}, "
                 f"{self.pose_window}"
             )
+        if self.accel_bias is not None and (len(self.accel_bias) != 3 or not all(
+                np.isfinite(b) and abs(b) < 5.0 for b in self.accel_bias)):
+            raise VinkitError(f"--accel-bias must be three finite values in m/s^2 (|b| < 5), got {self.accel_bias}")
         if self.sigma_px <= 0 or (self.cauchy_k is not None and self.cauchy_k <= 0):
             raise VinkitError(f"sigma_px and cauchy_k must be > 0, got {self.sigma_px}, {self.cauchy_k}")

@@ -62,8 +62,12 @@ def gravity_aligned_rotation(f_B: Array) -> Array:
     return Exp([0.0, 0.0, -yaw]) @ R
 
 
-def static_initialization(imu: ImuData, t_start: float, max_lead_s: float = 0.5) -> StaticInit:
+def static_initialization(imu: ImuData, t_start: float, max_lead_s: float = 0.5,
+                          accel_bias: Array | None = None) -> StaticInit:
     """State at ``t_start`` [s] from the rest interval that contains it.
+
+    Gravity is the mean specific force minus ``accel_bias`` [m/s^2] (a calibration; zero when
+    None): at rest the accelerometer bias and the tilt are indistinguishable.
 
     The rest interval and its mean readings come from :func:`vinkit.datasets.inspect.rest_at`
     (vibration-robust block statistics, edges trimmed). It must contain ``t_start`` (or begin at
@@ -74,8 +78,9 @@ def static_initialization(imu: ImuData, t_start: float, max_lead_s: float = 0.5)
     """
     rest = rest_at(imu, t_start, max_lead_s=max_lead_s)
     if rest is not None:
-        R = gravity_aligned_rotation(rest.accel_mean)
-        state = NavState(R, np.zeros(3), np.zeros(3), rest.gyro_mean, np.zeros(3))
+        ba = np.zeros(3) if accel_bias is None else np.asarray(accel_bias, float)
+        R = gravity_aligned_rotation(rest.accel_mean - ba)
+        state = NavState(R, np.zeros(3), np.zeros(3), rest.gyro_mean, ba)
         return StaticInit(state, (float(rest.t0), float(rest.t1)), float(np.linalg.norm(rest.accel_mean)))
     raise DegenerateProblemError(
         f"the IMU is not at rest around the first frame (t = {t_start:.3f} s): no static interval "
@@ -107,6 +112,7 @@ def dynamic_initialization(
     max_attempts: int = 5,
     max_speed: float = 10.0,
     max_residual: float = 0.01,
+    accel_bias: Array | None = None,
 ) -> DynamicInit:
     """Closed-form initialization on the first window at or after ``t_start`` that solves.
 
@@ -116,6 +122,7 @@ def dynamic_initialization(
             max_features: subsampling of the window (evenly spread images, longest tracks).
         max_attempts: windows tried, each starting where the previous one ended.
         max_speed [m/s], max_residual [rad]: plausibility limits of a solution.
+        accel_bias: known accelerometer bias [m/s^2] the window is integrated with (None: zero).
 
     Raises:
         DegenerateProblemError: no window gave a plausible solution; the message lists why each
@@ -130,7 +137,7 @@ def dynamic_initialization(
     for _ in range(max_attempts):
         try:
             win = track_window(tracks, t_origin_ns, t0, window_s, max_images, max_features)
-            res = solver.solve(imu.t, imu.gyro, imu.accel, win.t_images, win.xy)
+            res = solver.solve(imu.t, imu.gyro, imu.accel, win.t_images, win.xy, ba=accel_bias)
         except VinkitError as exc:  # includes DegenerateProblemError / InfiniteSolutionsError
             attempts.append(f"[{t0:.2f}, {t0 + window_s:.2f}] s: {exc}")
             t0 += window_s
@@ -143,7 +150,8 @@ def dynamic_initialization(
             continue
         R = gravity_aligned_rotation(-np.asarray(res.G))
         bg = np.zeros(3) if res.bias_gyro is None else np.asarray(res.bias_gyro, float)
-        ba = np.zeros(3) if res.bias_accel is None else np.asarray(res.bias_accel, float)
+        ba = res.bias_accel if res.bias_accel is not None else accel_bias
+        ba = np.zeros(3) if ba is None else np.asarray(ba, float)
         state = NavState(R, np.zeros(3), R @ np.asarray(res.V, float), bg, ba)
         return DynamicInit(state, float(win.t_images[0]), float(res.residual_rms), res.solvability, attempts)
     raise DegenerateProblemError(

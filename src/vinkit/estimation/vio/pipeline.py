@@ -84,6 +84,7 @@ class VioResult:
             "real_time_factor_cpu": duration / self.cpu_s if self.cpu_s > 0 else None,
             "time_split_s": {k: float(v.sum()) for k, v in self.timing.items()},
             "mean_landmarks": float(self.n_landmarks.mean()) if len(self.n_landmarks) else 0.0,
+            "final_bias": {"gyro_rad_s": self.bg[-1].tolist(), "accel_m_s2": self.ba[-1].tolist()},
             "init": self.init,
             "warnings": self.warnings,
         }
@@ -205,7 +206,7 @@ def _initialize(inp: VioInput, imu: ImuData, t_frames: Array, cfg: VioConfig, me
         return given, 0, {"method": "given"}, cfg
     if method in ("auto", "static"):
         try:
-            st = static_initialization(imu, float(t_frames[0]))
+            st = static_initialization(imu, float(t_frames[0]), accel_bias=cfg.accel_bias)
             return st.state, 0, {"method": "static", "rest_interval_s": st.interval,
                                  "accel_norm": st.accel_norm, "bg": st.state.bg}, cfg
         except DegenerateProblemError as exc:
@@ -215,7 +216,7 @@ def _initialize(inp: VioInput, imu: ImuData, t_frames: Array, cfg: VioConfig, me
     else:
         reason = "dynamic initialization requested"
     dyn = dynamic_initialization(imu, inp.features, inp.t_origin_ns, inp.calibs[0].T_BS, float(t_frames[0]),
-                                 cfg.gravity, cfg.init_window_s)
+                                 cfg.gravity, cfg.init_window_s, accel_bias=cfg.accel_bias)
     i0 = int(np.argmin(np.abs(t_frames - dyn.t)))
     cfg = dataclasses.replace(cfg, init_sigma_tilt=cfg.dynamic_sigma_tilt, init_sigma_v=cfg.dynamic_sigma_v,
                               init_sigma_bg=cfg.dynamic_sigma_bg)
