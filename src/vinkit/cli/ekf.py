@@ -71,6 +71,10 @@ def _compare(args: argparse.Namespace) -> int:
         print(f"{name:<16}{s['dist_err_slope_m_per_s']:>15.4g}{s['final_dist_err_m']:>17.4g}"
               f"{i['speed_err_slope_m_per_s']:>17.4g}{s['roll_pitch_err_slope_deg_per_s']:>18.4g}"
               f"{i['mean_nees']:>11.3g}{i['stopped']:>9d}")
+    if "cramer_rao_bound" in summary:
+        b = summary["cramer_rao_bound"]
+        print(f"{'Cramer-Rao bound':<16}{b['dist_err_slope_m_per_s']:>15.4g}{b['final_dist_err_m']:>17.4g}"
+              f"{b['speed_err_slope_m_per_s']:>17.4g}{b['roll_pitch_err_slope_deg_per_s']:>18.4g}")
     if args.plot:
         print(f"figure: {args.plot}")
     return 0

@@ -52,7 +52,7 @@ class Bound:
                 "E_roll_deg": self.E_roll_deg, "E_pitch_deg": self.E_pitch_deg}
 
 
-def _mean_norm(cov: Array) -> float:
+def mean_norm(cov: Array) -> float:
     """``E |x|`` for ``x ~ N(0, cov)``, by 4000 fixed draws (no closed form beyond 1-D)."""
     L = np.linalg.cholesky(cov + 1e-300 * np.eye(len(cov)))
     draws = np.random.default_rng(0).standard_normal((4000, len(cov))) @ L.T
@@ -116,8 +116,8 @@ def cramer_rao(terms: ImuTerms, T_BS: Array, G: Array, V: Array, F: Array, sigma
 
     return Bound(
         cov=cov,
-        E_v=_mean_norm(cov[2:5, 2:5]),
-        E_tilt_deg=float(np.degrees(_mean_norm(cov[:2, :2]) / np.linalg.norm(G))),
+        E_v=mean_norm(cov[2:5, 2:5]),
+        E_tilt_deg=float(np.degrees(mean_norm(cov[:2, :2]) / np.linalg.norm(G))),
         E_scale_pct=100.0 * _MEAN_ABS * std(scale),
         E_roll_deg=float(np.degrees(_MEAN_ABS * std(angle(0)))),
         E_pitch_deg=float(np.degrees(_MEAN_ABS * std(angle(1)))),

@@ -51,6 +51,10 @@ def plot_compare(runs: list[CompareTrial], path: str | Path) -> None:
             t = runs[0].scenario.frame_t
             slopes = [slope(t, x) for x in e]
             ax.plot(t, mean, style, label=f"{name}: slope {np.nanmean(slopes):.3g} {unit}")
+        bounds = np.array([r.bound[key] for r in runs if r.bound is not None])
+        if len(bounds):
+            ax.plot(t, bounds.mean(axis=0), "r:", lw=2,
+                    label=f"Cramer-Rao bound: slope {np.nanmean([slope(t, b) for b in bounds]):.3g} {unit}")
         ax.set_xlabel("t [s]"), ax.set_ylabel(label)
         ax.set_title(f"mean over {len(runs)} trials")
         ax.legend(fontsize=8)

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vinkit.errors import DegenerateProblemError, VinkitError
-from vinkit.estimation.ekf._common import CovarianceError
+from vinkit.estimation.ekf._common import CovarianceError, tangent_basis
 from vinkit.estimation.ekf.full import FullState, FullStateEkf
 from vinkit.estimation.ekf.initialize import (
     full_prior,
@@ -31,7 +31,7 @@ from vinkit.estimation.ekf.initialize import (
 from vinkit.estimation.ekf.modes import ObservableModes, gravity_direction
 from vinkit.estimation.ekf.observable import ObservableModeEkf
 from vinkit.estimation.ekf.scenarios import Scenario, scenario
-from vinkit.geometry import Exp, Log
+from vinkit.geometry import Exp, Log, skew
 from vinkit.geometry.so3 import Array
 
 #: Closed-form window: 6 images (ICRA: 1 s at 5 Hz, unique with one feature; FnT Sec. 3.4.1
@@ -165,13 +165,60 @@ def _yaw(R: Array) -> float:
     return float(np.arctan2(R[1, 0], R[0, 0]))
 
 
+def bound_errors(sc: Scenario, P0: Array) -> dict[str, Array]:
+    """Posterior Cramer-Rao bound of the errors of :func:`errors` over the frames of ``sc``.
+
+    The Riccati recursion of the full-state EKF with every Jacobian taken at the *truth* (the
+    filter is reset onto the true state before each camera update), from the start covariance
+    ``P0``: the information-form bound of Tichavsky et al. (1998) for additive Gaussian noise,
+    linearized. No filter that uses these measurements, whatever its state (full or observable
+    modes), can have smaller expected errors. Returns the expected absolute errors
+    ``sqrt(2/pi) sigma`` of the distance to feature 1 [m] and the speed [m/s] and the expected
+    tilt error [deg] (mean norm of its 2-D Gaussian), per frame.
+    """
+    from vinkit.init.bounds import mean_norm
+
+    ekf = FullStateEkf(sc.truth_state(0), P0, sc.noise, gravity=sc.gravity)
+    imu = sc.imu
+    kf = np.searchsorted(imu.t, sc.frame_t - 1e-9)
+    M = len(sc.frame_t)
+    out = {"dist": np.full(M, np.nan), "speed": np.full(M, np.nan), "roll_pitch_deg": np.full(M, np.nan)}
+    mean_abs = np.sqrt(2.0 / np.pi)
+
+    def record(j: int) -> None:
+        x, P = ekf.x, ekf.P
+        F, H = ekf.measurement(0)
+        g_d = (F / np.linalg.norm(F)) @ H
+        V = x.R.T @ x.v
+        g_v = np.zeros(ekf.dim)
+        g_v[3:6] = (V / np.linalg.norm(V)) @ x.R.T
+        g_v[6:9] = (V / np.linalg.norm(V)) @ skew(V)
+        z = x.R.T @ np.array([0.0, 0.0, 1.0])
+        M_t = tangent_basis(z).T @ skew(z)  # tilt of z_B = R^T e_3 under R Exp(dtheta)
+        out["dist"][j] = mean_abs * np.sqrt(g_d @ P @ g_d)
+        out["speed"][j] = mean_abs * np.sqrt(g_v @ P @ g_v)
+        out["roll_pitch_deg"][j] = np.degrees(mean_norm(M_t @ P[6:9, 6:9] @ M_t.T))
+
+    record(0)
+    for j in range(1, M):
+        for k in range(kf[j - 1], kf[j]):
+            ekf.propagate(imu.t[k + 1] - imu.t[k], imu.gyro[k], imu.accel[k])
+        ekf.x = sc.truth_state(j)
+        seen = np.all(np.isfinite(sc.bearings[j]), axis=1)
+        ekf.update(np.flatnonzero(seen), sc.bearings[j][seen], sc.sigma_bearing)
+        ekf.x = sc.truth_state(j)
+        record(j)
+    return out
+
+
 @dataclass
 class CompareTrial:
-    """One trial of :func:`compare`: the scenario and both tracks."""
+    """One trial of :func:`compare`: the scenario, both tracks and the bound of :func:`bound_errors`."""
 
     scenario: Scenario
     full: Track
     observable: Track
+    bound: dict[str, Array] | None = None
 
 
 #: ``init="prior"`` of :func:`compare`: start errors with the closed-form accuracy that ICRA
@@ -217,7 +264,8 @@ def compare_trial(protocol: str, seed: int, duration: float | None = None, init:
         raise VinkitError(f"init must be 'prior' or 'closed-form', got {init!r}", source="--init")
     full = FullStateEkf(fs.x0, fs.P0, sc.noise, gravity=sc.gravity)
     obs = ObservableModeEkf(os_.modes, os_.P0, sc.noise, gravity=sc.gravity, P0_chart=os_.P0_chart)
-    return CompareTrial(sc, run_filter(full, sc, t_fuse), run_filter(obs, sc, t_fuse))
+    bound = bound_errors(sc, fs.P0) if init == "prior" else None
+    return CompareTrial(sc, run_filter(full, sc, t_fuse), run_filter(obs, sc, t_fuse), bound)
 
 
 def compare(protocol: str = "icra", trials: int = 10, seed: int = 0, duration: float | None = None,
@@ -225,8 +273,10 @@ def compare(protocol: str = "icra", trials: int = 10, seed: int = 0, duration: f
     """ICRA Sec. VI.C over ``trials`` runs: mean metrics per filter, the trials, and run counts.
 
     Returns ``(summary, trials, info)``: ``summary`` has the keys of ``vinkit ekf compare --json``
-    (means over the trials that ran; ``speed_err_slope_m_per_s`` is in ``info``), ``info`` the
-    number of trials whose closed form failed and the skipped-input counters.
+    (means over the trials that ran; ``speed_err_slope_m_per_s`` is in ``info``) and, for
+    ``init="prior"``, ``cramer_rao_bound`` with the same keys (:func:`bound_errors`: what no
+    filter can beat); ``info`` the number of trials whose closed form failed and the
+    skipped-input counters.
     """
     from vinkit.progress import progress
 
@@ -248,6 +298,16 @@ def compare(protocol: str = "icra", trials: int = 10, seed: int = 0, duration: f
             "rel_dist_err_slope_pct_per_s": _finite_mean(np.array([x["rel_dist_err_slope_pct_per_s"] for x in m])),
             "stopped": sum(getattr(r, attr).stopped is not None for r in runs),
             "mean_nees": _finite_mean(np.concatenate([getattr(r, attr).nees for r in runs])),
+        }
+    bounded = [r for r in runs if r.bound is not None]
+    if bounded:
+        t = bounded[0].scenario.frame_t
+        summary["cramer_rao_bound"] = {
+            "dist_err_slope_m_per_s": _finite_mean(np.array([slope(t, r.bound["dist"]) for r in bounded])),
+            "final_dist_err_m": _finite_mean(np.array([r.bound["dist"][-1] for r in bounded])),
+            "roll_pitch_err_slope_deg_per_s": _finite_mean(
+                np.array([slope(t, r.bound["roll_pitch_deg"]) for r in bounded])),
+            "speed_err_slope_m_per_s": _finite_mean(np.array([slope(t, r.bound["speed"]) for r in bounded])),
         }
     return summary, runs, info
 
