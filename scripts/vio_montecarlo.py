@@ -87,12 +87,13 @@ def main() -> None:
     for (rate, model), g in t.groupby(["rate", "model"], sort=False):
         ok = g[g["error"].isna()]
         paper = PAPER.get(int(rate), (None, None, None))[MODELS.index(model)]
-        cf = ok["ate_posyaw_closed_form"].to_numpy(float) if "ate_posyaw_closed_form" in ok else np.full(len(ok), np.nan)
+        cf = (ok["ate_posyaw_closed_form"].to_numpy(float) if "ate_posyaw_closed_form" in ok
+              else np.full(max(len(ok), 1), np.nan))
         tr = ok["ate_posyaw_true_init"].to_numpy(float)
-        ratio = np.nanmean(cf) / np.mean(tr) if len(tr) else np.nan
+        ratio = np.nanmean(cf) / np.mean(tr) if len(tr) and not args.no_closed_form else np.nan
         print(f"{rate:>5} {model:>9} {ok['pos_rmse_m'].mean():>13.4f} {ok['ori_rmse_deg'].mean():>15.3f} "
               f"{paper if paper is not None else '-':>10} {np.mean(tr):>14.4f} {np.nanmean(cf):>16.4f} "
-              f"{ratio:>6.2f} {len(g) - len(ok) + int(np.isnan(cf).sum()):>6}")
+              f"{ratio:>6.2f} {len(g) - len(ok) + (0 if args.no_closed_form else int(np.isnan(cf).sum())):>6}")
     paired_differences(t)
 
 
