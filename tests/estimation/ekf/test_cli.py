@@ -11,15 +11,16 @@ from vinkit.cli.main import main
 KEYS = {"dist_err_slope_m_per_s", "final_dist_err_m", "roll_pitch_err_slope_deg_per_s"}
 
 
-def test_compare_json_has_exactly_the_issue_keys(capsys, tmp_path):
+def test_compare_json_has_the_issue_keys_and_the_bound(capsys, tmp_path):
     png = tmp_path / "fig.png"
     assert main(["ekf", "compare", "--protocol", "icra", "--trials", "2", "--seed", "3",
                  "--duration", "3", "--json", "--plot", str(png)]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"observable_ekf", "full_ekf"}
-    for name in out:
+    assert set(out) == {"observable_ekf", "full_ekf", "cramer_rao_bound"}
+    for name in ("observable_ekf", "full_ekf"):
         assert set(out[name]) == KEYS
         assert all(isinstance(v, float) for v in out[name].values())
+    assert set(out["cramer_rao_bound"]) == KEYS | {"speed_err_slope_m_per_s"}
     assert png.stat().st_size > 10_000
 
 
@@ -27,6 +28,7 @@ def test_compare_text_output(capsys):
     assert main(["ekf", "compare", "--protocol", "fnt", "--trials", "1", "--duration", "2", "--quiet"]) == 0
     text = capsys.readouterr().out
     assert "observable_ekf" in text and "full_ekf" in text and "mean NEES" in text
+    assert "Cramer-Rao bound" in text
 
 
 @pytest.mark.parametrize(
