@@ -1,7 +1,8 @@
 """``vinkit ekf``: the EKF experiments of ICRA 2011 Sec. VI.C and FnT 2013 Sec. 3.4.
 
 * ``vinkit ekf compare --protocol icra|fnt [--trials N] [--seed S] [--json] [--plot out.png]``:
-  full-state EKF vs EKF on the observable modes (ICRA Fig. 5-6), drift slopes of the errors.
+  full-state EKF vs EKF on the observable modes (ICRA Fig. 5-6), drift slopes of the errors, and
+  (``--init prior``) the same slopes of the posterior Cramer-Rao bound (``cramer_rao_bound``).
 * ``vinkit ekf init-study --scale-error 0.1,0.2 --attitude-error 1,4 [--trials N] [--json]
   [--plot out.png]``: closed-form vs perturbed initialization of the biased full EKF (FnT Fig. 3.2).
 """
