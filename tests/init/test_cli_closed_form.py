@@ -59,3 +59,18 @@ def test_mc_json_keys(capsys):
     assert set(entry) == {"E_v", "E_scale_pct", "E_roll_deg", "E_pitch_deg", "trials", "failed"}
     assert entry["trials"] == 2
     assert main(["closed-form", "mc", "--features", "0", "--trials", "1"]) == 2
+
+
+def test_mc_bound_reports_the_cramer_rao_bound_of_the_same_trials(capsys):
+    rc = main(["closed-form", "mc", "--protocol", "fnt", "--features", "1,5", "--trials", "3", "--images", "11",
+               "--workers", "1", "--bound", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 0 and set(doc) == {"results", "cramer_rao_bound"}
+    b1, b5 = doc["cramer_rao_bound"]["1"], doc["cramer_rao_bound"]["5"]
+    assert b1["unobservable"] == 0 and all(b1[k] > 0 for k in ("E_v", "E_scale_pct", "E_roll_deg"))
+    assert b5["E_scale_pct"] < b1["E_scale_pct"]  # more features, more information
+    # One feature in three images has infinitely many solutions: no finite bound (Table 3.1).
+    main(["closed-form", "mc", "--features", "1", "--trials", "2", "--images", "3", "--workers", "1",
+          "--bound", "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["cramer_rao_bound"]["1"]["unobservable"] == 2 and doc["results"]["1"]["failed"] == 2

@@ -56,6 +56,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--workers", type=int, default=2, help="local worker processes")
     m.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:port)")
     m.add_argument("--no-refine", action="store_true", help="plain closed form (no bearing refinement)")
+    m.add_argument("--images", type=int, default=None,
+                   help="images per trial (default: the protocol's, FnT 31 at 10 Hz, ICRA 5 at 5 Hz)")
+    m.add_argument("--bound", action="store_true",
+                   help="also the Cramer-Rao bound of the same trials (exact IMU and extrinsics: the "
+                   "best any estimator can do), as 'cramer_rao_bound' in the JSON")
     m.add_argument("--figure", default=None, help="write the error plot (like FnT Fig. 3.1) to this file")
     m.add_argument("--json", action="store_true", help="print JSON")
     m.set_defaults(func=run_mc)
@@ -206,13 +211,18 @@ def run_mc(args: argparse.Namespace) -> int:
         raise VinkitError(f"--features must list numbers >= 1, got {args.features!r}")
     if args.trials < 1:
         raise VinkitError(f"--trials must be >= 1, got {args.trials}")
-    fn = partial(run_trial, refine=not args.no_refine)
-    result = run_trials(
-        fn, params={"protocol": [args.protocol], "n_features": counts},
-        seeds=range(args.seed, args.seed + args.trials), workers=args.workers,
-        scheduler=args.scheduler, progress=not args.json,
-    )
+    if args.images is not None and args.images < 2:
+        raise VinkitError(f"--images must be >= 2, got {args.images}")
+    grid = {"protocol": [args.protocol], "n_features": counts}
+    seeds = range(args.seed, args.seed + args.trials)
+    common = {"seeds": seeds, "workers": args.workers, "scheduler": args.scheduler, "progress": not args.json}
+    result = run_trials(partial(run_trial, refine=not args.no_refine, n_images=args.images), params=grid, **common)
     doc = mc_results(result.table, counts)
+    if args.bound:
+        from vinkit.init.bounds import protocol_bound
+
+        bound = run_trials(partial(protocol_bound, n_images=args.images), params=grid, **common)
+        doc["cramer_rao_bound"] = _bound_means(bound.table, counts)
     if args.figure:
         mc_figure(result.table, counts, args.figure)
     if args.json:
@@ -226,4 +236,21 @@ def run_mc(args: argparse.Namespace) -> int:
             return f"{x:>{w}.{p}f}" if x is not None else f"{'-':>{w}}"
         print(f"{nf:>4} {f(e['E_v'], 10, 4)} {f(e['E_scale_pct'], 10, 3)} {f(e['E_roll_deg'], 11, 4)} "
               f"{f(e['E_pitch_deg'], 12, 4)} {e['failed']:>7}")
+        if "cramer_rao_bound" in doc:
+            b = doc["cramer_rao_bound"][nf]
+            print(f"{'CRB':>4} {f(b['E_v'], 10, 4)} {f(b['E_scale_pct'], 10, 3)} {f(b['E_roll_deg'], 11, 4)} "
+                  f"{f(b['E_pitch_deg'], 12, 4)} {b['unobservable']:>7}  (bound; last column: unobservable)")
     return 0
+
+
+def _bound_means(table, feature_counts: list[int]) -> dict:
+    """Mean Cramer-Rao bounds per number of features over the trials whose problem is observable."""
+    import numpy as np
+
+    out = {}
+    for nf in feature_counts:
+        rows = table[(table["n_features"] == nf) & table["error"].isna()]
+        finite = rows[np.isfinite(rows["E_scale_pct"])]
+        out[str(nf)] = {k: float(finite[k].mean()) if len(finite) else None for k in ERROR_KEYS}
+        out[str(nf)]["unobservable"] = int(len(rows) - len(finite))
+    return out

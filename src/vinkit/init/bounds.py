@@ -54,7 +54,8 @@ class Bound:
 
 def mean_norm(cov: Array) -> float:
     """``E |x|`` for ``x ~ N(0, cov)``, by 4000 fixed draws (no closed form beyond 1-D)."""
-    L = np.linalg.cholesky(cov + 1e-300 * np.eye(len(cov)))
+    w, U = np.linalg.eigh(cov)
+    L = U * np.sqrt(np.clip(w, 0.0, None))
     draws = np.random.default_rng(0).standard_normal((4000, len(cov))) @ L.T
     return float(np.mean(np.linalg.norm(draws, axis=1)))
 
@@ -92,13 +93,12 @@ def cramer_rao(terms: ImuTerms, T_BS: Array, G: Array, V: Array, F: Array, sigma
     _, J, _ = _residual_jacobian(terms, mu, T_BS, G, V, F, False, accel_bias)
     info = J.T @ J / sigma**2
     n = info.shape[0]
-    try:
-        cov = np.linalg.inv(info)
-        if not np.all(np.isfinite(cov)) or np.any(np.diag(cov) < 0.0):
-            raise np.linalg.LinAlgError
-    except np.linalg.LinAlgError:
+    w = np.linalg.eigvalsh(info)
+    # Relative rank test: an unobservable direction leaves an eigenvalue at rounding level.
+    if not np.all(np.isfinite(w)) or w[0] <= 1e-12 * w[-1]:
         inf = float("inf")
         return Bound(np.full((n, n), inf), inf, inf, inf, inf, inf)
+    cov = np.linalg.inv(info)
 
     n_state = 5 + 3 * len(F)  # the bias columns (last) do not move the ranges or G
 
