@@ -9,6 +9,12 @@ truth: orientation error ``|Log(dR_true^T dR)|`` [rad], position error ``|alpha 
 [m] and velocity error [m/s] (RMS over windows). Writes ``accuracy_vs_rate.png`` and prints the
 table.
 
+Why the ranking changes with the motion: with zero-order-held samples each model's error is driven
+by how fast the quantity it holds constant changes -- Model 1 the body-frame specific force, Model
+2 the body-frame true acceleration, the discrete scheme the world-frame acceleration. The script
+prints the RMS rate of change of the three [m/s^3] per trajectory: for a multirotor the thrust
+turns with the body, so the body-frame specific force changes least and Model 1 wins.
+
 Usage: ``python scripts/preintegration_accuracy.py OUT_DIR [--windows N]``
 """
 
@@ -92,6 +98,20 @@ def window_errors(traj, rate: float, window: float, starts: np.ndarray) -> dict:
     return {m: np.sqrt(np.mean(np.square(v), axis=0)) for m, v in out.items()}
 
 
+def held_quantity_rates(traj, dt: float = 1e-3) -> dict:
+    """RMS time derivative [m/s^3] of what each model holds constant over a sample interval."""
+    t = np.arange(traj.t_start + 0.05, traj.t_end - 0.05, dt)
+    st = traj.state(t)
+    f_B = st.specific_force_B()
+    a_W = np.einsum("nij,nj->ni", st.R_WB, f_B) + G_W
+    a_B = np.einsum("nji,nj->ni", st.R_WB, a_W)
+
+    def rms_rate(x: np.ndarray) -> float:
+        return float(np.sqrt(np.mean(np.sum(np.gradient(x, dt, axis=0) ** 2, axis=1))))
+
+    return {"cpi1": rms_rate(f_B), "cpi2": rms_rate(a_B), "discrete": rms_rate(a_W)}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out_dir", type=Path)
@@ -111,6 +131,10 @@ def main() -> None:
                 results[name, window, rate] = res
                 cells = " ".join(f"{r[0]:10.2e} {r[1]:10.2e} {r[2]:10.2e} " for r in res.values())
                 print(f"{name:<28s} {window:4.1f} {rate:4d} {cells}")
+    print("\nRMS rate of change of the held quantity [m/s^3] (smaller: that model's hold is better):")
+    for name, traj in trajs.items():
+        rates = held_quantity_rates(traj)
+        print(f"{name:<28s} " + "  ".join(f"{m} {v:8.3f}" for m, v in rates.items()))
     plot(results, trajs, args.out_dir / "accuracy_vs_rate.png")
 
 

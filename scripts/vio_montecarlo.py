@@ -25,7 +25,8 @@ PAPER = {100: (0.096, 0.093, 0.107), 800: (0.030, None, None)}
 MODELS = ("cpi1", "cpi2", "discrete")
 
 
-def trial(seed: int, rate: int, model: str, duration: float, t_offset: float, closed_form: bool = True) -> dict:
+def trial(seed: int, rate: int, model: str, duration: float, t_offset: float, closed_form: bool = True,
+          trajectory: str = "euroc_V1_01_easy") -> dict:
     """One simulated run; returns RMSEs for the true-state and the closed-form initialization."""
     from vinkit.datasets import groundtruth_to_tum, shared_dir
     from vinkit.estimation.vio.config import VioConfig
@@ -35,7 +36,7 @@ def trial(seed: int, rate: int, model: str, duration: float, t_offset: float, cl
     from vinkit.sensors import EUROC_IMU_NOISE
     from vinkit.sim import SimConfig, simulate_dataset
 
-    traj = shared_dir() / "data" / "trajectories" / "euroc_V1_01_easy.txt"
+    traj = shared_dir() / "data" / "trajectories" / f"{trajectory}.txt"
     data = simulate_dataset(SimConfig(trajectory=str(traj), duration=duration, t_offset=t_offset,
                                       imu_rate=float(rate), cam_rate=10.0, n_features=80, stereo=True,
                                       pixel_noise=1.0, noise="euroc", seed=seed))
@@ -73,11 +74,14 @@ def main() -> None:
     ap.add_argument("--t-offset", type=float, default=20.0, help="start into the trajectory [s]")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--csv", help="write every trial here")
+    ap.add_argument("--trajectory", default="euroc_V1_01_easy",
+                    help="name of a path in ../shared/data/trajectories (default the MAV's euroc_V1_01_easy)")
     ap.add_argument("--no-closed-form", action="store_true",
                     help="only the true-state runs (the model-ordering study; half the time)")
     args = ap.parse_args()
     res = run_trials(trial, {"rate": args.rates, "model": args.models, "duration": args.duration,
-                             "t_offset": args.t_offset, "closed_form": not args.no_closed_form},
+                             "t_offset": args.t_offset, "closed_form": not args.no_closed_form,
+                             "trajectory": args.trajectory},
                      seeds=args.runs, workers=args.workers)
     t = res.table
     if args.csv:
