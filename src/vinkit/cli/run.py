@@ -62,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
         require_rerun()
     cfg = VioConfig(model=args.model, inertial_window=args.inertial_window,
                     pose_window=args.pose_window, sigma_px=args.sigma_px,
-                    imu_noise_scale=args.imu_noise_scale, accel_bias=args.accel_bias)
+                    imu_noise_scale=args.imu_noise_scale, accel_bias=args.accel_bias,
+                    record_landmarks=bool(args.rerun))
     inp = load_input(args.dataset, mono=args.mono)
     bar = tqdm(total=len(inp.features.timestamps_ns), disable=args.quiet or None, desc="vio", unit="frame")
     res = run_vio(inp, cfg, on_frame=lambda i, n: bar.update(1), init=args.init)

@@ -31,7 +31,7 @@ def test_noise_free_window_with_marginalization_reproduces_the_truth(model, tol)
     O(dt) error of holding the world-frame acceleration); after several marginalizations
     (windows 3 + 3) the estimate must still equal the truth to numerical precision."""
     seq = circle_sequence(duration=2.0, n_landmarks=250, stereo=True)
-    cfg = VioConfig(model=model, inertial_window=3, pose_window=3)
+    cfg = VioConfig(model=model, inertial_window=3, pose_window=3, record_landmarks=True)
     s0 = NavState(seq.R[0], seq.p[0], seq.v[0], np.zeros(3), np.zeros(3))
     vio, out = run(seq, cfg, s0)
     ep, er = errors(seq, out)
@@ -55,3 +55,4 @@ def test_noisy_run_has_bounded_error(stereo):
     ep, er = errors(seq, out)
     assert ep.max() < 0.1 and er.max() < 0.02
     assert ep.max() > 1e-4  # the noise is really there
+    assert all(e.landmarks is None for e in out)  # recorded only on request (hot path)

@@ -53,6 +53,7 @@ class VioConfig:
         max_speed: a speed estimate above this [m/s] stops the run as diverged.
         covariance: also compute each new frame's marginal pose covariance (for NEES; costs one
             more elimination per frame).
+        record_landmarks: also return each frame's in-window landmarks in W (for recordings).
     """
 
     model: str = "cpi2"
@@ -84,6 +85,7 @@ class VioConfig:
     gravity: float = 9.81
     max_speed: float = 50.0
     covariance: bool = False
+    record_landmarks: bool = False
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:

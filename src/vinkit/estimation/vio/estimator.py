@@ -154,15 +154,17 @@ class SlidingWindowVio:
         """Feature ids (M,) and positions (M, 3) in W [m] of the landmarks now in the graph (eq. 108 inverted:
         ``p_C = [alpha, beta, 1] / rho`` in the anchor's camera 0, then ``p_W = R_WB (R_BC p_C +
         p_BC) + p_WB`` with the anchor frame's current pose)."""
-        ids, out = [], []
+        ids, out, poses = [], [], {}
         for fid, feat in self.features.items():
             if feat.landmark is None or feat.landmark not in self.track_factor_ids:
                 continue
             alpha, beta, rho = self.values.atVector(L(feat.landmark))
             a = feat.frames[0]
+            if a not in poses:
+                poses[a] = (self.values.atRot3(R(a)).matrix(), self.values.atVector(P(a)))
             p_B = self.ext.R_BC[0] @ (np.array([alpha, beta, 1.0]) / rho) + self.ext.p_BC[0]
             ids.append(fid)
-            out.append(self.values.atRot3(R(a)).matrix() @ p_B + self.values.atVector(P(a)))
+            out.append(poses[a][0] @ p_B + poses[a][1])
         return np.array(ids, dtype=np.int64), np.array(out).reshape(-1, 3)
 
     def state(self, k: int) -> NavState:
@@ -237,7 +239,7 @@ class SlidingWindowVio:
         self._check_divergence(t)
         est = FrameEstimate(t, t_ns, self.state(k), len(self.track_factor_ids), timing,
                             self.pose_covariance(k) if self.cfg.covariance else None,
-                            self.landmarks_world())
+                            self.landmarks_world() if self.cfg.record_landmarks else None)
         tic = time.perf_counter()
         self._marginalize()
         timing["marginalization"] = time.perf_counter() - tic

@@ -60,7 +60,8 @@ class VioResult:
     n_landmarks: np.ndarray
     timing: dict[str, Array]
     cov: Array | None  # (F, 6, 6) pose covariances [dtheta, p] when ``config.covariance``
-    landmarks: list[tuple[np.ndarray, Array]]  # per frame, in-window (ids (M,), p_W (M, 3) [m])
+    landmarks: list[tuple[np.ndarray, Array]]  # per frame, in-window (ids, p_W [m]); empty unless
+    # ``config.record_landmarks``
     wall_s: float
     cpu_s: float
     n_input_frames: int
