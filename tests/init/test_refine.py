@@ -7,7 +7,7 @@ import pytest
 from _init_motion import T_BS_TEST, exact_problem, varying
 
 from vinkit.init import ClosedFormSolver, ImuTerms
-from vinkit.init.refine import _residual_jacobian, bearing_residual
+from vinkit.init.refine import bearing_jacobian, bearing_residual
 
 
 def _random_bias_terms(terms: ImuTerms, rng) -> ImuTerms:
@@ -24,7 +24,7 @@ def test_jacobian_matches_central_differences():
     G *= 9.81 / np.linalg.norm(G)
     V = truth["V"] + 0.1 * rng.standard_normal(3)
     F = truth["features"] + 0.2 * rng.standard_normal((3, 3))
-    r0, J, B_G = _residual_jacobian(terms, bearings, T_BS_TEST, G, V, F, True, True)
+    r0, J, B_G = bearing_jacobian(terms, bearings, T_BS_TEST, G, V, F, True, True)
 
     def resid(p):
         Gp = G + B_G @ p[:2]

@@ -22,7 +22,7 @@ import numpy as np
 
 from vinkit.geometry.so3 import Array
 from vinkit.init.closed_form import imu_terms, roll_pitch_from_gravity
-from vinkit.init.refine import _residual_jacobian, bearing_residual
+from vinkit.init.refine import bearing_jacobian, bearing_residual
 from vinkit.init.system import ImuTerms, tangent_basis
 
 _MEAN_ABS = float(np.sqrt(2.0 / np.pi))
@@ -33,7 +33,8 @@ class Bound:
     """Lower bounds of one problem: standard deviations and expected absolute errors.
 
     Attributes:
-        cov: (5 + 3 N_f)^2 Cramer-Rao covariance of ``[dG (2), V, F]`` [rad, m/s, m].
+        cov: Cramer-Rao covariance of ``[dG (2), V, F (3 N_f), (b_a (3))]`` [m/s^2 on the tangent
+            plane of ``G``, m/s, m, m/s^2].
         E_v: expected ``|V_hat - V|`` [m/s] (mean norm of the Gaussian, by 4000 fixed draws).
         E_tilt_deg: expected angle between the estimated and true gravity directions [deg].
         E_scale_pct: expected ``100 |s - 1|`` with ``s`` the least-squares range ratio [%].
@@ -90,7 +91,7 @@ def cramer_rao(terms: ImuTerms, T_BS: Array, G: Array, V: Array, F: Array, sigma
     G, V, F = (np.asarray(a, dtype=float) for a in (G, V, F))
     u, lam = bearing_residual(terms, np.zeros((terms.n_images, len(F), 3)), T_BS, G, V, F)
     mu = u.reshape(terms.n_images, len(F), 3)
-    _, J, _ = _residual_jacobian(terms, mu, T_BS, G, V, F, False, accel_bias)
+    _, J, _ = bearing_jacobian(terms, mu, T_BS, G, V, F, False, accel_bias)
     info = J.T @ J / sigma**2
     n = info.shape[0]
     w = np.linalg.eigvalsh(info)

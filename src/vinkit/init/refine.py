@@ -78,9 +78,11 @@ def bearing_residual(
     return (y / ny[..., None] - mu).reshape(-1), ny
 
 
-def _residual_jacobian(
+def bearing_jacobian(
     terms: ImuTerms, mu: Array, T_BS: Array, G: Array, V: Array, F: Array, bg: bool, ba: bool
 ) -> tuple[Array, Array, Array]:
+    """Chordal bearing residual (flattened), its Jacobian (module docstring) with columns
+    ``[dG (2), V (3), F (3 N_f), (d_g (3) if bg), (d_a (3) if ba)]``, and the tangent basis of G."""
     n_i, n_f = mu.shape[:2]
     R_BC = T_BS[:3, :3]
     t = terms.t
@@ -141,7 +143,7 @@ def refine_on_bearings(
         t_k = terms.corrected(dbg) if estimate_gyro_bias else terms
         if estimate_accel_bias:
             t_k = t_k.accel_corrected(dba)
-        r, J, B_G = _residual_jacobian(t_k, mu, T_BS, G, V, F, estimate_gyro_bias, estimate_accel_bias)
+        r, J, B_G = bearing_jacobian(t_k, mu, T_BS, G, V, F, estimate_gyro_bias, estimate_accel_bias)
         if estimate_accel_bias and accel_prior_weight > 0.0:
             prior = np.zeros((3, J.shape[1]))
             prior[:, -3:] = accel_prior_weight * np.eye(3)
