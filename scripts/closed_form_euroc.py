@@ -72,13 +72,12 @@ def _landmarks(rng, calib, R_WC, p_WC, n, depth=(2.0, 6.0)):
     return p_WC + P_C @ R_WC.T
 
 
-def imu_consistency(root) -> dict:
+def imu_consistency(data) -> dict:
     """How well the real IMU, integrated from the ground-truth state and biases, reproduces the
     ground-truth positions after 1 s and 2 s: the floor below which no IMU-based estimate can agree
     with this ground truth."""
     from vinkit.init import imu_terms
 
-    data = load_euroc(root / "data" / "euroc_v101_start", load_features=False)
     gt, imu = data.ground_truth, data.imu
     g = np.array([0.0, 0.0, -9.81])
     err = {1: [], 2: []}
@@ -122,8 +121,7 @@ def _start_windows(data, durations, step, quick):
             yield dur, t0, ks, f_W[keep], xy
 
 
-def study_start(root, durations, step, quick) -> list[dict]:
-    data = load_euroc(root / "data" / "euroc_v101_start", load_features=False)
+def study_start(data, durations, step, quick) -> list[dict]:
     gt, imu, calib = data.ground_truth, data.imu, data.cameras[0].calib
     f = float(np.mean(calib.intrinsics[:2]))
     out = []
@@ -145,14 +143,13 @@ def study_start(root, durations, step, quick) -> list[dict]:
     return out
 
 
-def study_bound(root, durations, step, quick) -> list[dict]:
+def study_bound(data, durations, step, quick) -> list[dict]:
     """Cramer-Rao bounds of the study A windows (``vinkit.init.bounds``): the IMU terms from the
     real IMU with the ground-truth biases, the true state from the ground truth, 1 px bearings;
     with the accelerometer bias known, and with it as three more unknowns of the window."""
     from vinkit.init import imu_terms
     from vinkit.init.bounds import cramer_rao
 
-    data = load_euroc(root / "data" / "euroc_v101_start", load_features=False)
     gt, imu, calib = data.ground_truth, data.imu, data.cameras[0].calib
     f = float(np.mean(calib.intrinsics[:2]))
     out = []
@@ -169,7 +166,7 @@ def study_bound(root, durations, step, quick) -> list[dict]:
     return out
 
 
-def study_tracks(root, durations, quick) -> list[dict]:
+def study_tracks(root, eu, durations, quick) -> list[dict]:
     from scipy.interpolate import CubicSpline
     from scipy.spatial.transform import Rotation, Slerp
 
@@ -183,7 +180,6 @@ def study_tracks(root, durations, quick) -> list[dict]:
     # state_groundtruth_estimate0, same recording and time origin, by 2-3 deg in tilt), so tilt,
     # roll and pitch are scored against the EuRoC estimate; the body-frame velocity is invariant to
     # the world frame and is scored against both. The EuRoC estimate also gives b_a for "ba=gt".
-    eu = load_euroc(root / "data" / "euroc_v101_start", load_features=False).ground_truth
     f = 458.0  # cam0 focal length [px]: tracks are normalised, 1 px ~ 1/458 rad
     out = []
     starts = np.arange(5.0, 28.0 - max(durations), 2.0 if quick else 1.0)
@@ -254,15 +250,16 @@ def main() -> int:
         print("shared data folder not found", file=sys.stderr)
         return 2
     start = time.time()
+    data = load_euroc(root / "data" / "euroc_v101_start", load_features=False)  # read once, shared by all
     rows = []
     if args.only in (None, "start"):
-        rows += study_start(root, (1.0, 2.0), 2.5, args.quick)
+        rows += study_start(data, (1.0, 2.0), 2.5, args.quick)
     if args.only in (None, "bound"):
-        rows += study_bound(root, (1.0, 2.0), 2.5, args.quick)
+        rows += study_bound(data, (1.0, 2.0), 2.5, args.quick)
     if args.only in (None, "tracks"):
-        rows += study_tracks(root, (1.0, 2.0), args.quick)
+        rows += study_tracks(root, data.ground_truth, (1.0, 2.0), args.quick)
     summary = summarize(rows)
-    consistency = imu_consistency(root)
+    consistency = imu_consistency(data)
     print(json.dumps({"imu_vs_ground_truth": consistency}))
     for s in summary:
         print(json.dumps(s))
