@@ -18,6 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Visual-inertial navigation toolkit: preintegration, closed-form VI-SfM, "
         "observability, VIO, simulation and evaluation.",
     )
+    _threads_option(parser, None)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for info in sorted(pkgutil.iter_modules(vinkit.cli.__path__), key=lambda m: m.name):
         if info.name.startswith("_") or info.name == "main":
@@ -26,7 +27,16 @@ def build_parser() -> argparse.ArgumentParser:
         register = getattr(module, "register", None)
         if register is not None:
             register(sub)
+    for command in sub.choices.values():
+        _threads_option(command, argparse.SUPPRESS)  # also after the command: vinkit run --threads 2
     return parser
+
+
+def _threads_option(parser: argparse.ArgumentParser, default) -> None:
+    parser.add_argument(
+        "--threads", type=int, default=default, metavar="N",
+        help="compute threads per process for BLAS/numba/OpenCV (default 1, or $VINKIT_THREADS; "
+        "one thread is fastest for vinkit's small systems, see vinkit.threads)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -37,6 +47,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
+        from vinkit.threads import limit_threads
+
+        limit_threads(args.threads)
         return int(args.func(args) or 0)
     except VinkitError as exc:
         print(f"vinkit {args.command}: error: {exc}", file=sys.stderr)

@@ -78,8 +78,22 @@ def make_trials(params: Mapping | Iterable[Mapping] | None, seeds: int | Iterabl
     return [Trial(i, s, p) for i, (p, s) in enumerate(itertools.product(sets, seed_list))]
 
 
+_THREADS_LIMITED = False
+
+
 def run_trial(fn: Callable[..., Any], trial: Trial) -> dict:
-    """Run one trial; exceptions become the ``error`` column instead of propagating."""
+    """Run one trial; exceptions become the ``error`` column instead of propagating.
+
+    The first trial of a process (pool or Dask worker) limits its compute threads
+    (:func:`vinkit.threads.limit_threads`: one, or ``$VINKIT_THREADS``), so that workers do not
+    oversubscribe the cores.
+    """
+    global _THREADS_LIMITED
+    if not _THREADS_LIMITED:
+        from vinkit.threads import limit_threads
+
+        limit_threads()
+        _THREADS_LIMITED = True
     record: dict[str, Any] = {"trial": trial.index, "seed": trial.seed, **trial.params}
     start = time.perf_counter()
     try:

@@ -35,7 +35,7 @@ def test_noise_free_window_with_marginalization_reproduces_the_truth(model, tol)
     s0 = NavState(seq.R[0], seq.p[0], seq.v[0], np.zeros(3), np.zeros(3))
     vio, out = run(seq, cfg, s0)
     ep, er = errors(seq, out)
-    assert len(vio.frames) == 6  # both windows full: marginalization happened
+    assert vio.store.n_frames == 6 and vio.store.n_inertial == 3  # both windows full: marginalized
     assert min(e.n_landmarks for e in out) >= 5
     assert ep.max() < tol and er.max() < tol
     # The landmarks the window reports (inverse depth -> world) are the true points.

@@ -1,4 +1,4 @@
-"""Tightly-coupled sliding-window VIO on GTSAM (CPI paper Sec. 3.1–3.2, 5.1, 7.1, App. B–C).
+"""Tightly-coupled sliding-window VIO (CPI paper Sec. 3.1–3.2, 5.1, 7.1, App. B–C).
 
 Public API::
 
@@ -11,15 +11,19 @@ Public API::
     vio = SlidingWindowVio(ext, imu_t, gyro, accel, noise, focal, config)   # frame by frame
     vio.initialize(t, t_ns, cams, ids, xy, NavState(...)); vio.add_frame(t, t_ns, cams, ids, xy)
 
-Modules: :mod:`.factors` (inverse-depth track factor, IMU factor wrapper), :mod:`.imu_adapter`
-(bridge to ``vinkit.imu``), :mod:`.marginalization` (Schur complement into a linear prior),
-:mod:`.solver` (the window optimizer: landmarks eliminated analytically; ``VioConfig(solver="gtsam")``
-selects GTSAM's Levenberg–Marquardt instead), :mod:`.estimator` (the window), :mod:`.initialization` (static / closed-form), :mod:`.pipeline`
-(inputs, frame loop), :mod:`.config`.
+Modules: :mod:`.window` (``NavState`` and the window store: states, landmarks, observations,
+IMU measurements, dense prior), :mod:`.factors` (inverse-depth track kernel and its GTSAM
+wrappers), :mod:`.imu_adapter` (bridge to ``vinkit.imu``), :mod:`.solver` (the native window
+optimizer: compiled track and IMU kernels, landmarks eliminated analytically),
+:mod:`.marginalization` (dense Schur complement into the prior; GTSAM reference),
+:mod:`.reference` (the same window as a GTSAM graph, ``VioConfig(solver="gtsam")``),
+:mod:`.estimator` (the window logic), :mod:`.initialization` (static / closed-form),
+:mod:`.pipeline` (inputs, frame loop), :mod:`.config`.
 """
 
 from vinkit.estimation.vio.config import VioConfig
-from vinkit.estimation.vio.estimator import FrameEstimate, NavState, SlidingWindowVio
+from vinkit.estimation.vio.estimator import FrameEstimate, SlidingWindowVio
+from vinkit.estimation.vio.window import NavState
 from vinkit.estimation.vio.pipeline import VioInput, VioResult, load_input, run_vio
 
 __all__ = [

@@ -25,7 +25,7 @@ import numpy as np
 from vinkit.datasets.inspect import rest_at
 from vinkit.datasets.types import FeatureTracks, ImuData
 from vinkit.errors import DegenerateProblemError, VinkitError
-from vinkit.estimation.vio.estimator import NavState
+from vinkit.estimation.vio.window import NavState
 from vinkit.geometry import GRAVITY, Exp
 from vinkit.geometry.so3 import Array
 

@@ -1,6 +1,19 @@
 """Marginalization of the sliding window into a linear prior (CPI Sec. 3.2, eq. 25–35).
 
-The factors that touch the marginalized variables ``x_m`` are linearized at the current estimate
+:func:`marginal_prior` is what the VIO runs: the factors that touch the marginalized blocks
+``x_m`` (the IMU factor of the oldest inertial frame, or the tracks of the landmarks seen by the
+oldest pose, and the old prior) are linearized natively at the current estimate
+(:class:`~.solver.WindowProblem`, landmarks eliminated first), and ``x_m`` is eliminated from
+the dense normal equations (27) by the Schur complement (28)::
+
+    Lambda_marg = L_rr - L_rm L_mm^-1 L_mr,    g_marg = g_r - L_rm L_mm^-1 g_m.
+
+The new :class:`~.window.DensePrior` on the separator ``x_r`` is linearized at ``x_r_check``, the
+current estimate; its constant keeps the minimum of the eliminated terms, so the window's cost
+levels (and its relative stopping test) are those of the factors it replaces. The old prior is
+always among the factors (it holds the blocks marginalized next), so the new prior absorbs it.
+
+:func:`marginalize` is the GTSAM reference of the same operation on a factor graph: the factors that touch the marginalized variables ``x_m`` are linearized at the current estimate
 and ``x_m`` is eliminated with GTSAM's partial multifrontal elimination
 (``GaussianFactorGraph.eliminatePartialMultifrontal``). Eliminating ``x_m`` from the normal equations
 (27) is exactly the Schur complement ``Lambda_marg = L_rr - L_rm L_mm^-1 L_mr``,
@@ -19,10 +32,63 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 
 import gtsam
+import numpy as np
 
 from vinkit.errors import DegenerateProblemError
+from vinkit.estimation.vio.solver import WindowProblem
+from vinkit.estimation.vio.window import BLOCK_DIMS, DensePrior, WindowStore
 
-__all__ = ["marginalize"]
+__all__ = ["marginal_prior", "marginalize"]
+
+_ROW = {"r": 0, "p": 3, "v": 6, "b": 9}
+
+
+def marginal_prior(store: WindowStore, ext, sigma: float, cauchy_k: float | None,
+                   marg: list[tuple[int, str]], imu_frames: list[int], track_rows: np.ndarray) -> DensePrior:
+    """Prior on the separator after eliminating the blocks ``marg`` (module docstring).
+
+    Args:
+        store: the window at the linearization point.
+        ext, sigma, cauchy_k: the rig, the feature noise (normalized units) and the Cauchy scale.
+        marg: state blocks ``(frame index, kind)`` to eliminate.
+        imu_frames: frames ``k`` whose IMU factor ``k -> k+1`` is marginalized.
+        track_rows: landmark rows whose tracks (and landmarks) are marginalized.
+
+    Raises:
+        DegenerateProblemError: when the eliminated block is not positive definite.
+    """
+    pack = store.tracks(np.asarray(track_rows, np.int64))
+    prob = WindowProblem(store, ext, sigma, cauchy_k, pack=pack, imu_frames=imu_frames)
+    H, g, c, gHg = prob.system(prob.states())
+    c -= 0.5 * gHg  # the landmarks' own minimum
+    involved = set(store.prior.blocks) if store.prior is not None else set()
+    for k in imu_frames:
+        involved |= {(f, kind) for f in (k, k + 1) for kind in "rpvb"}
+    involved |= {(int(store.fid[f]), kind) for f in pack.fr for kind in "rp"}
+    sep, rows_m, rows_s = [], [], []
+    for blk in store.blocks():
+        if blk not in involved:
+            continue
+        o = prob.frame_off[store.pos(blk[0])] + _ROW[blk[1]]
+        rows = list(range(o, o + BLOCK_DIMS[blk[1]]))
+        if blk in marg:
+            rows_m += rows
+        else:
+            sep.append(blk)
+            rows_s += rows
+    m, s = np.array(rows_m), np.array(rows_s)
+    try:
+        L = np.linalg.cholesky(H[np.ix_(m, m)])
+    except np.linalg.LinAlgError:
+        raise DegenerateProblemError(
+            f"marginalization of {len(marg)} blocks failed: their information matrix is not positive definite"
+        ) from None
+    # K = L^-1 [H_ms, g_m]: S = H_ss - K_H^T K_H, s = g_s - K_H^T K_g, c - 0.5 |K_g|^2.
+    K = np.linalg.solve(L, np.column_stack([H[np.ix_(m, s)], g[m]]))
+    S = H[np.ix_(s, s)] - K[:, :-1].T @ K[:, :-1]
+    g_s = g[s] - K[:, :-1].T @ K[:, -1]
+    return DensePrior(sep, [store.block_value(b).copy() for b in sep], 0.5 * (S + S.T), -g_s,
+                      float(c - 0.5 * K[:, -1] @ K[:, -1]))
 
 
 def marginalize(

@@ -18,7 +18,8 @@ import numpy as np
 from vinkit.datasets.types import FeatureTracks, ImuData, PoseTrajectory, ns_to_s
 from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.estimation.vio.config import VioConfig
-from vinkit.estimation.vio.estimator import NavState, SlidingWindowVio
+from vinkit.estimation.vio.estimator import SlidingWindowVio
+from vinkit.estimation.vio.window import NavState
 from vinkit.estimation.vio.factors import CameraExtrinsics
 from vinkit.estimation.vio.initialization import dynamic_initialization, static_initialization
 from vinkit.geometry.so3 import Array
@@ -27,7 +28,7 @@ from vinkit.sensors import EUROC_IMU_NOISE, CameraCalibration, ImuNoise
 __all__ = ["VioInput", "VioResult", "load_input", "run_vio"]
 
 INIT_METHODS = ("auto", "static", "dynamic", "given")
-TIMING_KEYS = ("preintegration", "features", "optimization", "marginalization")
+TIMING_KEYS = ("initialization", "preintegration", "features", "optimization", "marginalization")
 
 
 @dataclass
@@ -46,8 +47,10 @@ class VioInput:
 class VioResult:
     """Per-frame causal estimates (each frame right after its own window optimization).
 
-    ``t`` [s] relative to ``t_origin_ns``; ``timing`` maps each stage to a (F,) array [s]
-    (the first frame, the initialization, has zeros).
+    ``t`` [s] relative to ``t_origin_ns``; ``timing`` maps each stage of :data:`TIMING_KEYS` to a
+    (F,) array [s] of wall-clock time: the first frame's ``initialization`` is the whole start
+    (rest detection or the closed-form solve, and the window's first frame), zero elsewhere.
+    ``wall_s`` runs from the initialization's start to the last frame's end.
     """
 
     t: Array
@@ -72,6 +75,13 @@ class VioResult:
         """Poses with absolute times [s] (TUM convention)."""
         return PoseTrajectory(self.t_ns.astype(np.float64) * 1e-9, self.p, self.R)
 
+    def time_split(self) -> dict[str, float]:
+        """Seconds per stage; ``other`` is the rest of :attr:`wall_s` (the frame loop's own
+        bookkeeping, the progress callback, building the result), so the values sum to it."""
+        split = {k: float(v.sum()) for k, v in self.timing.items()}
+        split["other"] = max(0.0, self.wall_s - sum(split.values()))
+        return split
+
     def summary(self) -> dict:
         duration = float(self.t[-1] - self.t[0]) if len(self.t) > 1 else 0.0
         return {
@@ -83,7 +93,7 @@ class VioResult:
             "real_time_factor": duration / self.wall_s if self.wall_s > 0 else None,
             "cpu_s": self.cpu_s,
             "real_time_factor_cpu": duration / self.cpu_s if self.cpu_s > 0 else None,
-            "time_split_s": {k: float(v.sum()) for k, v in self.timing.items()},
+            "time_split_s": self.time_split(),
             "mean_landmarks": float(self.n_landmarks.mean()) if len(self.n_landmarks) else 0.0,
             "final_bias": {"gyro_rad_s": self.bg[-1].tolist(), "accel_m_s2": self.ba[-1].tolist()},
             "init": self.init,
@@ -170,6 +180,7 @@ def run_vio(
     vio = SlidingWindowVio(ext, imu.t, imu.gyro, imu.accel, inp.noise, focal, cfg)
     t_ns0, obs0 = frames[i0]
     est = [vio.initialize(t_all[i0], t_ns0, obs0.cam_id, obs0.feature_id, obs0.xy, state)]
+    est[0].timing["initialization"] = time.perf_counter() - tic
     for i in range(i0 + 1, len(frames)):
         t_ns, obs = frames[i]
         est.append(vio.add_frame(t_all[i], t_ns, obs.cam_id, obs.feature_id, obs.xy))

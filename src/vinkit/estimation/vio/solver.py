@@ -1,49 +1,42 @@
-"""Window optimizer with the landmarks eliminated analytically (Schur complement, CPI eq. 28).
+"""Native window optimizer: landmarks eliminated analytically (Schur complement, CPI eq. 28).
 
-Same cost as GTSAM's Levenberg–Marquardt on the window's factor graph, solved differently:
-every track factor is evaluated directly by the numba kernel on numpy copies of the poses (no
-``CustomFactor`` round trip), and its 3-parameter inverse-depth landmark is eliminated on the spot,
+The cost of the whole window (CPI eq. 107) is evaluated by compiled kernels on the arrays of the
+:class:`~.window.WindowStore`, with no GTSAM object in the loop:
 
-    S = H_pp - H_pl H_ll^-1 H_lp,    s = g_p - H_pl H_ll^-1 g_l,
+* every inverse-depth track (:func:`~.factors._track_kernel`, eq. 106–111, Cauchy per
+  observation) with its 3-parameter landmark eliminated on the spot,
+  ``S = H_pp - H_pl H_ll^-1 H_lp``, ``s = g_p - H_pl H_ll^-1 g_l``;
+* the IMU factors (:func:`vinkit.imu.factor_kernel.imu_factor_kernel`, App. B), written straight
+  into the dense frame system, Jacobians only when the system is built (a cost evaluation at a
+  trial point skips them);
+* the dense marginal prior (:class:`~.window.DensePrior`, eq. 28–35) with its Jacobian fixed at
+  the first estimate.
 
-so the dense linear system holds only the frame states (``R, P`` of every frame, ``V, B`` of the
-inertial ones: at most ~140 unknowns). The remaining factors (IMU, priors, the marginalization
-prior) are linearized by GTSAM and added as their information matrices. The step is Gauss–Newton;
-a step that raises the cost is retried with Levenberg–Marquardt damping (``lambda`` times the
-diagonal of the full Hessian, on ``H_ll`` before elimination and on the frame block). Landmark
-steps follow by back-substitution ``dl = H_ll^-1 (g_l - H_lp dp)``. All tracks of a window are
-packed into flat arrays so that one numba call per iteration evaluates and eliminates them all.
+The dense system holds only the frame states (``R, p`` of every frame, ``v, b`` of the inertial
+ones: at most ~140 unknowns). The step is Gauss–Newton; a step that raises the cost is retried
+with Levenberg–Marquardt damping (``lambda`` times the diagonal of the full Hessian, on ``H_ll``
+before elimination and on the frame block). Landmark steps follow by back-substitution
+``dl = H_ll^-1 (g_l - H_lp dp)``.
 
-Why not GTSAM's optimizer (``benchmarks/vio_bench.py`` compares both in one run,
-``VioConfig(solver="gtsam")``): with ~100 Python ``CustomFactor`` s per window its linearization
-and error evaluations cost ~4x this solver's whole iteration at the same optimum (max position
-difference 0.1 mm on the 3 s stereo benchmark prefix).
+Why not GTSAM's optimizer: ``VioConfig(solver="gtsam")`` (:mod:`.reference`) runs
+``gtsam.LevenbergMarquardtOptimizer`` on the same factors as Python ``CustomFactor`` s; it reaches
+the same optimum (test) at several times the cost (``benchmarks/vio_bench.py`` measures both in
+one run).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-import gtsam
 import numpy as np
-from gtsam.symbol_shorthand import P, R
 from numba import njit
 
-from vinkit.errors import DegenerateProblemError, VinkitError
-from vinkit.estimation.vio.factors import _Track, _track_kernel
+from vinkit.errors import DegenerateProblemError
+from vinkit.estimation.vio.window import BLOCK_DIMS, TrackPack, WindowStore
 from vinkit.geometry.so3 import Array
+from vinkit.geometry.so3_nb import Exp_nb, Log_nb, mm, mtm
+from vinkit.imu.factor_kernel import PACKED_SIZE, imu_factor_kernel
+from vinkit.estimation.vio.factors import _track_kernel
 
-__all__ = ["LandmarkPrior", "optimize_window"]
-
-_DIMS = {"r": 3, "p": 3, "v": 3, "b": 6}
-
-
-@dataclass
-class LandmarkPrior:
-    """Diagonal Gaussian prior ``0.5 sum(((l - mean) / sigma)^2)`` on one landmark."""
-
-    mean: Array
-    inv_var: Array
+__all__ = ["WindowProblem", "optimize_window"]
 
 
 @njit(cache=True)
@@ -127,96 +120,189 @@ def _cholesky_solve(A, b):
     return True, y
 
 
-class _State:
-    """Frame states as a gtsam.Values plus numpy copies of the poses; landmarks as numpy rows."""
-
-    def __init__(self, values: gtsam.Values, state_keys: list[int], lm_keys: list[int]):
-        self.keys = state_keys
-        self.values = gtsam.Values()
-        for k in state_keys:
-            if gtsam.Symbol(k).chr() == ord("r"):
-                self.values.insert(k, values.atRot3(k))
-            else:
-                self.values.insert(k, values.atVector(k))
-        self.lms = np.array([values.atVector(k) for k in lm_keys]).reshape(-1, 3)
-        self._poses()
-
-    def _poses(self) -> None:
-        self.frames = [gtsam.Symbol(k).index() for k in self.keys if gtsam.Symbol(k).chr() == ord("r")]
-        self.Rs = np.array([self.values.atRot3(R(f)).matrix() for f in self.frames])
-        self.ps = np.array([self.values.atVector(P(f)) for f in self.frames])
-
-    def retract(self, dx: Array, offsets: dict[int, int], dl: Array) -> _State:
-        new = object.__new__(_State)
-        new.keys = self.keys
-        delta = gtsam.VectorValues()
-        for k in self.keys:
-            o = offsets[k]
-            delta.insert(k, dx[o:o + _DIMS[chr(gtsam.Symbol(k).chr())]])
-        new.values = self.values.retract(delta)
-        new.lms = self.lms + dl
-        new._poses()
-        return new
+@njit(cache=True)
+def _retract(Rs, ps, vs, bs, lms, dx, frame_off, first_inertial, dl):
+    """States after the step ``dx`` (right perturbation ``R Exp(dth)``, additive otherwise)."""
+    Rs, ps, vs, bs = Rs.copy(), ps.copy(), vs.copy(), bs.copy()
+    for i in range(Rs.shape[0]):
+        o = frame_off[i]
+        Rs[i] = mm(Rs[i], Exp_nb(dx[o:o + 3]))
+        ps[i] += dx[o + 3:o + 6]
+        if i >= first_inertial:
+            vs[i] += dx[o + 6:o + 9]
+            bs[i] += dx[o + 9:o + 15]
+    return Rs, ps, vs, bs, lms + dl
 
 
-def optimize_window(
-    values: gtsam.Values,
-    tracks: list[tuple[int, _Track, LandmarkPrior]],
-    others: gtsam.NonlinearFactorGraph,
-    max_iterations: int,
-    rel_tol: float = 1e-4,
-) -> tuple[gtsam.Values, dict[int, float]]:
-    """Minimize the window cost; returns ``values`` updated at the optimum and, per landmark key,
-    the largest absolute reprojection error component of its track there (normalized
-    coordinates, no whitening or robust loss: what the outlier test needs).
+@njit(cache=True)
+def _imu_normal(pks, pos0, Rs, ps, vs, bs, frame_off, H, g, jac):
+    """Cost of the IMU factors ``pos0[f] -> pos0[f] + 1``; with ``jac`` their normal equations are
+    added to ``H``, ``g`` (``g`` is the negative gradient). Both frames of a factor are inertial, so
+    each has the contiguous 15-row block ``[r, p, v, b]`` at ``frame_off``."""
+    c = 0.0
+    for f in range(pks.shape[0]):
+        i = pos0[f]
+        j = i + 1
+        rw, Jw = imu_factor_kernel(pks[f], Rs[i], ps[i], vs[i], bs[i], Rs[j], ps[j], vs[j], bs[j], jac)
+        for r in range(15):
+            c += 0.5 * rw[r] * rw[r]
+        if not jac:
+            continue
+        rows = np.empty(30, np.int64)
+        for a in range(15):
+            rows[a] = frame_off[i] + a
+            rows[15 + a] = frame_off[j] + a
+        for a in range(30):
+            ga = 0.0
+            for r in range(15):
+                ga += Jw[r, a] * rw[r]
+            g[rows[a]] -= ga
+            for b in range(a, 30):
+                h = 0.0
+                for r in range(15):
+                    h += Jw[r, a] * Jw[r, b]
+                H[rows[a], rows[b]] += h
+                if b != a:
+                    H[rows[b], rows[a]] += h
+    return c
 
-    Args:
-        values: current estimate (every key of every factor).
-        tracks: ``(landmark key, track, its prior)`` of every visual track factor.
-        others: all remaining factors; none of them may involve a landmark.
-        max_iterations: accepted steps at most.
-        rel_tol: stop when the cost decreases by less than this fraction.
+
+@njit(cache=True)
+def _prior_delta(kinds, pos, lin, Rs, ps, vs, bs):
+    """``x [-] x_lin`` of every prior block (kind 0 r, 1 p, 2 v, 3 b; ``lin`` rows hold the
+    linearization point, a rotation flattened row-major)."""
+    n = 0
+    for q in range(kinds.shape[0]):
+        n += 6 if kinds[q] == 3 else 3
+    d = np.empty(n)
+    o = 0
+    for q in range(kinds.shape[0]):
+        i = pos[q]
+        if kinds[q] == 0:
+            d[o:o + 3] = Log_nb(mtm(lin[q, :9].copy().reshape(3, 3), Rs[i]))
+            o += 3
+        elif kinds[q] == 3:
+            d[o:o + 6] = bs[i] - lin[q, :6]
+            o += 6
+        else:
+            d[o:o + 3] = (ps[i] if kinds[q] == 1 else vs[i]) - lin[q, :3]
+            o += 3
+    return d
+
+
+_KINDS = {"r": 0, "p": 1, "v": 2, "b": 3}
+
+
+class WindowProblem:
+    """The window's cost and its normal equations, evaluated natively on a :class:`WindowStore`.
+
+    Factors: every landmark track (:func:`_track_kernel`, Cauchy per observation, landmark
+    prior), the IMU factors of consecutive inertial frames (:func:`imu_factor_kernel`) and the
+    dense prior. States are tuples ``(R, p, v, b, lms)`` of arrays in window order, so that trial
+    points of Levenberg–Marquardt never touch the store.
     """
-    all_keys = values.keys()  # a KeyVector (ruff's SIM118 does not apply)
-    state_keys = sorted({k for k in others.keyVector()} | {k for _, t, _ in tracks for k in t.keys[1:]}
-                        | {k for k in all_keys if gtsam.Symbol(k).chr() in (ord("r"), ord("p"))},
-                        key=lambda k: (gtsam.Symbol(k).index(), "rpvb".index(chr(gtsam.Symbol(k).chr()))))
-    offsets, n = {}, 0
-    for k in state_keys:
-        offsets[k] = n
-        n += _DIMS[chr(gtsam.Symbol(k).chr())]
-    lm_keys = [lk for lk, _, _ in tracks]
-    x = _State(values, state_keys, lm_keys)
-    pk = _Packed(tracks, x.frames, {f: offsets[R(f)] for f in x.frames})
 
-    def cost(st: _State) -> float:
-        return others.error(st.values) + pk.cost(st)
+    def __init__(self, store: WindowStore, ext, sigma: float, cauchy_k: float | None,
+                 pack: TrackPack | None = None, imu_frames: list[int] | None = None,
+                 with_prior: bool = True):
+        self.store = store
+        self.frame_off, self.n = store.frame_offsets()
+        self.first_inertial = store.first_inertial
+        self.pack = store.tracks() if pack is None else pack
+        self.tracks = _PackedTracks(self.pack, store, ext, sigma, cauchy_k)
+        frames = store.fid[self.first_inertial:-1].tolist() if imu_frames is None else imu_frames
+        self.imu_pos = np.array([store.pos(k) for k in frames], np.int64)
+        self.imu_pk = (np.stack([store.imu[k][1] for k in frames]) if frames
+                       else np.zeros((0, PACKED_SIZE)))
+        prior = store.prior if with_prior else None
+        self.prior = prior
+        if prior is not None:
+            self.p_kinds = np.array([_KINDS[k] for _, k in prior.blocks], np.int64)
+            self.p_pos = np.array([store.pos(k) for k, _ in prior.blocks], np.int64)
+            self.p_lin = np.zeros((len(prior.blocks), 9))
+            for q, lin in enumerate(prior.x_lin):
+                self.p_lin[q, :lin.size] = np.ravel(lin)
+            rows = []
+            for (k, kind), q in zip(prior.blocks, self.p_pos, strict=True):
+                o = self.frame_off[q] + {"r": 0, "p": 3, "v": 6, "b": 9}[kind]
+                rows.append(np.arange(o, o + BLOCK_DIMS[kind]))
+            self.p_rows = np.concatenate(rows)
 
+    def states(self) -> tuple:
+        s = self.store
+        return s.R, s.p, s.v, s.b, s.lm_x
+
+    def cost(self, x: tuple) -> float:
+        """Total cost ``0.5 sum |whitened r|^2`` (robust for the tracks) at states ``x``."""
+        Rs, ps, vs, bs, lms = x
+        empty = np.zeros((0, 0))
+        c = _imu_normal(self.imu_pk, self.imu_pos, Rs, ps, vs, bs, self.frame_off, empty, np.zeros(0), False)
+        return c + self._prior_terms(x)[0] + self.tracks.cost(x)
+
+    def _prior_terms(self, x: tuple) -> tuple[float, Array]:
+        """Prior cost and gradient ``b + H d`` at ``x``."""
+        if self.prior is None:
+            return 0.0, np.zeros(0)
+        Rs, ps, vs, bs, _ = x
+        d = _prior_delta(self.p_kinds, self.p_pos, self.p_lin, Rs, ps, vs, bs)
+        Hd = self.prior.H @ d
+        return self.prior.c + self.prior.b @ d + 0.5 * d @ Hd, self.prior.b + Hd
+
+    def linearize_others(self, x: tuple) -> tuple[Array, Array, float]:
+        """Normal equations ``H dx = g`` of the IMU factors and the prior at ``x``, and their cost."""
+        Rs, ps, vs, bs, _ = x
+        H = np.zeros((self.n, self.n))
+        g = np.zeros(self.n)
+        c = _imu_normal(self.imu_pk, self.imu_pos, Rs, ps, vs, bs, self.frame_off, H, g, True)
+        if self.prior is not None:
+            cp, grad = self._prior_terms(x)
+            r = self.p_rows
+            H[np.ix_(r, r)] += self.prior.H
+            g[r] -= grad
+            c += cp
+        return H, g, c
+
+    def system(self, x: tuple, lam: float = 0.0) -> tuple[Array, Array, float, float]:
+        """Whole-window normal equations with the landmarks eliminated (Schur complement):
+        ``S``, ``s``, the cost at ``x`` and ``sum g_l^T H_ll^-1 g_l`` (landmarks' model decrease)."""
+        H, g, c_others = self.linearize_others(x)
+        diag = np.diag(H).copy()
+        c_tracks, gHg = self.tracks.eliminate(x, lam, H, g, diag, self.frame_off)
+        if lam > 0:
+            H[np.diag_indices_from(H)] += lam * diag
+        return H, g, c_others + c_tracks, gHg
+
+    def retract(self, x: tuple, dx: Array) -> tuple:
+        return _retract(*x[:4], x[4], dx, self.frame_off, self.first_inertial,
+                        self.tracks.back_substitute(dx, self.frame_off))
+
+
+def optimize_window(prob: WindowProblem, max_iterations: int, rel_tol: float = 1e-4) -> tuple[tuple, Array]:
+    """Minimize the window cost from the store's states (Gauss–Newton, LM damping when a step
+    raises the cost). Returns the optimal states ``(R, p, v, b, lms)`` and, per track of
+    ``prob.pack``, the largest absolute reprojection error component there (normalized
+    coordinates, no whitening or robust loss: what the outlier test needs)."""
+    x = prob.states()
     c0 = None  # the cost at x (known from the linearization, then from the accepted trial)
     lam = 0.0
     it = 0
     while it < max_iterations:
-        H, g, c_others = _linearize_others(x, others, offsets, n)
         while True:
-            S, s = H.copy(), g.copy()
-            diag = np.diag(H).copy()
-            c_tracks, gHg = pk.eliminate(x, lam, S, s, diag)
+            S, s, c_lin, gHg = prob.system(x, lam)
             if c0 is None:
-                c0 = c_others + c_tracks
-            if lam > 0:
-                S[np.diag_indices_from(S)] += lam * diag
+                c0 = c_lin
             ok, dx = _cholesky_solve(S, s)
             if not ok:
                 if lam > 1e3:
                     raise DegenerateProblemError("the window's normal equations are singular")
                 lam = max(1e-6, 10 * lam)
                 continue
-            trial = x.retract(dx, offsets, pk.back_substitute(dx))
+            trial = prob.retract(x, dx)
             if lam == 0.0 and 0.5 * (dx @ s + gHg) < rel_tol * c0:
                 # Gauss–Newton model decrease 0.5 dx^T g of the full system (landmarks included):
                 # a converged step is taken without paying for one more cost evaluation.
-                return _output(values, trial, lm_keys, pk)
-            c1 = cost(trial)
+                return trial, prob.tracks.max_error(trial)
+            c1 = prob.cost(trial)
             if c1 <= c0 or lam > 1e3:
                 break
             lam = max(1e-6, 10 * lam)
@@ -227,70 +313,53 @@ def optimize_window(
         lam = lam / 10 if lam > 1e-6 else 0.0
         if decrease < rel_tol * c1:
             break
-    return _output(values, x, lm_keys, pk)
+    return x, prob.tracks.max_error(x)
 
 
-def _output(values: gtsam.Values, x: _State, lm_keys: list[int], pk: _Packed):
-    out = gtsam.Values(values)
-    out.update(x.values)
-    for k, lm in zip(lm_keys, x.lms, strict=True):
-        out.update(k, lm)
-    return out, dict(zip(lm_keys, pk.max_error(x).tolist(), strict=True))
+class _PackedTracks:
+    """A :class:`TrackPack` with its landmark priors, the rig and the noise, for the kernels."""
 
-
-class _Packed:
-    """All tracks of the window in flat arrays, so that one numba call handles all of them."""
-
-    def __init__(self, tracks: list[tuple[int, _Track, LandmarkPrior]], frames: list[int],
-                 off_R: dict[int, int]):
-        row = {f: i for i, f in enumerate(frames)}
-        trk = [t for _, t, _ in tracks]
-        # Frames of each track (rows of the pose arrays; none for an anchor-time-only track).
-        fr = [[row[f] for f in t.frames] if len(t.keys) > 1 else [] for t in trk]
-        self.fr = np.array([i for f in fr for i in f], np.int64)
-        self.fr_start = np.cumsum([0] + [len(f) for f in fr]).astype(np.int64)
-        self.obs_start = np.cumsum([0] + [len(t.slot) for t in trk]).astype(np.int64)
-        self.hp_start = 18 * self.fr_start  # H_lp is 3 x 6 per frame
-        T = len(trk)
-        self.slot = np.concatenate([t.slot for t in trk]).astype(np.int64) if T else np.zeros(0, np.int64)
-        self.cams = np.concatenate([t.cams for t in trk]) if T else np.zeros(0, np.int64)
-        self.xy = np.concatenate([t.xy for t in trk]) if T else np.zeros((0, 2))
-        self.mean = np.array([p.mean for _, _, p in tracks]).reshape(-1, 3)
-        self.iv = np.array([p.inv_var for _, _, p in tracks]).reshape(-1, 3)
-        self.frame_off = np.array([off_R[f] for f in frames], np.int64)
-        ext = trk[0].ext if T else None
-        self.R_BC, self.p_BC = (ext.R_BC, ext.p_BC) if T else (np.zeros((1, 3, 3)), np.zeros((1, 3)))
-        self.sigma = trk[0].sigma if T else 1.0
-        self.k = trk[0].k if T else 0.0
-        if any(t.sigma != self.sigma or t.k != self.k or t.ext is not ext for t in trk):
-            raise VinkitError("all tracks of a window must share the camera rig, sigma and Cauchy scale")
+    def __init__(self, pack: TrackPack, store: WindowStore, ext, sigma: float, cauchy_k: float | None):
+        self.pack = pack
+        self.rows = pack.rows
+        self.mean = store.lm_mean[pack.rows]
+        self.iv = store.lm_iv[pack.rows]
+        self.R_BC, self.p_BC = ext.R_BC, ext.p_BC
+        self.sigma = sigma
+        self.k = 0.0 if cauchy_k is None else float(cauchy_k)
+        T = len(pack.rows)
+        self.hp_start = 18 * pack.fr_start  # H_lp is 3 x 6 per frame
         self.Hinv = np.zeros((T, 3, 3))
         self.gl = np.zeros((T, 3))
         self.Hlp = np.zeros(int(self.hp_start[-1]))
+        self._n_landmarks = len(store.lm_x)
 
-    def _args(self, st: _State) -> tuple:
-        return (st.lms, st.Rs, st.ps, self.fr, self.fr_start, self.slot, self.cams, self.xy, self.obs_start,
-                self.R_BC, self.p_BC, self.sigma, self.k, self.mean, self.iv)
+    def _args(self, x: tuple, sigma: float | None = None, k: float | None = None) -> tuple:
+        pk = self.pack
+        return (np.ascontiguousarray(x[4][self.rows]), x[0], x[1], pk.fr, pk.fr_start, pk.slot, pk.cams,
+                pk.xy, pk.obs_start, self.R_BC, self.p_BC, self.sigma if sigma is None else sigma,
+                self.k if k is None else k, self.mean, self.iv)
 
-    def cost(self, st: _State) -> float:
-        return _tracks_cost(*self._args(st))
+    def cost(self, x: tuple) -> float:
+        return _tracks_cost(*self._args(x))
 
-    def max_error(self, st: _State) -> Array:
-        """Per track: the largest ``|Pi(h) - z|`` component at ``st`` (T,)."""
-        args = list(self._args(st))
-        args[11], args[12] = 1.0, 0.0  # sigma 1, no robust loss
-        return _tracks_max_error(*args)
+    def max_error(self, x: tuple) -> Array:
+        """Per track: the largest ``|Pi(h) - z|`` component at ``x`` (T,)."""
+        return _tracks_max_error(*self._args(x, 1.0, 0.0))
 
-    def eliminate(self, st: _State, lam: float, S: Array, s: Array, diag: Array) -> tuple[float, float]:
+    def eliminate(self, x: tuple, lam: float, S: Array, s: Array, diag: Array, frame_off) -> tuple[float, float]:
         """Add every track's damped Schur complement to ``S, s, diag``; returns the tracks' cost at
-        ``st`` and ``sum g_l^T H_ll^-1 g_l`` (the landmarks' part of the model decrease)."""
-        return _tracks_eliminate(*self._args(st), self.frame_off, lam, S, s, diag, self.Hinv, self.gl,
+        ``x`` and ``sum g_l^T H_ll^-1 g_l``."""
+        return _tracks_eliminate(*self._args(x), frame_off, lam, S, s, diag, self.Hinv, self.gl,
                                  self.Hlp, self.hp_start)
 
-    def back_substitute(self, dx: Array) -> Array:
-        """Landmark steps ``dl = H_ll^-1 (g_l - H_lp dp)`` (T, 3) of the last elimination."""
-        return _tracks_back(dx, self.Hinv, self.gl, self.Hlp, self.hp_start, self.fr, self.fr_start,
-                            self.frame_off)
+    def back_substitute(self, dx: Array, frame_off) -> Array:
+        """Landmark steps (M, 3) of every landmark row (zero for landmarks without a track here)."""
+        dl_t = _tracks_back(dx, self.Hinv, self.gl, self.Hlp, self.hp_start, self.pack.fr, self.pack.fr_start,
+                            frame_off)
+        dl = np.zeros((self._n_landmarks, 3))
+        dl[self.rows] = dl_t
+        return dl
 
 
 @njit(cache=True)
@@ -371,22 +440,3 @@ def _tracks_back(dx, Hinv, gl, Hlp, hp_start, fr, fr_start, frame_off):
                 rhs[i] -= Hlp[base + i * n_p + a] * xa
         dl[t] = Hinv[t] @ rhs
     return dl
-
-
-def _linearize_others(x: _State, others: gtsam.NonlinearFactorGraph, offsets: dict[int, int], n: int):
-    """Normal equations ``H dx = g`` of the non-visual factors at ``x`` and their cost there (a
-    Gaussian factor's error at zero step is ``0.5 b^T b``)."""
-    H = np.zeros((n, n))
-    g = np.zeros(n)
-    c = 0.0
-    lin = others.linearize(x.values)
-    for i in range(lin.size()):
-        f = lin.at(i)
-        keys = f.keys()
-        idx = np.concatenate([np.arange(offsets[k], offsets[k] + _DIMS[chr(gtsam.Symbol(k).chr())])
-                              for k in keys])
-        aug = f.augmentedInformation()
-        H[np.ix_(idx, idx)] += aug[:-1, :-1]
-        g[idx] += aug[:-1, -1]
-        c += 0.5 * aug[-1, -1]
-    return H, g, c

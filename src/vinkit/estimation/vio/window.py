@@ -1,0 +1,277 @@
+"""The sliding window as one structure of arrays: frame states, landmarks, observations, prior.
+
+Every part of the VIO reads this store: the solver (:mod:`.solver`), the marginalization
+(:mod:`.marginalization`), the GTSAM reference graph (:mod:`.reference`), the landmark output and
+the Rerun recording. Nothing is rebuilt per landmark per frame; the solver's flat track arrays
+(:class:`TrackPack`) are derived from the observation rows with a few vectorized numpy calls.
+
+Layout (window order, oldest frame first; the newest ``n_inertial`` frames are the *inertial*
+window with velocity and biases, the older ones are pose-only clones):
+
+* frames ``fid`` (F,) frame index ``k``, ``t`` (F,) [s], ``R`` (F, 3, 3) ``R_WB``, ``p`` (F, 3)
+  ``p_WB`` [m], ``v`` (F, 3) ``v_W`` [m/s], ``b`` (F, 6) ``[b_g, b_a]`` (rows of pose-only frames
+  hold their last inertial value, unused);
+* landmarks ``lm_feat`` (M,) feature id, ``lm_x`` (M, 3) inverse depth ``[alpha, beta, rho]`` in
+  camera 0 at the anchor (the feature's first in-window frame, CPI eq. 108), a diagonal prior
+  ``lm_mean``, ``lm_iv`` (inverse variances);
+* observations ``o_frame``, ``o_cam``, ``o_feat`` (N,), ``o_xy`` (N, 2) undistorted normalized
+  coordinates, in arrival order;
+* ``imu``: frame index ``k`` -> preintegrated measurement of ``[t_k, t_k+1]`` (inertial frames);
+* ``prior``: the dense marginal prior (:class:`DensePrior`, CPI eq. 28–35).
+
+State blocks are named ``(frame index, kind)`` with kind ``r`` (3, right perturbation of
+``R_WB``), ``p`` (3), ``v`` (3), ``b`` (6); the solver orders them per frame ``r, p, v, b``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vinkit.geometry import Exp, Log
+from vinkit.geometry.so3 import Array
+
+__all__ = ["BLOCK_DIMS", "DensePrior", "NavState", "TrackPack", "WindowStore"]
+
+BLOCK_DIMS = {"r": 3, "p": 3, "v": 3, "b": 6}
+
+
+@dataclass
+class NavState:
+    """Body state at one time: ``R_WB``, ``p_WB`` [m], ``v_W`` [m/s], biases [rad/s], [m/s^2]."""
+
+    R: Array
+    p: Array
+    v: Array
+    bg: Array
+    ba: Array
+
+
+@dataclass
+class DensePrior:
+    """Quadratic prior ``c + b^T d + 0.5 d^T H d`` with ``d = x [-] x_lin`` (CPI eq. 29–32).
+
+    ``blocks``: the state blocks ``(frame index, kind)`` in the order of ``H``'s rows;
+    ``x_lin``: their linearization points (3x3 rotations for ``r``, vectors otherwise);
+    ``[-]`` is ``Log(R_lin^T R)`` for rotations (right perturbation) and subtraction otherwise.
+    As in GTSAM's ``LinearContainerFactor`` the Jacobian of ``d`` is kept at the identity (the
+    first estimate), which keeps the prior's null space fixed between marginalizations.
+    """
+
+    blocks: list[tuple[int, str]]
+    x_lin: list[Array]
+    H: Array
+    b: Array
+    c: float = 0.0
+
+    def offsets(self) -> list[int]:
+        """Row of each block in ``H``."""
+        return np.cumsum([0] + [BLOCK_DIMS[k] for _, k in self.blocks])[:-1].tolist()
+
+    def delta(self, value_of) -> Array:
+        """``x [-] x_lin`` for the current values (``value_of(block)`` returns the block's value)."""
+        parts = []
+        for (blk, lin) in zip(self.blocks, self.x_lin, strict=True):
+            x = value_of(blk)
+            parts.append(Log(lin.T @ x) if blk[1] == "r" else x - lin)
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+
+@dataclass
+class TrackPack:
+    """All landmark tracks of the window in flat arrays (one numba call evaluates them all).
+
+    ``rows``: landmark row of each track (T,); ``fr`` frame positions of the tracks' frames
+    (anchor first), ``fr_start`` (T+1,); ``slot`` (per observation, 0 = anchor frame), ``cams``,
+    ``xy``, ``obs_start`` (T+1,).
+    """
+
+    rows: np.ndarray
+    fr: np.ndarray
+    fr_start: np.ndarray
+    slot: np.ndarray
+    cams: np.ndarray
+    xy: Array
+    obs_start: np.ndarray
+
+    def subset(self, keep: np.ndarray) -> TrackPack:
+        """The tracks ``keep`` (indices into ``rows``)."""
+        fr = [self.fr[self.fr_start[t]:self.fr_start[t + 1]] for t in keep]
+        ob = [np.arange(self.obs_start[t], self.obs_start[t + 1]) for t in keep]
+        cat = np.concatenate
+        o = cat(ob) if ob else np.zeros(0, np.int64)
+        return TrackPack(self.rows[keep], cat(fr) if fr else np.zeros(0, np.int64),
+                         np.cumsum([0] + [len(f) for f in fr]).astype(np.int64), self.slot[o], self.cams[o],
+                         self.xy[o].reshape(-1, 2), np.cumsum([0] + [len(x) for x in ob]).astype(np.int64))
+
+
+@dataclass
+class WindowStore:
+    """The window's states, landmarks, observations, IMU measurements and prior (module docstring)."""
+
+    fid: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    t: Array = field(default_factory=lambda: np.zeros(0))
+    R: Array = field(default_factory=lambda: np.zeros((0, 3, 3)))
+    p: Array = field(default_factory=lambda: np.zeros((0, 3)))
+    v: Array = field(default_factory=lambda: np.zeros((0, 3)))
+    b: Array = field(default_factory=lambda: np.zeros((0, 6)))
+    n_inertial: int = 0
+    lm_feat: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    lm_x: Array = field(default_factory=lambda: np.zeros((0, 3)))
+    lm_mean: Array = field(default_factory=lambda: np.zeros((0, 3)))
+    lm_iv: Array = field(default_factory=lambda: np.zeros((0, 3)))
+    o_frame: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    o_cam: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    o_feat: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    o_xy: Array = field(default_factory=lambda: np.zeros((0, 2)))
+    imu: dict = field(default_factory=dict)
+    prior: DensePrior | None = None
+
+    # ------------------------------------------------------------------------------- frames
+    @property
+    def n_frames(self) -> int:
+        return len(self.fid)
+
+    @property
+    def first_inertial(self) -> int:
+        """Window position of the oldest inertial frame."""
+        return self.n_frames - self.n_inertial
+
+    def pos(self, k: int) -> int:
+        """Window position of frame index ``k``."""
+        i = int(np.searchsorted(self.fid, k))
+        if i >= len(self.fid) or self.fid[i] != k:
+            raise KeyError(f"frame {k} is not in the window")
+        return i
+
+    def append_frame(self, k: int, t: float, s: NavState) -> None:
+        """Add the newest frame (inertial) with state ``s``."""
+        self.fid = np.append(self.fid, k)
+        self.t = np.append(self.t, t)
+        self.R = np.concatenate([self.R, np.asarray(s.R, float)[None]])
+        self.p = np.concatenate([self.p, np.asarray(s.p, float)[None]])
+        self.v = np.concatenate([self.v, np.asarray(s.v, float)[None]])
+        self.b = np.concatenate([self.b, np.concatenate([s.bg, s.ba])[None]])
+        self.n_inertial += 1
+
+    def drop_oldest_frame(self) -> None:
+        """Remove the oldest (pose-only) frame's state rows; its observations are the caller's."""
+        for name in ("fid", "t", "R", "p", "v", "b"):
+            setattr(self, name, getattr(self, name)[1:])
+
+    def state(self, k: int) -> NavState:
+        """Frame ``k``'s estimate; a pose-only frame reports the oldest inertial frame's ``v, b``."""
+        i = self.pos(k)
+        j = max(i, self.first_inertial)
+        return NavState(self.R[i].copy(), self.p[i].copy(), self.v[j].copy(), self.b[j, :3].copy(),
+                        self.b[j, 3:].copy())
+
+    def block_value(self, blk: tuple[int, str]) -> Array:
+        i = self.pos(blk[0])
+        return {"r": self.R, "p": self.p, "v": self.v, "b": self.b}[blk[1]][i]
+
+    def blocks(self) -> list[tuple[int, str]]:
+        """All state blocks in the solver's order (per frame ``r, p`` and, if inertial, ``v, b``)."""
+        out = []
+        for i, k in enumerate(self.fid.tolist()):
+            out += [(k, "r"), (k, "p")] + ([(k, "v"), (k, "b")] if i >= self.first_inertial else [])
+        return out
+
+    def retract(self, dx: Array, frame_off: np.ndarray) -> None:
+        """Apply a step ``dx`` (solver order; ``frame_off[i]`` is frame ``i``'s first row)."""
+        for i in range(self.n_frames):
+            o = frame_off[i]
+            self.R[i] = self.R[i] @ Exp(dx[o:o + 3])
+            self.p[i] += dx[o + 3:o + 6]
+            if i >= self.first_inertial:
+                self.v[i] += dx[o + 6:o + 9]
+                self.b[i] += dx[o + 9:o + 15]
+
+    def frame_offsets(self) -> tuple[np.ndarray, int]:
+        """First solver row of each frame and the number of state unknowns."""
+        dims = np.where(np.arange(self.n_frames) >= self.first_inertial, 15, 6)
+        off = np.concatenate([[0], np.cumsum(dims)]).astype(np.int64)
+        return off[:-1], int(off[-1])
+
+    def copy_states(self) -> tuple:
+        return self.R.copy(), self.p.copy(), self.v.copy(), self.b.copy(), self.lm_x.copy()
+
+    def set_states(self, states: tuple) -> None:
+        self.R, self.p, self.v, self.b, self.lm_x = states
+
+    # --------------------------------------------------------------------------- landmarks
+    def landmark_rows(self, feats: np.ndarray) -> np.ndarray:
+        """Landmark row of each feature id in ``feats`` (-1 where the feature has none)."""
+        out = np.full(len(feats), -1, np.int64)
+        if len(self.lm_feat) == 0 or len(feats) == 0:
+            return out
+        order = np.argsort(self.lm_feat, kind="stable")
+        srt = self.lm_feat[order]
+        i = np.minimum(np.searchsorted(srt, feats), len(srt) - 1)
+        hit = srt[i] == feats
+        out[hit] = order[i[hit]]
+        return out
+
+    def add_landmark(self, feat: int, x: Array, inv_var: Array) -> None:
+        self.lm_feat = np.append(self.lm_feat, feat)
+        self.lm_x = np.concatenate([self.lm_x, x[None]])
+        self.lm_mean = np.concatenate([self.lm_mean, x[None]])
+        self.lm_iv = np.concatenate([self.lm_iv, inv_var[None]])
+
+    def remove_landmarks(self, rows: np.ndarray) -> None:
+        keep = np.ones(len(self.lm_feat), bool)
+        keep[rows] = False
+        for name in ("lm_feat", "lm_x", "lm_mean", "lm_iv"):
+            setattr(self, name, getattr(self, name)[keep])
+
+    # ------------------------------------------------------------------------ observations
+    def add_observations(self, k: int, cams: np.ndarray, feats: np.ndarray, xy: Array) -> None:
+        n = len(cams)
+        self.o_frame = np.concatenate([self.o_frame, np.full(n, k, np.int64)])
+        self.o_cam = np.concatenate([self.o_cam, cams.astype(np.int64)])
+        self.o_feat = np.concatenate([self.o_feat, feats.astype(np.int64)])
+        self.o_xy = np.concatenate([self.o_xy, np.asarray(xy, float).reshape(-1, 2)])
+
+    def keep_observations(self, keep: np.ndarray) -> None:
+        for name in ("o_frame", "o_cam", "o_feat", "o_xy"):
+            setattr(self, name, getattr(self, name)[keep])
+
+    def trim_to_cam0_start(self, feats: np.ndarray) -> None:
+        """Drop leading frames without a camera-0 observation from the segments of ``feats``
+        (a segment is anchored in camera 0 at its first frame)."""
+        if len(feats) == 0:
+            return
+        sel = np.isin(self.o_feat, feats)
+        # First frame with a camera-0 observation of each feature; earlier rows go.
+        idx = np.flatnonzero(sel & (self.o_cam == 0))
+        first = {}
+        for f, k in zip(self.o_feat[idx].tolist(), self.o_frame[idx].tolist(), strict=True):
+            first.setdefault(f, k)
+        rows = np.flatnonzero(sel)
+        start = np.array([first.get(f, np.iinfo(np.int64).max) for f in self.o_feat[rows].tolist()], np.int64)
+        drop = rows[self.o_frame[rows] < start]
+        if len(drop):
+            keep = np.ones(len(self.o_frame), bool)
+            keep[drop] = False
+            self.keep_observations(keep)
+
+    def tracks(self, rows: np.ndarray | None = None) -> TrackPack:
+        """The landmark tracks as flat arrays (all landmarks, or the landmark ``rows``)."""
+        lm_of_obs = self.landmark_rows(self.o_feat)
+        sel = lm_of_obs >= 0 if rows is None else np.isin(lm_of_obs, rows)
+        idx = np.flatnonzero(sel)
+        lm = lm_of_obs[idx]
+        order = np.argsort(lm, kind="stable")  # arrival (= frame) order inside a track
+        idx, lm = idx[order], lm[order]
+        fpos = np.searchsorted(self.fid, self.o_frame[idx])
+        new_track = np.r_[True, lm[1:] != lm[:-1]] if len(lm) else np.zeros(0, bool)
+        new_pair = new_track | np.r_[True, fpos[1:] != fpos[:-1]] if len(lm) else np.zeros(0, bool)
+        track_id = np.cumsum(new_track) - 1
+        pair_id = np.cumsum(new_pair) - 1
+        tr_first_pair = pair_id[new_track]
+        slot = pair_id - tr_first_pair[track_id]
+        fr_start = np.r_[tr_first_pair, pair_id[-1] + 1 if len(lm) else 0].astype(np.int64)
+        obs_start = np.r_[np.flatnonzero(new_track), len(lm)].astype(np.int64)
+        return TrackPack(lm[new_track], fpos[new_pair].astype(np.int64), fr_start, slot.astype(np.int64),
+                         self.o_cam[idx], np.ascontiguousarray(self.o_xy[idx]), obs_start)
