@@ -110,6 +110,46 @@ def bearing_jacobian(
     return r, J.reshape(-1, n_par), B_G
 
 
+def _arrowhead_blocks(J: Array, r: Array, n_f: int) -> tuple:
+    """Blocks of the normal equations ``J^T J``, ``J^T r`` in the arrowhead structure of the
+    problem: each feature's 3 columns couple only with themselves and the global unknowns
+    ``[dG, V, (d_g), (d_a)]``. Returns ``(A, B, D, g_g, g_f)``: global block (n_g, n_g), coupling
+    (N_f, n_g, 3), feature blocks (N_f, 3, 3), and the two gradient parts."""
+    n_par = J.shape[1]
+    g_cols = np.r_[0:5, 5 + 3 * n_f:n_par]
+    n_rows = (J.shape[0] // (3 * n_f)) * 3 * n_f  # bearing rows; any further rows (a bias
+    Jr = J[:n_rows].reshape(-1, n_f, 3, n_par)  # prior) touch the global unknowns only
+    rr = r[:n_rows].reshape(-1, n_f, 3)
+    Jg = Jr[..., g_cols]  # (n_i, N_f, 3, n_g)
+    Jf = np.stack([Jr[:, i, :, 5 + 3 * i:8 + 3 * i] for i in range(n_f)])  # (N_f, n_i, 3, 3)
+    Je, re = J[n_rows:][:, g_cols], r[n_rows:]
+    A = np.einsum("jirk,jirl->kl", Jg, Jg) + Je.T @ Je
+    B = np.einsum("jirk,ijrl->ikl", Jg, Jf)
+    D = np.einsum("ijrk,ijrl->ikl", Jf, Jf)
+    g_g = np.einsum("jirk,jir->k", Jg, rr) + Je.T @ re
+    return A, B, D, g_g, np.einsum("ijrk,jir->ik", Jf, rr)
+
+
+def _arrowhead_solve(blocks: tuple, damping: float) -> Array | None:
+    """Levenberg–Marquardt step ``-(H + damping diag(H))^-1 J^T r`` from :func:`_arrowhead_blocks`
+    with the feature blocks eliminated first (3x3 each), so only the global system is solved;
+    returned in the column order of :func:`bearing_jacobian`. None when singular."""
+    A, B, D, g_g, g_f = blocks
+    dA = np.maximum(np.diag(A), 1e-12)
+    dD = np.maximum(np.diagonal(D, axis1=1, axis2=2), 1e-12)
+    Ad = A + damping * np.diag(dA)
+    Dd = D + damping * dD[:, :, None] * np.eye(3)
+    try:
+        Di_B = np.linalg.solve(Dd, B.transpose(0, 2, 1))  # (N_f, 3, n_g)
+        Di_g = np.linalg.solve(Dd, g_f[..., None])[..., 0]  # (N_f, 3)
+        S = Ad - np.einsum("ikl,ilm->km", B, Di_B)
+        x_g = -np.linalg.solve(S, g_g - np.einsum("ikl,il->k", B, Di_g))
+    except np.linalg.LinAlgError:
+        return None
+    x_f = -Di_g - np.einsum("ilk,k->il", Di_B, x_g)
+    return np.concatenate([x_g[:5], x_f.ravel(), x_g[5:]])
+
+
 def refine_on_bearings(
     terms: ImuTerms,
     mu: Array,
@@ -156,15 +196,13 @@ def refine_on_bearings(
     done = 0
     rel = np.inf
     converged = False
+    step = None
     for done in range(1, iterations + 1):  # noqa: B007 - the count is reported
-        H, g = J.T @ J, J.T @ r
-        diag = np.diag(H).copy()
-        diag[diag <= 0.0] = 1e-12
+        blocks = _arrowhead_blocks(J, r, n_f)
         accepted = False
         while damping < 1e10:
-            try:
-                step = -np.linalg.solve(H + damping * np.diag(diag), g)
-            except np.linalg.LinAlgError:
+            step = _arrowhead_solve(blocks, damping)
+            if step is None:
                 damping *= 10.0
                 continue
             G_new = G + B_G @ step[:2]
@@ -188,7 +226,7 @@ def refine_on_bearings(
                 accepted = True
                 break
             damping *= 10.0
-        if not accepted or rel < 1e-9 or np.linalg.norm(step) < 1e-12:
+        if not accepted or rel < 1e-9 or step is None or np.linalg.norm(step) < 1e-12:
             converged = True
             break
     return Refined(G, V, F, dbg, dba, cost, J, B_G, done, converged)

@@ -57,7 +57,7 @@ def test_native_solver_matches_gtsam_levenberg_marquardt():
     # The native cost is GTSAM's graph error up to the prior's constant.
     x_ref = reference.states_of(st, prob.pack, ref)
     assert abs((prob.cost(x_ref) - prob.cost(ours_x)) - (e_ref - e_ours)) < 1e-6 * e_ref
-    for k in ref.keys():
+    for k in ref.keys():  # noqa: SIM118 - a gtsam.Values, not a dict
         if chr(gtsam.Symbol(k).chr()) == "r":
             assert np.linalg.norm(ref.atRot3(k).localCoordinates(ours.atRot3(k))) < 1e-6
         else:
@@ -73,7 +73,7 @@ def _information(factors, values, keys, dims):
     for f in factors:
         lin = f.linearize(values)
         aug = lin.augmentedInformation()
-        idx = np.concatenate([np.arange(*where[k]) for k in lin.keys()])
+        idx = np.concatenate([np.arange(*where[k]) for k in lin.keys()])  # noqa: SIM118 - a KeyVector
         H[np.ix_(idx, idx)] += aug[:-1, :-1]
         g[idx] += aug[:-1, -1]
     return H, g

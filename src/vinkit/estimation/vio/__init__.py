@@ -23,8 +23,8 @@ optimizer: compiled track and IMU kernels, landmarks eliminated analytically),
 
 from vinkit.estimation.vio.config import VioConfig
 from vinkit.estimation.vio.estimator import FrameEstimate, SlidingWindowVio
-from vinkit.estimation.vio.window import NavState
 from vinkit.estimation.vio.pipeline import VioInput, VioResult, load_input, run_vio
+from vinkit.estimation.vio.window import NavState
 
 __all__ = [
     "FrameEstimate",

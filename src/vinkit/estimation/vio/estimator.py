@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.estimation.vio import imu_adapter
@@ -29,6 +30,7 @@ from vinkit.estimation.vio.solver import WindowProblem, optimize_window
 from vinkit.estimation.vio.window import DensePrior, NavState, WindowStore
 from vinkit.geometry import gravity_vector
 from vinkit.geometry.so3 import Array
+from vinkit.geometry.so3_nb import mm
 from vinkit.imu import window_slice
 from vinkit.sensors import ImuNoise
 
@@ -250,34 +252,11 @@ class SlidingWindowVio:
                 st.add_landmark(int(f[a]), lm, 1.0 / sigmas**2)
 
     def _triangulate(self, frames: np.ndarray, cams: np.ndarray, xy: Array) -> Array | None:
-        """Inverse-depth ``[alpha, beta, rho]`` from all observations (linear least squares in the
-        anchor camera frame); low parallax keeps the bearing and takes the depth from the fit
-        clamped to ``[min_depth, max_depth]``."""
+        """Inverse depth of one feature from its observations (:func:`_triangulate_kernel`)."""
         st = self.store
-        a = int(frames[0])
-        ia = st.pos(a)
-        R_C0 = st.R[ia] @ self.ext.R_BC[0]
-        p_C0 = st.R[ia] @ self.ext.p_BC[0] + st.p[ia]
-        anchor_obs = np.flatnonzero((frames == a) & (cams == 0))
-        alpha, beta = xy[anchor_obs[0]]
-        pos = np.searchsorted(st.fid, frames)
-        R_k, p_k = st.R[pos], st.p[pos]
-        R_WC = R_k @ self.ext.R_BC[cams]  # (N, 3, 3)
-        p_WC = np.einsum("nij,nj->ni", R_k, self.ext.p_BC[cams]) + p_k
-        # Point in anchor camera: X = d * [alpha, beta, 1]; in camera n: R_CA X + p_CA with
-        # R_CA = R_WC^T R_C0, p_CA = R_WC^T (p_C0 - p_WC).
-        b = np.einsum("nji,j->ni", R_WC, R_C0 @ np.array([alpha, beta, 1.0]))
-        p_CA = np.einsum("nji,nj->ni", R_WC, p_C0 - p_WC)
-        # Cross-product constraints z x (d b + p_CA) = 0 (two independent rows per observation).
-        zz = np.column_stack([xy, np.ones(len(xy))])
-        A = np.cross(zz, b)[:, :2].ravel()
-        y = -np.cross(zz, p_CA)[:, :2].ravel()
-        denom = float(A @ A)
-        d = self.cfg.max_depth if denom < 1e-12 else float(A @ y) / denom
-        if not np.isfinite(d) or d <= 0:
-            return None
-        d = float(np.clip(d, self.cfg.min_depth, self.cfg.max_depth))
-        return np.array([alpha, beta, 1.0 / d])
+        ok, lm = _triangulate_kernel(st.R, st.p, np.searchsorted(st.fid, frames), cams, xy, self.ext.R_BC,
+                                     self.ext.p_BC, self.cfg.min_depth, self.cfg.max_depth)
+        return lm if ok else None
 
     def _reject_landmarks(self) -> None:
         """Remove landmarks behind/too close to a camera or with a gross reprojection error; their
@@ -341,3 +320,40 @@ class SlidingWindowVio:
             st.keep_observations(~(np.isin(st.o_feat, lm_feats) | (st.o_frame == k)))
             st.trim_to_cam0_start(np.setdiff1d(feats, lm_feats))
             st.drop_oldest_frame()
+
+
+@njit(cache=True)
+def _triangulate_kernel(Rs, ps, pos, cams, xy, R_BC, p_BC, min_depth, max_depth):
+    """``(ok, [alpha, beta, rho])`` of a feature observed at window positions ``pos`` (anchor
+    ``pos[0]``, camera 0) by cameras ``cams`` at normalized ``xy``: linear least squares on the
+    depth ``d`` of ``X = d [alpha, beta, 1]`` in the anchor camera, from the cross-product
+    constraints ``z x (d b + p_CA) = 0`` (two rows per observation) with ``b = R_CA [alpha, beta, 1]``,
+    ``R_CA = R_WC^T R_WC0``, ``p_CA = R_WC^T (p_C0 - p_WC)``. Low parallax (no depth information)
+    keeps the bearing at ``max_depth``; the depth is clamped to ``[min_depth, max_depth]``."""
+    a = pos[0]
+    n0 = 0
+    while not (pos[n0] == a and cams[n0] == 0):
+        n0 += 1
+    alpha, beta = xy[n0, 0], xy[n0, 1]
+    R_C0 = mm(Rs[a], R_BC[0])
+    p_C0 = p_BC[0] @ Rs[a].T + ps[a]
+    m = np.array([alpha, beta, 1.0])
+    bw = R_C0 @ m  # bearing in W
+    AA = 0.0
+    Ay = 0.0
+    for n in range(pos.shape[0]):
+        R_WC = mm(Rs[pos[n]], R_BC[cams[n]])
+        p_WC = Rs[pos[n]] @ p_BC[cams[n]] + ps[pos[n]]
+        b = R_WC.T @ bw
+        q = R_WC.T @ (p_C0 - p_WC)
+        z0, z1 = xy[n, 0], xy[n, 1]
+        # First two components of z x b and z x q, z = [z0, z1, 1].
+        A0, A1 = z1 * b[2] - b[1], b[0] - z0 * b[2]
+        y0, y1 = -(z1 * q[2] - q[1]), -(q[0] - z0 * q[2])
+        AA += A0 * A0 + A1 * A1
+        Ay += A0 * y0 + A1 * y1
+    d = max_depth if AA < 1e-12 else Ay / AA
+    if not np.isfinite(d) or d <= 0:
+        return False, np.zeros(3)
+    d = min(max(d, min_depth), max_depth)
+    return True, np.array([alpha, beta, 1.0 / d])

@@ -19,9 +19,9 @@ from vinkit.datasets.types import FeatureTracks, ImuData, PoseTrajectory, ns_to_
 from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.estimation.vio.config import VioConfig
 from vinkit.estimation.vio.estimator import SlidingWindowVio
-from vinkit.estimation.vio.window import NavState
 from vinkit.estimation.vio.factors import CameraExtrinsics
 from vinkit.estimation.vio.initialization import dynamic_initialization, static_initialization
+from vinkit.estimation.vio.window import NavState
 from vinkit.geometry.so3 import Array
 from vinkit.sensors import EUROC_IMU_NOISE, CameraCalibration, ImuNoise
 

@@ -14,7 +14,16 @@ import gtsam
 import numpy as np
 
 from vinkit.estimation.vio import imu_adapter
-from vinkit.estimation.vio.factors import B, L, P, R, TrackObservations, V, _Track, observation_factors
+from vinkit.estimation.vio.factors import (
+    B,
+    L,
+    P,
+    R,
+    TrackObservations,
+    V,
+    _Track,
+    observation_factors,
+)
 from vinkit.estimation.vio.window import DensePrior, TrackPack, WindowStore
 
 __all__ = ["build_graph", "optimize_gtsam", "prior_factor", "values_of"]

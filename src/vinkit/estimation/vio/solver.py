@@ -30,11 +30,11 @@ import numpy as np
 from numba import njit
 
 from vinkit.errors import DegenerateProblemError
+from vinkit.estimation.vio.factors import _track_kernel
 from vinkit.estimation.vio.window import BLOCK_DIMS, TrackPack, WindowStore
 from vinkit.geometry.so3 import Array
 from vinkit.geometry.so3_nb import Exp_nb, Log_nb, mm, mtm
 from vinkit.imu.factor_kernel import PACKED_SIZE, imu_factor_kernel
-from vinkit.estimation.vio.factors import _track_kernel
 
 __all__ = ["WindowProblem", "optimize_window"]
 
@@ -42,51 +42,86 @@ __all__ = ["WindowProblem", "optimize_window"]
 @njit(cache=True)
 def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag):
     """Add one track's Schur complement to ``S``, ``s`` and its pose-Hessian diagonal to ``diag``
-    (in place); return ``H_ll^-1``, ``H_lp``, ``g_l`` for the back-substitution.
+    (in place); return ``H_ll^-1``, ``H_lp``, ``g_l`` for the back-substitution and
+    ``g_l^T H_ll^-1 g_l``.
 
     ``J`` (2N, 3 + 6F) columns ``[l, th_0, p_0, th_1, p_1, ...]`` as :func:`_track_kernel` returns
     them (observation ``n`` touches only the anchor block 0 and its own block ``slot[n]``, none at
-    the anchor time: the products are accumulated block-sparse); ``cols`` maps pose column ``j``
-    to its row in ``S``; ``d_prior = l - mean`` of the landmark prior; ``lam``: LM damping
-    ``lam diag(H_ll)``.
+    the anchor time), so ``J_p^T J_p`` goes straight into ``S`` block by block; ``cols`` maps pose
+    column ``j`` to its row in ``S``; ``d_prior = l - mean`` of the landmark prior; ``lam``: LM
+    damping ``lam diag(H_ll)``. With ``H_ll = L L^T`` (3x3 Cholesky) the landmark's part is the
+    symmetric rank-3 update ``S -= M^T M``, ``s -= M^T m`` with ``M = L^-1 H_lp``, ``m = L^-1 g_l``.
     """
     n_p = cols.shape[0]
     Hll = np.zeros((3, 3))
     gl = np.zeros(3)
     Hlp = np.zeros((3, n_p))
-    Hpp = np.zeros((n_p, n_p))
-    gp = np.zeros(n_p)
+    own = np.empty(12, np.int64)
     for n in range(slot.shape[0]):
-        blocks = (0, 6 * slot[n]) if slot[n] > 0 else (-1, -1)
+        sn = slot[n]
+        for a in range(6):
+            own[a] = a
+            own[6 + a] = 6 * sn + a
         for row in (2 * n, 2 * n + 1):
             rr = r[row]
             for i in range(3):
                 gl[i] -= J[row, i] * rr
                 for j in range(3):
                     Hll[i, j] += J[row, i] * J[row, j]
-            if blocks[0] < 0:
+            if sn == 0:
                 continue
-            for b0 in blocks:
-                for a in range(b0, b0 + 6):
-                    ja = J[row, 3 + a]
-                    gp[a] -= ja * rr
-                    for i in range(3):
-                        Hlp[i, a] += J[row, i] * ja
-                    for b1 in blocks:
-                        for b in range(b1, b1 + 6):
-                            Hpp[a, b] += ja * J[row, 3 + b]
+            for ia in range(12):
+                a = own[ia]
+                ja = J[row, 3 + a]
+                if ja == 0.0:
+                    continue
+                ca = cols[a]
+                s[ca] -= ja * rr
+                diag[ca] += ja * ja
+                for i in range(3):
+                    Hlp[i, a] += J[row, i] * ja
+                for ib in range(12):
+                    S[ca, cols[own[ib]]] += ja * J[row, 3 + own[ib]]
     for i in range(3):
         Hll[i, i] = (Hll[i, i] + inv_var[i]) * (1.0 + lam)
         gl[i] -= inv_var[i] * d_prior[i]
-    Hll_inv = np.linalg.inv(Hll)
-    K = Hlp.T @ Hll_inv  # (n_p, 3)
+    # 3x3 Cholesky H_ll = L L^T (positive definite: the landmark prior is).
+    l00 = np.sqrt(Hll[0, 0])
+    l10 = Hll[1, 0] / l00
+    l20 = Hll[2, 0] / l00
+    l11 = np.sqrt(Hll[1, 1] - l10 * l10)
+    l21 = (Hll[2, 1] - l20 * l10) / l11
+    l22 = np.sqrt(Hll[2, 2] - l20 * l20 - l21 * l21)
+    M = np.empty((3, n_p))
+    for a in range(n_p):
+        m0 = Hlp[0, a] / l00
+        m1 = (Hlp[1, a] - l10 * m0) / l11
+        M[0, a], M[1, a], M[2, a] = m0, m1, (Hlp[2, a] - l20 * m0 - l21 * m1) / l22
+    m0 = gl[0] / l00
+    m1 = (gl[1] - l10 * m0) / l11
+    m2 = (gl[2] - l20 * m0 - l21 * m1) / l22
     for a in range(n_p):
         ca = cols[a]
-        diag[ca] += Hpp[a, a]
-        s[ca] += gp[a] - (K[a, 0] * gl[0] + K[a, 1] * gl[1] + K[a, 2] * gl[2])
-        for b in range(n_p):
-            S[ca, cols[b]] += Hpp[a, b] - (K[a, 0] * Hlp[0, b] + K[a, 1] * Hlp[1, b] + K[a, 2] * Hlp[2, b])
-    return Hll_inv, Hlp, gl
+        s[ca] -= M[0, a] * m0 + M[1, a] * m1 + M[2, a] * m2
+        for b in range(a, n_p):
+            v = M[0, a] * M[0, b] + M[1, a] * M[1, b] + M[2, a] * M[2, b]
+            S[ca, cols[b]] -= v
+            if b != a:
+                S[cols[b], ca] -= v
+    # H_ll^-1 = L^-T L^-1 (3x3) for the back-substitution.
+    Li = np.zeros((3, 3))
+    Li[0, 0] = 1.0 / l00
+    Li[1, 1] = 1.0 / l11
+    Li[2, 2] = 1.0 / l22
+    Li[1, 0] = -l10 * Li[0, 0] / l11
+    Li[2, 0] = -(l20 * Li[0, 0] + l21 * Li[1, 0]) / l22
+    Li[2, 1] = -l21 * Li[1, 1] / l22
+    Hll_inv = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            for q in range(3):
+                Hll_inv[i, j] += Li[q, i] * Li[q, j]
+    return Hll_inv, Hlp, gl, m0 * m0 + m1 * m1 + m2 * m2
 
 
 @njit(cache=True)
@@ -223,7 +258,7 @@ class WindowProblem:
             for q, lin in enumerate(prior.x_lin):
                 self.p_lin[q, :lin.size] = np.ravel(lin)
             rows = []
-            for (k, kind), q in zip(prior.blocks, self.p_pos, strict=True):
+            for (_, kind), q in zip(prior.blocks, self.p_pos, strict=True):
                 o = self.frame_off[q] + {"r": 0, "p": 3, "v": 6, "b": 9}[kind]
                 rows.append(np.arange(o, o + BLOCK_DIMS[kind]))
             self.p_rows = np.concatenate(rows)
@@ -417,11 +452,11 @@ def _tracks_eliminate(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC
             for j in range(6):
                 cols[6 * i + j] = frame_off[fr[f0 + i]] + j
         d = lms[t] - mean[t]
-        Hi, Hlp, gl = _eliminate(r, J, slot[o0:o1], iv[t], d, cols, lam, S, s, diag)
+        Hi, Hlp, gl, gHg_t = _eliminate(r, J, slot[o0:o1], iv[t], d, cols, lam, S, s, diag)
         Hinv[t] = Hi
         gl_out[t] = gl
         Hlp_out[hp_start[t]:hp_start[t + 1]] = Hlp.ravel()
-        gHg += gl @ (Hi @ gl)
+        gHg += gHg_t
     return c, gHg
 
 
