@@ -146,12 +146,16 @@ class PreintegratedImu:
         ``|b_a - ba_lin| > REINTEGRATE_BA`` (0.1 m/s^2), and for ``cpi2`` with ``R_WB`` given,
         ``|Log(R_lin^T R_WB)| > REINTEGRATE_THETA`` (0.05 rad).
         """
-        if np.linalg.norm(_vector3(bg, "bg") - self.bg_lin) > REINTEGRATE_BG:
-            return True
-        if np.linalg.norm(_vector3(ba, "ba") - self.ba_lin) > REINTEGRATE_BA:
+        R = None if self.model != "cpi2" or R_WB is None else _rotation(R_WB, "R_WB")
+        return self.exceeds_linearization(_vector3(bg, "bg"), _vector3(ba, "ba"), R)
+
+    def exceeds_linearization(self, bg: np.ndarray, ba: np.ndarray, R_WB: np.ndarray | None) -> bool:
+        """:meth:`needs_reintegration` without the input checks (for an estimator's inner loop that
+        passes float 3-vectors and a rotation it maintains itself)."""
+        if math.dist(bg, self.bg_lin) > REINTEGRATE_BG or math.dist(ba, self.ba_lin) > REINTEGRATE_BA:
             return True
         if self.model == "cpi2" and R_WB is not None:
-            return bool(np.linalg.norm(Log(self.R_lin.T @ _rotation(R_WB, "R_WB"))) > REINTEGRATE_THETA)
+            return bool(np.linalg.norm(Log(self.R_lin.T @ R_WB)) > REINTEGRATE_THETA)
         return False
 
     def reintegrated(

@@ -40,7 +40,13 @@ def test_run_writes_a_tum_trajectory_of_every_frame(sim_dir: Path, tmp_path: Pat
     assert summary["init"]["method"] == "dynamic" and summary["cameras"] == 1
     assert np.all(np.diff(traj.t) > 0)
     rows = np.loadtxt(timing, delimiter=",", skiprows=1)
-    assert rows.shape == (21, 5)
+    assert rows.shape == (21, 6)
+    assert timing.read_text().splitlines()[0].split(",")[1] == "initialization_s"
+    assert rows[0, 1] > 0 and np.all(rows[1:, 1] == 0)  # the whole start, in the first frame
+    # The split covers the whole run: its parts (with the named remainder) sum to the wall time.
+    split = summary["time_split_s"]
+    assert split["initialization"] == pytest.approx(rows[0, 1], abs=1e-5)
+    assert sum(split.values()) == pytest.approx(summary["wall_s"], rel=1e-9)
 
 
 def test_run_writes_a_rerun_recording_of_every_frame(sim_dir: Path, tmp_path: Path, capsys):

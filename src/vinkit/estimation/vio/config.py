@@ -24,12 +24,15 @@ class VioConfig:
         max_iterations: Levenberg–Marquardt iterations per window.
         rel_error_tol: the window optimization stops when an iteration lowers the cost by less
             than this fraction.
-        visual_factor: ``track`` (one vectorized CustomFactor per feature track, Cauchy applied
-            per observation inside) or ``observation`` (one CustomFactor per observation with
-            GTSAM's ``noiseModel.Robust`` Cauchy; same cost, slower, kept as the reference).
-        solver: ``schur`` (our Gauss–Newton/LM with the landmarks eliminated analytically,
-            :mod:`vinkit.estimation.vio.solver`; needs ``visual_factor="track"``) or ``gtsam``
-            (``gtsam.LevenbergMarquardtOptimizer`` on the factor graph, the reference).
+        visual_factor: the GTSAM reference path's visual factors (``solver="gtsam"`` only):
+            ``track`` (one ``CustomFactor`` per feature track, Cauchy applied per observation
+            inside) or ``observation`` (one ``CustomFactor`` per observation with GTSAM's
+            ``noiseModel.Robust`` Cauchy; same cost, slower). The native solver always evaluates
+            whole tracks.
+        solver: ``schur`` (the native Gauss–Newton/LM on the window store, compiled kernels,
+            landmarks eliminated analytically, :mod:`vinkit.estimation.vio.solver`) or ``gtsam``
+            (``gtsam.LevenbergMarquardtOptimizer`` on the same factors,
+            :mod:`vinkit.estimation.vio.reference`, the reference).
         min_track_frames: distinct frames a monocular track needs before it enters the window
             (a stereo-matched track needs 2).
         max_reproj_px: observations of an optimized landmark beyond this error [px] remove it.

@@ -34,7 +34,7 @@ def packed(pim, g_W: Array) -> np.ndarray:
 def needs_reintegration(pim, bg: Array, ba: Array, R_WB: Array) -> bool:
     """True when the bias (or, for ``cpi2``, the orientation ``R_WB`` of frame k) moved so far from
     the preintegration's linearization point that the first-order correction is not enough."""
-    return bool(pim.needs_reintegration(bg, ba, R_WB))
+    return pim.exceeds_linearization(bg, ba, R_WB)
 
 
 def _blocks(J: dict, suffix: str) -> list[Array]:

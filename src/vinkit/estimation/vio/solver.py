@@ -27,6 +27,7 @@ one run).
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg
 from numba import njit
 
 from vinkit.errors import DegenerateProblemError
@@ -125,37 +126,6 @@ def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag):
 
 
 @njit(cache=True)
-def _cholesky_solve(A, b):
-    """Solve ``A x = b`` for symmetric positive definite ``A`` (plain loops: LAPACK through a
-    multi-threaded BLAS costs ~100x more for these ~140x140 systems on a shared machine).
-    Returns ``(ok, x)``; ``ok`` is false when ``A`` is not positive definite."""
-    n = A.shape[0]
-    Lw = np.zeros((n, n))
-    for j in range(n):
-        d = A[j, j]
-        for k in range(j):
-            d -= Lw[j, k] * Lw[j, k]
-        if not d > 0.0:
-            return False, b
-        Lw[j, j] = np.sqrt(d)
-        for i in range(j + 1, n):
-            v = A[i, j]
-            for k in range(j):
-                v -= Lw[i, k] * Lw[j, k]
-            Lw[i, j] = v / Lw[j, j]
-    y = b.copy()
-    for i in range(n):
-        for k in range(i):
-            y[i] -= Lw[i, k] * y[k]
-        y[i] /= Lw[i, i]
-    for i in range(n - 1, -1, -1):
-        for k in range(i + 1, n):
-            y[i] -= Lw[k, i] * y[k]
-        y[i] /= Lw[i, i]
-    return True, y
-
-
-@njit(cache=True)
 def _retract(Rs, ps, vs, bs, lms, dx, frame_off, first_inertial, dl):
     """States after the step ``dx`` (right perturbation ``R Exp(dth)``, additive otherwise)."""
     Rs, ps, vs, bs = Rs.copy(), ps.copy(), vs.copy(), bs.copy()
@@ -226,6 +196,16 @@ def _prior_delta(kinds, pos, lin, Rs, ps, vs, bs):
 
 
 _KINDS = {"r": 0, "p": 1, "v": 2, "b": 3}
+
+
+def _solve_spd(A: Array, b: Array) -> tuple[bool, Array]:
+    """``(ok, x)`` with ``A x = b`` by LAPACK's Cholesky (one thread: see :mod:`vinkit.threads`);
+    ``ok`` is false when ``A`` is not positive definite."""
+    try:
+        c = scipy.linalg.cho_factor(A, lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        return False, b
+    return True, scipy.linalg.cho_solve(c, b, check_finite=False)
 
 
 class WindowProblem:
@@ -326,7 +306,7 @@ def optimize_window(prob: WindowProblem, max_iterations: int, rel_tol: float = 1
             S, s, c_lin, gHg = prob.system(x, lam)
             if c0 is None:
                 c0 = c_lin
-            ok, dx = _cholesky_solve(S, s)
+            ok, dx = _solve_spd(S, s)
             if not ok:
                 if lam > 1e3:
                     raise DegenerateProblemError("the window's normal equations are singular")

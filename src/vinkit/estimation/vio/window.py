@@ -139,9 +139,9 @@ class WindowStore:
         return self.n_frames - self.n_inertial
 
     def pos(self, k: int) -> int:
-        """Window position of frame index ``k``."""
-        i = int(np.searchsorted(self.fid, k))
-        if i >= len(self.fid) or self.fid[i] != k:
+        """Window position of frame index ``k`` (frames are consecutive indices, oldest first)."""
+        i = int(k) - int(self.fid[0]) if len(self.fid) else -1
+        if not 0 <= i < len(self.fid):
             raise KeyError(f"frame {k} is not in the window")
         return i
 
@@ -258,6 +258,9 @@ class WindowStore:
 
     def tracks(self, rows: np.ndarray | None = None) -> TrackPack:
         """The landmark tracks as flat arrays (all landmarks, or the landmark ``rows``)."""
+        if rows is not None and len(rows) == 0:
+            z = np.zeros(0, np.int64)
+            return TrackPack(z, z, np.zeros(1, np.int64), z, z, np.zeros((0, 2)), np.zeros(1, np.int64))
         lm_of_obs = self.landmark_rows(self.o_feat)
         sel = lm_of_obs >= 0 if rows is None else np.isin(lm_of_obs, rows)
         idx = np.flatnonzero(sel)
