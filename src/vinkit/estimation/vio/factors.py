@@ -102,14 +102,16 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac):
 
     At the anchor time (slot 0: cases (i)/(ii) of App. C) the pose terms cancel and are left out.
     The residual is whitened by ``sigma`` and, for ``k > 0``, Cauchy-robustified per observation
-    (see :func:`cauchy_transform`). Returns ``r`` (2N,) and ``H`` (2N, 3 + 6F) with columns
-    ``[lm, th_0, p_0, th_1, p_1, ...]`` (empty when ``jac`` is false).
+    (see :func:`cauchy_transform`). Returns ``r`` (2N,) and the compact Jacobian ``H`` (2N, 15)
+    with columns ``[lm, th_a, p_a, th_k, p_k]``: every observation touches only the anchor's pose
+    and its own frame's (``slot[n]``; both pose blocks are zero at the anchor time);
+    :func:`dense_track_jacobian` spreads it over all the track's frames. Empty when ``jac`` is
+    false.
 
     Written with scalar loops over 3-vectors: numba's small-matrix ``@`` allocates and calls BLAS,
     which made the kernel ~5x slower (``benchmarks/vio_bench.py``).
     """
     N = slot.shape[0]
-    F = Rs.shape[0]
     alpha, beta, rho = lm[0], lm[1], lm[2]
     R0 = R_BC[0]
     Ra, pa = Rs[0], ps[0]
@@ -122,7 +124,7 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac):
         Rau[i] = Ra[i, 0] * u[0] + Ra[i, 1] * u[1] + Ra[i, 2] * u[2]
         Rapb[i] = Ra[i, 0] * p_BC[0, 0] + Ra[i, 1] * p_BC[0, 1] + Ra[i, 2] * p_BC[0, 2] + pa[i]
     r = np.zeros(2 * N)
-    H = np.zeros((2 * N, 3 + 6 * F)) if jac else np.zeros((0, 0))
+    H = np.zeros((2 * N, 15)) if jac else np.zeros((0, 0))
     w = np.empty(3)
     q = np.empty(3)
     h = np.empty(3)
@@ -183,7 +185,7 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac):
             H[row, 1] = WMRa[i, 0] * R0[0, 1] + WMRa[i, 1] * R0[1, 1] + WMRa[i, 2] * R0[2, 1]
             H[row, 2] = W[i, 0] * dr[0] + W[i, 1] * dr[1] + W[i, 2] * dr[2]
             if s > 0:
-                col = 3 + 6 * s
+                col = 9
                 # Row vector times [v]x is the cross product (row x v).
                 H[row, col] = W[i, 1] * q[2] - W[i, 2] * q[1]
                 H[row, col + 1] = W[i, 2] * q[0] - W[i, 0] * q[2]
@@ -195,6 +197,19 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac):
                     H[row, col + 3 + j] = -rho * WM[i, j]
                     H[row, 6 + j] = rho * WM[i, j]
     return r, H
+
+
+def dense_track_jacobian(J: Array, slot: np.ndarray, n_frames: int) -> Array:
+    """The compact Jacobian of :func:`_track_kernel` (2N, 15) as (2N, 3 + 6 F) with columns
+    ``[lm, th_0, p_0, th_1, p_1, ...]`` over the track's ``n_frames`` frames (slot 0 the anchor)."""
+    D = np.zeros((J.shape[0], 3 + 6 * n_frames))
+    D[:, :3] = J[:, :3]
+    rows = np.flatnonzero(np.repeat(slot, 2) > 0)
+    s = np.repeat(slot, 2)[rows]
+    D[rows, 3:9] = J[rows, 3:9]
+    cols = 3 + 6 * s[:, None] + np.arange(6)
+    D[rows[:, None], cols] = J[rows, 9:15]
+    return D
 
 
 def inverse_depth_residuals(
@@ -271,8 +286,9 @@ class _Track:
         if self._last is None or self._last[0] != x:
             self._last = (x, _track_kernel(lm, Rs, ps, self.slot, self.cams, self.xy, self.ext.R_BC,
                                            self.ext.p_BC, self.sigma, self.k, True))
-        r, J = self._last[1]
+        r, Jc = self._last[1]
         if H is not None:
+            J = dense_track_jacobian(Jc, self.slot, len(self.frames) if len(self.keys) > 1 else 1)
             H[0] = J[:, :3]
             for i in range(len(self.keys) - 1):
                 H[1 + i] = J[:, 3 + 3 * i:6 + 3 * i]

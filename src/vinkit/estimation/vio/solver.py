@@ -41,28 +41,32 @@ __all__ = ["WindowProblem", "optimize_window"]
 
 
 @njit(cache=True)
-def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag):
+def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag, Mrows, mrow):
     """Add one track's Schur complement to ``S``, ``s`` and its pose-Hessian diagonal to ``diag``
     (in place); return ``H_ll^-1``, ``H_lp``, ``g_l`` for the back-substitution and
     ``g_l^T H_ll^-1 g_l``.
 
-    ``J`` (2N, 3 + 6F) columns ``[l, th_0, p_0, th_1, p_1, ...]`` as :func:`_track_kernel` returns
-    them (observation ``n`` touches only the anchor block 0 and its own block ``slot[n]``, none at
-    the anchor time), so ``J_p^T J_p`` goes straight into ``S`` block by block; ``cols`` maps pose
+    ``J`` (2N, 15) the compact Jacobian of :func:`_track_kernel`, columns ``[l, th_a, p_a, th_k,
+    p_k]`` (observation ``n``'s own frame is the track's pose block ``slot[n]``, none at the anchor
+    time), so ``J_p^T J_p`` goes straight into ``S`` block by block; ``cols`` maps pose
     column ``j`` to its row in ``S``; ``d_prior = l - mean`` of the landmark prior; ``lam``: LM
     damping ``lam diag(H_ll)``. With ``H_ll = L L^T`` (3x3 Cholesky) the landmark's part is the
-    symmetric rank-3 update ``S -= M^T M``, ``s -= M^T m`` with ``M = L^-1 H_lp``, ``m = L^-1 g_l``.
+    symmetric rank-3 update ``S -= M^T M``, ``s -= M^T m`` with ``M = L^-1 H_lp``, ``m = L^-1 g_l``:
+    ``M`` and ``m`` are written to the 3 rows ``Mrows`` (columns of ``S``) and ``mrow``, and the
+    caller applies the updates of all tracks at once (one BLAS product, see :class:`_PackedTracks`).
     """
     n_p = cols.shape[0]
     Hll = np.zeros((3, 3))
     gl = np.zeros(3)
     Hlp = np.zeros((3, n_p))
-    own = np.empty(12, np.int64)
+    # J_p^T J_p accumulated per block first (anchor x anchor, anchor x frame, frame x frame:
+    # contiguous 6x6 blocks in cache), then added to S once per block.
+    F = n_p // 6
+    Haa = np.zeros((6, 6))
+    Hak = np.zeros((F, 6, 6))
+    Hkk = np.zeros((F, 6, 6))
     for n in range(slot.shape[0]):
         sn = slot[n]
-        for a in range(6):
-            own[a] = a
-            own[6 + a] = 6 * sn + a
         for row in (2 * n, 2 * n + 1):
             rr = r[row]
             for i in range(3):
@@ -71,18 +75,31 @@ def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag):
                     Hll[i, j] += J[row, i] * J[row, j]
             if sn == 0:
                 continue
-            for ia in range(12):
-                a = own[ia]
+            for a in range(6):
                 ja = J[row, 3 + a]
-                if ja == 0.0:
-                    continue
-                ca = cols[a]
-                s[ca] -= ja * rr
-                diag[ca] += ja * ja
+                jk = J[row, 9 + a]
+                s[cols[a]] -= ja * rr
+                s[cols[6 * sn + a]] -= jk * rr
                 for i in range(3):
                     Hlp[i, a] += J[row, i] * ja
-                for ib in range(12):
-                    S[ca, cols[own[ib]]] += ja * J[row, 3 + own[ib]]
+                    Hlp[i, 6 * sn + a] += J[row, i] * jk
+                for b in range(6):
+                    Haa[a, b] += ja * J[row, 3 + b]
+                    Hak[sn, a, b] += ja * J[row, 9 + b]
+                    Hkk[sn, a, b] += jk * J[row, 9 + b]
+    for a in range(6):
+        ca = cols[a]
+        diag[ca] += Haa[a, a]
+        for b in range(6):
+            S[ca, cols[b]] += Haa[a, b]
+    for f in range(1, F):
+        for a in range(6):
+            ca, ka = cols[a], cols[6 * f + a]
+            diag[ka] += Hkk[f, a, a]
+            for b in range(6):
+                S[ca, cols[6 * f + b]] += Hak[f, a, b]
+                S[cols[6 * f + b], ca] += Hak[f, a, b]
+                S[ka, cols[6 * f + b]] += Hkk[f, a, b]
     for i in range(3):
         Hll[i, i] = (Hll[i, i] + inv_var[i]) * (1.0 + lam)
         gl[i] -= inv_var[i] * d_prior[i]
@@ -102,13 +119,9 @@ def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag):
     m1 = (gl[1] - l10 * m0) / l11
     m2 = (gl[2] - l20 * m0 - l21 * m1) / l22
     for a in range(n_p):
-        ca = cols[a]
-        s[ca] -= M[0, a] * m0 + M[1, a] * m1 + M[2, a] * m2
-        for b in range(a, n_p):
-            v = M[0, a] * M[0, b] + M[1, a] * M[1, b] + M[2, a] * M[2, b]
-            S[ca, cols[b]] -= v
-            if b != a:
-                S[cols[b], ca] -= v
+        for i in range(3):
+            Mrows[i, cols[a]] = M[i, a]
+    mrow[0], mrow[1], mrow[2] = m0, m1, m2
     # H_ll^-1 = L^-T L^-1 (3x3) for the back-substitution.
     Li = np.zeros((3, 3))
     Li[0, 0] = 1.0 / l00
@@ -365,8 +378,16 @@ class _PackedTracks:
     def eliminate(self, x: tuple, lam: float, S: Array, s: Array, diag: Array, frame_off) -> tuple[float, float]:
         """Add every track's damped Schur complement to ``S, s, diag``; returns the tracks' cost at
         ``x`` and ``sum g_l^T H_ll^-1 g_l``."""
-        return _tracks_eliminate(*self._args(x), frame_off, lam, S, s, diag, self.Hinv, self.gl,
-                                 self.Hlp, self.hp_start)
+        T = len(self.rows)
+        # All tracks' rank-3 updates in one product: the window's tracks mostly span all its
+        # frames, so M is nearly dense and BLAS beats scattering each track's n_p^2 block.
+        M = np.zeros((3 * T, S.shape[0]))
+        m = np.zeros(3 * T)
+        out = _tracks_eliminate(*self._args(x), frame_off, lam, S, s, diag, self.Hinv, self.gl, self.Hlp,
+                                self.hp_start, M, m)
+        S -= M.T @ M
+        s -= M.T @ m
+        return out
 
     def back_substitute(self, dx: Array, frame_off) -> Array:
         """Landmark steps (M, 3) of every landmark row (zero for landmarks without a track here)."""
@@ -418,7 +439,7 @@ def _tracks_max_error(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC
 
 @njit(cache=True)
 def _tracks_eliminate(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv,
-                      frame_off, lam, S, s, diag, Hinv, gl_out, Hlp_out, hp_start):
+                      frame_off, lam, S, s, diag, Hinv, gl_out, Hlp_out, hp_start, Mall, mall):
     c = 0.0
     gHg = 0.0
     for t in range(lms.shape[0]):
@@ -432,7 +453,8 @@ def _tracks_eliminate(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC
             for j in range(6):
                 cols[6 * i + j] = frame_off[fr[f0 + i]] + j
         d = lms[t] - mean[t]
-        Hi, Hlp, gl, gHg_t = _eliminate(r, J, slot[o0:o1], iv[t], d, cols, lam, S, s, diag)
+        Hi, Hlp, gl, gHg_t = _eliminate(r, J, slot[o0:o1], iv[t], d, cols, lam, S, s, diag,
+                                        Mall[3 * t:3 * t + 3], mall[3 * t:3 * t + 3])
         Hinv[t] = Hi
         gl_out[t] = gl
         Hlp_out[hp_start[t]:hp_start[t + 1]] = Hlp.ravel()
