@@ -9,7 +9,7 @@ from vio_simdata import circle_sequence
 
 from vinkit.estimation.vio import reference
 from vinkit.estimation.vio.config import VioConfig
-from vinkit.estimation.vio.factors import B, P, R, V
+from vinkit.estimation.vio.factors import B, L, P, R, V
 from vinkit.estimation.vio.marginalization import marginal_prior, marginalize
 from vinkit.estimation.vio.solver import WindowProblem, optimize_window
 from vinkit.estimation.vio.window import NavState
@@ -97,4 +97,26 @@ def test_dense_marginalization_matches_gtsam_elimination():
     H, g = _information(theirs, values, keys, dims)
     scale = np.abs(H).max()
     np.testing.assert_allclose(ours.H, H, atol=1e-7 * scale)
+    np.testing.assert_allclose(-ours.b, g, atol=1e-7 * max(np.abs(g).max(), 1.0))
+
+
+def test_dense_pose_and_landmark_marginalization_matches_gtsam_elimination():
+    """The oldest pose with every landmark it has seen (their tracks and priors) and the prior."""
+    vio = _window()
+    st = vio.store
+    pack = st.tracks()
+    graph = reference.build_graph(st, pack, vio.ext, vio.sigma, vio.cfg.cauchy_k, vio.g)
+    values = reference.values_of(st, pack)
+    k = int(st.fid[0])
+    rows = st.landmark_rows(np.unique(st.o_feat[st.o_frame == k]))
+    rows = rows[rows >= 0]
+    assert len(rows) > 10
+    ours = marginal_prior(st, vio.ext, vio.sigma, vio.cfg.cauchy_k, [(k, "r"), (k, "p")], [], rows)
+    marg = [R(k), P(k)] + [L(int(r)) for r in rows]
+    touching = [graph.at(i) for i in range(graph.size()) if set(marg) & set(graph.at(i).keys())]
+    theirs = marginalize(touching, values, marg)
+    key = {"r": R, "p": P, "v": V, "b": B}
+    keys = [key[kind](f) for f, kind in ours.blocks]
+    H, g = _information(theirs, values, keys, [6 if kind == "b" else 3 for _, kind in ours.blocks])
+    np.testing.assert_allclose(ours.H, H, atol=1e-7 * np.abs(H).max())
     np.testing.assert_allclose(-ours.b, g, atol=1e-7 * max(np.abs(g).max(), 1.0))

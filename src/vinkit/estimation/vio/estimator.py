@@ -236,18 +236,20 @@ class SlidingWindowVio:
         if len(feats) == 0:
             return
         rows = np.flatnonzero(np.isin(st.o_feat, feats))
-        order = np.argsort(st.o_feat[rows], kind="stable")
-        rows = rows[order]
+        rows = rows[np.argsort(st.o_feat[rows], kind="stable")]
         f = st.o_feat[rows]
         cuts = np.flatnonzero(np.r_[True, f[1:] != f[:-1], True])
+        # Distinct frames and stereo-ness of each segment, vectorized; only those long enough
+        # are triangulated (one compiled call each).
+        start = cuts[:-1]
+        new_frame = np.r_[True, (f[1:] != f[:-1]) | (st.o_frame[rows][1:] != st.o_frame[rows][:-1])]
+        n_frames = np.add.reduceat(new_frame.astype(np.int64), start) if len(start) else np.zeros(0, np.int64)
+        stereo = np.add.reduceat((st.o_cam[rows] != 0).astype(np.int64), start) > 0 if len(start) else n_frames > 0
+        need = np.where(stereo, 2, self.cfg.min_track_frames)
         sigmas = np.array([1.0, 1.0, self.cfg.rho_prior_sigma])
-        for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        for a, b in zip(cuts[:-1][n_frames >= need], cuts[1:][n_frames >= need], strict=True):
             r = rows[a:b]
-            frames = st.o_frame[r]
-            stereo = bool(np.any(st.o_cam[r] != 0))
-            if len(np.unique(frames)) < (2 if stereo else self.cfg.min_track_frames):
-                continue
-            lm = self._triangulate(frames, st.o_cam[r], st.o_xy[r])
+            lm = self._triangulate(st.o_frame[r], st.o_cam[r], st.o_xy[r])
             if lm is not None:
                 st.add_landmark(int(f[a]), lm, 1.0 / sigmas**2)
 
