@@ -53,14 +53,14 @@ def limit_threads(threads: int | None = None) -> int:
     n = configured_threads(threads)
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = str(n)
-    from threadpoolctl import threadpool_limits
-
-    _LIMITER = threadpool_limits(limits=n)
+    import cv2
     import numba
 
     numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
-    import cv2
-
     cv2.setNumThreads(n)
+    # Last, so that the pools loaded by the two imports above (numba's OpenMP layer) are covered.
+    from threadpoolctl import threadpool_limits
+
+    _LIMITER = threadpool_limits(limits=n)
     os.environ[ENV_VAR] = str(n)  # inherited by worker processes, which call this again
     return n
