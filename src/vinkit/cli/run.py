@@ -13,18 +13,23 @@ def register(sub: argparse._SubParsersAction) -> None:
         "marginalization) on an EuRoC folder with mav0/features.csv (real or simulated, stereo "
         "unless --mono) or a feature-track CSV such as eqvio_processed_30s.csv. Initializes from the "
         "rest interval at the start; ground truth in the dataset is never used.")
-    p.add_argument("dataset", help="EuRoC folder (with mav0/features.csv) or a tracks CSV file")
-    p.add_argument("--out", required=True, help="output TUM trajectory (IMU/body frame, absolute s)")
-    p.add_argument("--model", default="cpi2", choices=["cpi1", "cpi2", "discrete"],
-                   help="preintegration model (default cpi2)")
+    p.add_argument("dataset", nargs="?", help="EuRoC folder (with mav0/features.csv) or a tracks CSV file")
+    p.add_argument("--out", help="output TUM trajectory (IMU/body frame, absolute s); required unless "
+                   "--dump-config")
+    p.add_argument("--config", metavar="VIO.yaml",
+                   help="estimator file: any VioConfig fields (see --dump-config); the options below "
+                   "override it when given")
+    p.add_argument("--dump-config", action="store_true",
+                   help="print the estimator settings in effect as YAML (every VioConfig field) and exit")
+    p.add_argument("--model", choices=["cpi1", "cpi2", "discrete"], help="preintegration model (default cpi2)")
     p.add_argument("--mono", action="store_true", help="use camera 0 only")
     p.add_argument("--init", default="auto", choices=["auto", "static", "dynamic"],
                    help="initialization: static (rest interval at the start), dynamic (closed-form "
                    "solver in motion) or auto (static if at rest, else dynamic; default)")
-    p.add_argument("--inertial-window", type=int, default=6, help="full-state frames (default 6)")
-    p.add_argument("--pose-window", type=int, default=8, help="pose-only clones (default 8)")
-    p.add_argument("--sigma-px", type=float, default=1.0, help="feature noise [px] (default 1)")
-    p.add_argument("--imu-noise-scale", type=float, default=1.0,
+    p.add_argument("--inertial-window", type=int, help="full-state frames (default 6)")
+    p.add_argument("--pose-window", type=int, help="pose-only clones (default 8)")
+    p.add_argument("--sigma-px", type=float, help="feature noise [px] (default 1)")
+    p.add_argument("--imu-noise-scale", type=float,
                    help="factor on the IMU noise densities (default 1; ~3 suits real MAV data)")
     p.add_argument("--accel-bias", metavar="BX,BY,BZ", type=_vector3,
                    help="known accelerometer bias [m/s^2, IMU frame], e.g. final_bias of a run with "
@@ -47,23 +52,38 @@ def _vector3(text: str) -> tuple[float, float, float]:
     return values
 
 
+def _config(args: argparse.Namespace):
+    """The estimator file (if any), then every option given on the command line."""
+    from vinkit.estimation.vio.config import VioConfig
+
+    given = {name: value for name, value in (
+        ("model", args.model), ("inertial_window", args.inertial_window), ("pose_window", args.pose_window),
+        ("sigma_px", args.sigma_px), ("imu_noise_scale", args.imu_noise_scale),
+        ("accel_bias", args.accel_bias)) if value is not None}
+    if args.rerun:
+        given["record_landmarks"] = True
+    return VioConfig.from_yaml(args.config, **given) if args.config else VioConfig(**given)
+
+
 def run(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
 
     from vinkit.cli._common import emit_json
     from vinkit.datasets import write_tum
-    from vinkit.estimation.vio.config import VioConfig
+    from vinkit.errors import VinkitError
     from vinkit.estimation.vio.pipeline import TIMING_KEYS, load_input, run_vio
 
     if args.rerun:  # fail before the run, not after it
         from vinkit.eval.recording import require_rerun
 
         require_rerun()
-    cfg = VioConfig(model=args.model, inertial_window=args.inertial_window,
-                    pose_window=args.pose_window, sigma_px=args.sigma_px,
-                    imu_noise_scale=args.imu_noise_scale, accel_bias=args.accel_bias,
-                    record_landmarks=bool(args.rerun))
+    cfg = _config(args)
+    if args.dump_config:
+        print(cfg.to_yaml(), end="")
+        return 0
+    if args.dataset is None or args.out is None:
+        raise VinkitError("the DATASET argument and --out are required (unless --dump-config)")
     inp = load_input(args.dataset, mono=args.mono)
     bar = tqdm(total=len(inp.features.timestamps_ns), disable=args.quiet or None, desc="vio", unit="frame")
     res = run_vio(inp, cfg, on_frame=lambda i, n: bar.update(1), init=args.init)
@@ -72,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     write_tum(out, res.trajectory())
     summary = res.summary()
-    summary.update({"out": str(out), "model": args.model, "cameras": len(inp.calibs)})
+    summary.update({"out": str(out), "model": cfg.model, "cameras": len(inp.calibs), "config": cfg.to_dict()})
     if args.timing:
         cols = np.column_stack([res.t_ns] + [res.timing[k] for k in TIMING_KEYS])
         np.savetxt(args.timing, cols, delimiter=",", fmt=["%d"] + ["%.6f"] * len(TIMING_KEYS),

@@ -2,13 +2,21 @@
 
 from __future__ import annotations
 
+import dataclasses
+import types
+import typing
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from vinkit.errors import VinkitError
 
 MODELS = ("cpi1", "cpi2", "discrete")
+_POSITIVE = ("rel_error_tol", "max_reproj_px", "min_depth", "max_depth", "rho_prior_sigma", "imu_noise_scale",
+             "init_sigma_tilt", "init_sigma_yaw", "init_sigma_p", "init_sigma_v", "init_sigma_bg",
+             "init_sigma_ba", "dynamic_sigma_tilt", "dynamic_sigma_v", "dynamic_sigma_bg", "init_window_s",
+             "gravity", "max_speed")
 
 
 @dataclass
@@ -107,3 +115,93 @@ class VioConfig:
             raise VinkitError(f"--accel-bias must be three finite values in m/s^2 (|b| < 5), got {self.accel_bias}")
         if self.sigma_px <= 0 or (self.cauchy_k is not None and self.cauchy_k <= 0):
             raise VinkitError(f"sigma_px and cauchy_k must be > 0, got {self.sigma_px}, {self.cauchy_k}")
+        for name in _POSITIVE:
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
+                raise VinkitError(f"{name} must be a finite number > 0, got {value!r}")
+        if self.max_depth <= self.min_depth:
+            raise VinkitError(f"max_depth must exceed min_depth, got {self.max_depth} <= {self.min_depth}")
+        if self.max_iterations < 1 or self.min_track_frames < 2:
+            raise VinkitError(f"max_iterations must be >= 1 and min_track_frames >= 2, got "
+                              f"{self.max_iterations}, {self.min_track_frames}")
+
+    # ----------------------------------------------------------------------- YAML estimator file
+    def to_dict(self) -> dict:
+        """Every field by name (tuples as lists): the content of an estimator YAML file."""
+        return {f.name: (list(v) if isinstance(v := getattr(self, f.name), tuple) else v)
+                for f in dataclasses.fields(self)}
+
+    def to_yaml(self) -> str:
+        """:meth:`to_dict` as YAML, one field per line in declaration order."""
+        import yaml
+
+        return yaml.safe_dump(self.to_dict(), sort_keys=False, default_flow_style=False)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path, **overrides) -> VioConfig:
+        """A config from an estimator YAML file (any subset of the fields; the rest default), then
+        ``overrides``. Unknown fields, values of the wrong type and invalid values raise
+        :class:`VinkitError` naming the file (and line) and the field."""
+        import yaml
+
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise VinkitError(f"cannot read the estimator file: {exc.strerror}", source=path) from None
+        try:
+            doc = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            raise VinkitError(f"not valid YAML ({getattr(exc, 'problem', exc)})", source=path,
+                              line=mark.line + 1 if mark else None) from None
+        doc = {} if doc is None else doc
+        if not isinstance(doc, dict):
+            raise VinkitError("expected a mapping of VioConfig fields (name: value)", source=path)
+        lines = {key: i + 1 for i, raw in enumerate(text.splitlines())
+                 for key in doc if raw.split(":", 1)[0].strip() == str(key)}
+        hints = typing.get_type_hints(cls)
+        values = {}
+        for key, value in doc.items():
+            if key not in hints:
+                raise VinkitError(f"unknown field {key!r}; the fields are {', '.join(hints)}",
+                                  source=path, line=lines.get(key))
+            values[key] = _coerce(value, hints[key], key, path, lines.get(key))
+        values.update(overrides)
+        return cls(**values)
+
+
+def _coerce(value, hint, key: str, path: Path, line: int | None):
+    """``value`` as the field's type (``int`` accepted for ``float``; a list of 3 for tuples)."""
+    def bad():
+        return VinkitError(f"field {key!r} expects {_type_name(hint)}, got {value!r}", source=path, line=line)
+
+    args = typing.get_args(hint)
+    if value is None:
+        if type(None) in args:
+            return None
+        raise bad()
+    if type(None) in args:  # X | None
+        hint = next(a for a in args if a is not type(None))
+    origin = typing.get_origin(hint)
+    if origin is tuple:
+        if not isinstance(value, list | tuple) or len(value) != len(typing.get_args(hint)):
+            raise bad()
+        return tuple(_coerce(v, t, key, path, line) for v, t in zip(value, typing.get_args(hint), strict=True))
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise bad()
+        return value
+    if hint is float and isinstance(value, int | float) and not isinstance(value, bool):
+        return float(value)
+    if hint in (int, str) and isinstance(value, hint) and not isinstance(value, bool):
+        return value
+    raise bad()
+
+
+def _type_name(hint) -> str:
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        return " or ".join(_type_name(a) for a in typing.get_args(hint))
+    if typing.get_origin(hint) is tuple:
+        return f"a list of {len(typing.get_args(hint))} numbers"
+    return "null" if hint is type(None) else getattr(hint, "__name__", str(hint))
