@@ -8,7 +8,11 @@ noise and bias random walks, 250 features per camera, 1 px. Variants (each on th
 * ``gt_init``: started from the true state (also gives the NEES of the latest pose, 6 DoF);
 * ``no_imu_noise`` / ``no_pixel_noise``: the same motion and landmarks with that noise off
   (ground-truth start, so that only the noise source differs from ``gt_init``);
+* ``no_noise``: both off: what is left is the estimator's own model error;
 * ``window_2x`` / ``window_4x``: inertial and pose windows 2x / 4x longer (ground-truth start).
+
+``--sampling hold`` runs every variant with the preintegration holding each IMU sample (CPI Sec.
+4.2.1, the default before this study) instead of ``linear`` (``VioConfig.imu_sampling``).
 
 Reported: ATE after position+yaw alignment, rotation RMSE, relative error per travelled
 distance (evo RPE, 7–35 m), the mean NEES, and the CPU cost per frame.
@@ -27,10 +31,11 @@ import numpy as np
 
 PATHS = {"udel_gore": ("udel_gore.txt", 2.1, 169.8), "euroc_V1_01_easy": ("euroc_V1_01_easy.txt", 10.3, 134.1),
          "tum_corridor1_512_16_okvis": ("tum_corridor1_512_16_okvis.txt", 0.0, None)}
-VARIANTS = ("default", "gt_init", "no_imu_noise", "no_pixel_noise", "window_2x", "window_4x")
+VARIANTS = ("default", "gt_init", "no_imu_noise", "no_pixel_noise", "no_noise", "window_2x", "window_4x")
 
 
-def trial(seed: int, path: str, duration: float | None, mono: bool, variant: str, features: int) -> dict:
+def trial(seed: int, path: str, duration: float | None, mono: bool, variant: str, features: int,
+          sampling: str = "linear") -> dict:
     """One run; returns its errors and cost (a Monte Carlo trial of ``vinkit.sim.run_trials``)."""
     from vinkit.datasets import groundtruth_to_tum, shared_dir
     from vinkit.estimation.vio.config import VioConfig
@@ -46,9 +51,9 @@ def trial(seed: int, path: str, duration: float | None, mono: bool, variant: str
     sim = SimConfig(trajectory=str(shared_dir() / "data" / "trajectories" / name), imu_rate=200.0, cam_rate=10.0,
                     t_offset=t_offset, duration=duration or default_duration or 60.0, noise="euroc",
                     n_features=features, pixel_noise=1.0, stereo=not mono, seed=seed)
-    if variant == "no_imu_noise":
+    if variant in ("no_imu_noise", "no_noise"):
         sim.noise = "none"
-    if variant == "no_pixel_noise":
+    if variant in ("no_pixel_noise", "no_noise"):
         sim.pixel_noise = 0.0
     data = simulate_dataset(sim)
     gt = data.ground_truth
@@ -56,7 +61,8 @@ def trial(seed: int, path: str, duration: float | None, mono: bool, variant: str
     # still weighted as the VI-Sensor: only the data change).
     inp = VioInput(data.imu, EUROC_IMU_NOISE, data.tracks, data.calibs, data.trajectory.t_origin_ns, name)
     scale = {"window_2x": 2, "window_4x": 4}.get(variant, 1)
-    cfg = VioConfig(inertial_window=6 * scale, pose_window=8 * scale, covariance=variant != "default")
+    cfg = VioConfig(inertial_window=6 * scale, pose_window=8 * scale, covariance=variant != "default",
+                    imu_sampling=sampling)
     if variant == "default":
         res = run_vio(inp, cfg, init="auto")
     else:
@@ -87,21 +93,23 @@ def main() -> None:
     ap.add_argument("--features", type=int, default=250)
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS[:5]), choices=VARIANTS)
     ap.add_argument("--seeds", type=int, default=1)
+    ap.add_argument("--sampling", default="linear", choices=["linear", "hold"], help="VioConfig.imu_sampling")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", help="write the table here")
     args = ap.parse_args()
-    from vinkit.sim import run_trials
+    from vinkit.sim.montecarlo import run_trials
 
     tic = time.perf_counter()
     res = run_trials(trial, {"path": [args.path], "duration": [args.duration], "mono": [args.mono],
-                             "variant": args.variants, "features": [args.features]},
+                             "variant": args.variants, "features": [args.features],
+                             "sampling": [args.sampling]},
                      seeds=args.seeds, workers=args.workers)
     table = res.table
     if table["error"].notna().any():
         print(table[table["error"].notna()][["variant", "seed", "error"]].to_string())
     cols = [c for c in ("variant", "seed", "init", "ate_m", "rot_deg", "rpe7_m", "rpe14_m", "rpe21_m", "nees_mean",
                         "nees_in_band", "ms_per_frame") if c in table]
-    print(f"{args.path}, {'mono' if args.mono else 'stereo'}, {args.features} features, "
+    print(f"{args.path}, {'mono' if args.mono else 'stereo'}, {args.features} features, {args.sampling} sampling, "
           f"{time.perf_counter() - tic:.0f} s")
     print(table[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     if args.json:

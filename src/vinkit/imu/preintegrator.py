@@ -1,10 +1,19 @@
 """Preintegration front end: input checks, window segmentation, results with bias correction.
 
-Sampling model (CPI Sec. 4.2.1): every sample ``(t_i, w_i, a_i)`` is held constant until the next
-sample ``t_{i+1}``. For a window ``[t0, t1]`` that does not start on a sample (camera time between
-two IMU samples), the first, partial interval ``[t0, t_{i+1}]`` uses the measurement **linearly
-interpolated** at ``t0`` between samples ``i`` and ``i+1``; the last, partial interval
-``[t_m, t1]`` holds sample ``m`` (the last one at or before ``t1``), as any other interval does.
+Sampling models (``sampling=``):
+
+* ``"hold"`` (CPI Sec. 4.2.1, the default): every sample ``(t_i, w_i, a_i)`` is held constant
+  until the next sample ``t_{i+1}``. For a window ``[t0, t1]`` that does not start on a sample
+  (camera time between two IMU samples), the first, partial interval ``[t0, t_{i+1}]`` uses the
+  measurement **linearly interpolated** at ``t0`` between samples ``i`` and ``i+1``; the last,
+  partial interval ``[t_m, t1]`` holds sample ``m`` (the last one at or before ``t1``), as any
+  other interval does.
+* ``"linear"``: the measurements are the samples of a signal that is linear between them (point
+  samples, as a simulator or an IMU that reports instantaneous values gives), and each interval
+  holds that signal's value at its **midpoint** (for a full interval the mean of its two samples).
+  Holding the start sample of an interval is then an error of order ``dt`` (the signal is read
+  ``dt/2`` early); the midpoint makes it second order. OpenVINS integrates between the two
+  samples of each interval in the same spirit.
 """
 
 from __future__ import annotations
@@ -302,10 +311,13 @@ def window_slice(t: np.ndarray, t0: float, t1: float) -> slice:
     return slice(i0, i1)
 
 
+SAMPLING = ("hold", "linear")
+
+
 def window_segments(
-    t: ArrayLike, gyro: ArrayLike, accel: ArrayLike, t0: float, t1: float
+    t: ArrayLike, gyro: ArrayLike, accel: ArrayLike, t0: float, t1: float, sampling: str = "hold"
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Held intervals ``(dts, gyro, accel)`` covering ``[t0, t1]`` (see the module docstring).
+    """Held intervals ``(dts, gyro, accel)`` covering ``[t0, t1]`` (sampling models: module docstring).
 
     Raises :class:`VinkitError` for fewer than two samples, unsorted or duplicate timestamps,
     non-finite values, wrong shapes, or a window outside ``[t[0], t[-1]]``.
@@ -329,6 +341,8 @@ def window_segments(
             f"timestamps must be strictly increasing: {kind} at samples {bad}, {bad + 1} "
             f"(t={t[bad]!r}, {t[bad + 1]!r})"
         )
+    if sampling not in SAMPLING:
+        raise VinkitError(f"sampling must be one of {', '.join(SAMPLING)}, got {sampling!r}")
     t0, t1 = float(t0), float(t1)
     if not (math.isfinite(t0) and math.isfinite(t1) and t0 < t1):
         raise VinkitError(f"window needs finite t0 < t1, got t0={t0!r}, t1={t1!r}")
@@ -339,6 +353,14 @@ def window_segments(
     i0 = int(np.searchsorted(t, t0, side="right")) - 1  # last sample at or before t0
     i1 = int(np.searchsorted(t, t1, side="left"))  # first sample at or after t1
     nodes = np.concatenate(([t0], t[i0 + 1:i1], [t1]))
+    if sampling == "linear":
+        mid = 0.5 * (nodes[:-1] + nodes[1:])
+        # Interval j lies in [t[i0 + j], t[i0 + j + 1]]; interpolate there at its midpoint.
+        lo = np.arange(i0, i1)
+        hi = np.minimum(lo + 1, n - 1)
+        span = np.where(hi > lo, t[hi] - t[lo], 1.0)
+        s = ((mid - t[lo]) / span)[:, None]
+        return np.diff(nodes), (1.0 - s) * W[lo] + s * W[hi], (1.0 - s) * A[lo] + s * A[hi]
     Wseg = W[i0:i1].copy()
     Aseg = A[i0:i1].copy()
     if t[i0] < t0:  # partial first interval: value interpolated at t0
@@ -360,6 +382,7 @@ def preintegrate(
     noise: ImuNoise = EUROC_IMU_NOISE,
     R_lin: ArrayLike | None = None,
     gravity: float = 9.81,
+    sampling: str = "hold",
 ) -> PreintegratedImu:
     """Preintegrate the IMU samples over ``[t0, t1]`` with one of the three models.
 
@@ -368,11 +391,12 @@ def preintegrate(
         gyro, accel: (N, 3) body-frame ``w_m`` [rad/s] and specific force ``a_m`` [m/s^2].
         t0, t1: window, ``t[0] <= t0 < t1 <= t[-1]``; partial intervals as in the module doc.
         model, bg, ba, noise, R_lin, gravity: see :class:`Preintegrator`.
+        sampling: ``hold`` or ``linear`` (module docstring).
 
     Returns:
         :class:`PreintegratedImu` with mean, 15x15 covariance and Jacobians.
     """
     integ = Preintegrator(model, bg, ba, noise, R_lin, gravity)
-    integ._integrate_checked(*window_segments(t, gyro, accel, t0, t1))  # fresh, checked arrays
+    integ._integrate_checked(*window_segments(t, gyro, accel, t0, t1, sampling))  # fresh, checked arrays
     return integ.result()
 

@@ -48,6 +48,12 @@ class VioConfig:
         rho_prior_sigma: std [1/m] of a weak prior on each new landmark's inverse depth (keeps
             zero-parallax landmarks, e.g. while the rig is at rest, well posed).
         imu_noise_scale: factor on the IMU noise densities (unmodelled vibration, timing).
+        imu_sampling: how the preintegration reads the IMU samples: ``linear`` (point samples of
+            a signal linear between them, each interval at its midpoint; the default) or ``hold``
+            (each sample held until the next, CPI Sec. 4.2.1; :mod:`vinkit.imu.preintegrator`).
+            Holding reads the signal dt/2 early, an error of order dt that dominated the VIO's
+            error on fast motion (``scripts/vio_results.md``: udel_gore noise-free 3.5 cm -> 1.3 mm
+            ATE; the real 30 s tracks 4.08 -> 3.45 cm).
         init_sigma_tilt, init_sigma_yaw: std [rad] of the initial orientation prior (roll/pitch
             from gravity; yaw fixes the gauge).
         init_sigma_p, init_sigma_v: std [m], [m/s] of the initial position/velocity prior.
@@ -82,6 +88,7 @@ class VioConfig:
     max_depth: float = 80.0
     rho_prior_sigma: float = 5.0
     imu_noise_scale: float = 1.0
+    imu_sampling: str = "linear"
     init_sigma_tilt: float = 0.02
     init_sigma_yaw: float = 1e-4
     init_sigma_p: float = 1e-4
@@ -103,6 +110,8 @@ class VioConfig:
             raise VinkitError(f"--model must be one of {', '.join(MODELS)}, got {self.model!r}")
         if self.visual_factor not in ("track", "observation"):
             raise VinkitError(f"visual_factor must be 'track' or 'observation', got {self.visual_factor!r}")
+        if self.imu_sampling not in ("hold", "linear"):
+            raise VinkitError(f"imu_sampling must be 'hold' or 'linear', got {self.imu_sampling!r}")
         if self.solver not in ("schur", "gtsam"):
             raise VinkitError(f"solver must be 'schur' or 'gtsam', got {self.solver!r}")
         if self.inertial_window < 2 or self.pose_window < 0:

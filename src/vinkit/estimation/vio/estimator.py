@@ -191,7 +191,7 @@ class SlidingWindowVio:
             )
         sl = window_slice(t, t0, t1)
         return imu_adapter.preintegrate(t[sl], gyro[sl], accel[sl], t0, t1, self.cfg.model, s.bg, s.ba,
-                                        self.noise, self.cfg.gravity, R_lin=s.R)
+                                        self.noise, self.cfg.gravity, R_lin=s.R, sampling=self.cfg.imu_sampling)
 
     def _reintegrate(self) -> None:
         """Re-preintegrate IMU factors whose bias estimate moved beyond first-order validity."""

@@ -21,9 +21,11 @@ from vinkit.sensors import ImuNoise
 
 
 def preintegrate(t: Array, gyro: Array, accel: Array, t0: float, t1: float, model: str, bg: Array,
-                 ba: Array, noise: ImuNoise, gravity: float, R_lin: Array | None = None):
+                 ba: Array, noise: ImuNoise, gravity: float, R_lin: Array | None = None,
+                 sampling: str = "hold"):
     """``vinkit.imu.preintegrate`` over ``[t0, t1]`` [s] at the bias estimate ``(bg, ba)``."""
-    return imu.preintegrate(t, gyro, accel, t0, t1, model, bg, ba, noise, R_lin=R_lin, gravity=gravity)
+    return imu.preintegrate(t, gyro, accel, t0, t1, model, bg, ba, noise, R_lin=R_lin, gravity=gravity,
+                            sampling=sampling)
 
 
 def packed(pim, g_W: Array) -> np.ndarray:
