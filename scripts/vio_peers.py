@@ -13,7 +13,6 @@ on the spot; ``--corridor-s`` seconds); stereo and mono; ``--seeds`` seeds (>= 3
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 import numpy as np
@@ -53,6 +52,8 @@ def main() -> None:
               for p in args.paths for m in args.modes]
     tic = time.perf_counter()
     table = run_trials(_run, params, seeds=args.seeds, workers=args.workers).table
+    if args.json:
+        table.to_json(args.json, orient="records", indent=1)
     print(f"{len(table)} runs in {time.perf_counter() - tic:.0f} s; ATE after position+yaw alignment")
     print(f"{'path':<28}{'mode':<7}{'seed':>4}  {'OpenVINS own':>20}  {'OpenVINS same data':>18}  "
           f"{'vinkit':>24}  {'ratio':>5}")
@@ -62,17 +63,20 @@ def main() -> None:
         peer = OPENVINS.get((r["path"], mode, int(r["seed"])))
         own = f"{peer[0]:.4f} m/{peer[1]:.2f}°, {peer[2]} ms" if peer else "-"
         same = f"{peer[3]:.4f} m/{peer[4]:.2f}°" if peer else "-"
-        if r.get("error"):
+        if isinstance(r.get("error"), str):
             ours, ratio = f"FAILED: {r['error'][:40]}", "-"
         else:
             ours = f"{r['ate_m']:.4f} m/{r['rot_deg']:.2f}°, {r['ms_per_frame']:.0f} ms"
             ratio = f"{r['ate_m'] / peer[3]:.2f}" if peer else "-"
         print(f"{r['path']:<28}{mode:<7}{int(r['seed']):>4}  {own:>20}  {same:>18}  {ours:>24}  {ratio:>5}")
-        rows.append({**{k: (None if isinstance(v, float) and np.isnan(v) else v) for k, v in r.items()},
-                     "openvins": peer})
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(rows, fh, indent=1, default=str)
+        rows.append((r["path"], mode, r.get("ate_m"), peer))
+    for path in dict.fromkeys(p for p, *_ in rows):
+        for mode in ("stereo", "mono"):
+            sel = [(a, peer) for p, m, a, peer in rows if p == path and m == mode and a == a and a is not None]
+            if sel:
+                print(f"{path} {mode}: mean ATE {np.mean([a for a, _ in sel]):.4f} m over {len(sel)} seeds"
+                      + ("; rows with an OpenVINS figure: vinkit/OpenVINS(same data) "
+                         + ", ".join(f"{a / peer[3]:.2f}" for a, peer in sel if peer) if any(pe for _, pe in sel) else ""))
 
 
 if __name__ == "__main__":

@@ -1,6 +1,8 @@
 """The monocular VIO on all 30 s of the real EuRoC V1_01 tracks, evaluated against ground truth.
 
 The estimator never sees the ground truth: it initializes from the rest interval at the start.
+The reference is ``groundtruth_imu.txt`` (ground truth in the IMU frame; the 200 Hz file is the
+motion-capture marker frame, ~5.6 deg / 4 cm away), so the rotation error is meaningful too.
 
     .venv/bin/python scripts/vio_real.py [--model cpi2] [--imu-noise-scale 3] [--out traj.txt]
 """
@@ -27,14 +29,15 @@ def main() -> None:
                   VioConfig(model=args.model, imu_noise_scale=args.imu_noise_scale, pose_window=args.pose_window))
     if args.out:
         write_tum(args.out, res.trajectory())
-    est, ref = associate(res.trajectory(), read_tum(folder / "groundtruth_200hz.txt"))
+    est, ref = associate(res.trajectory(), read_tum(folder / "groundtruth_imu.txt"))
     s = res.summary()
     print(f"frames {s['frames_processed']}/{s['frames_in_input']}, init {s['init']['method']} "
           f"(rest {s['init']['rest_interval_s'][0]:.2f}-{s['init']['rest_interval_s'][1]:.2f} s), "
           f"RTF wall {s['real_time_factor']:.2f} / CPU {s['real_time_factor_cpu']:.2f}")
     for al in ("posyaw", "se3", "sim3"):
         a = ate(est, ref, al)
-        print(f"ATE {al:6s} {a.rmse_m:.4f} m (max {a.max_m:.4f} m), scale error {abs(a.scale - 1) * 100:.2f} %, "
+        print(f"ATE {al:6s} {a.rmse_m:.4f} m (max {a.max_m:.4f} m), rotation {a.rot_rmse_deg:.3f} deg, "
+              f"scale error {abs(a.scale - 1) * 100:.2f} %, "
               f"path {path_length(ref):.2f} m")
 
 

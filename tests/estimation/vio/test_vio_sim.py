@@ -68,3 +68,23 @@ def test_pose_covariance_is_consistent_nees(sim):
         e = np.r_[Log(gt.R[k].T @ res.R[i]), res.p[i] - gt.p[k]]
         nees.append(e @ np.linalg.solve(res.cov[i], e))
     assert 2.0 < np.mean(nees) < 20.0
+
+
+def test_fast_turns_on_the_spot_no_jump(shared_dir: Path):
+    """Hand-held corridor path, 95-115 s: turns on the spot at up to ~200 deg/s at walking speed.
+    With the default linear IMU sampling the estimate follows the turns (no jump); holding each
+    sample (the earlier default) reads the gyro dt/2 early and drifts several times more."""
+    traj = shared_dir / "data" / "trajectories" / "tum_corridor1_512_16_okvis.txt"
+    if not traj.is_file():
+        pytest.skip(f"{traj} is absent")
+    data = simulate_dataset(SimConfig(trajectory=str(traj), duration=20.0, t_offset=95.0, n_features=100,
+                                      cam_rate=10.0, seed=0))
+    inp = VioInput(data.imu, EUROC_IMU_NOISE, data.tracks, data.calibs, data.trajectory.t_origin_ns, "sim")
+    gt = groundtruth_to_tum(data.ground_truth)
+    results = {}
+    for sampling in ("linear", "hold"):
+        res = run_vio(inp, VioConfig(imu_sampling=sampling), init="auto")
+        assert len(res.t) == len(res.p) == len(res.t_ns) > 150  # frames before a dynamic start are skipped
+        results[sampling] = ate(*associate(res.trajectory(), gt), "posyaw")
+    assert results["linear"].max_m < 0.08 and results["linear"].rmse_m < 0.05
+    assert results["hold"].rmse_m > 2.0 * results["linear"].rmse_m

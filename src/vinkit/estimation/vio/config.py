@@ -66,6 +66,9 @@ class VioConfig:
         dynamic_sigma_tilt, dynamic_sigma_v, dynamic_sigma_bg: the same prior sigmas when the
             closed-form (in-motion) initialization gives the start.
         init_window_s: window of the closed-form initialization [s].
+        init_attempts: closed-form windows tried one after the other (a start that is almost at
+            rest, without detectable rest, has too little parallax and excitation: later windows
+            with more motion solve).
         gravity: gravity magnitude [m/s^2].
         max_speed: a speed estimate above this [m/s] stops the run as diverged.
         covariance: also compute each new frame's marginal pose covariance (for NEES; costs one
@@ -100,6 +103,7 @@ class VioConfig:
     dynamic_sigma_v: float = 0.1
     dynamic_sigma_bg: float = 5e-3
     init_window_s: float = 1.0
+    init_attempts: int = 30
     gravity: float = 9.81
     max_speed: float = 50.0
     covariance: bool = False
@@ -130,6 +134,8 @@ class VioConfig:
                 raise VinkitError(f"{name} must be a finite number > 0, got {value!r}")
         if self.max_depth <= self.min_depth:
             raise VinkitError(f"max_depth must exceed min_depth, got {self.max_depth} <= {self.min_depth}")
+        if self.init_attempts < 1:
+            raise VinkitError(f"init_attempts must be >= 1, got {self.init_attempts}")
         if self.max_iterations < 1 or self.min_track_frames < 2:
             raise VinkitError(f"max_iterations must be >= 1 and min_track_frames >= 2, got "
                               f"{self.max_iterations}, {self.min_track_frames}")

@@ -190,7 +190,7 @@ def run_vio(
     cpu = time.process_time() - cpu_tic
     timing = {k: np.array([e.timing.get(k, 0.0) for e in est]) for k in TIMING_KEYS}
     return VioResult(
-        t=t_all,
+        t=t_all[i0:],  # the processed frames (those before a dynamic start are skipped)
         t_ns=np.array([e.t_ns for e in est], dtype=np.int64),
         R=np.stack([e.state.R for e in est]),
         p=np.stack([e.state.p for e in est]),
@@ -228,7 +228,8 @@ def _initialize(inp: VioInput, imu: ImuData, t_frames: Array, cfg: VioConfig, me
     else:
         reason = "dynamic initialization requested"
     dyn = dynamic_initialization(imu, inp.features, inp.t_origin_ns, inp.calibs[0].T_BS, float(t_frames[0]),
-                                 cfg.gravity, cfg.init_window_s, accel_bias=cfg.accel_bias)
+                                 cfg.gravity, cfg.init_window_s, max_attempts=cfg.init_attempts,
+                                 accel_bias=cfg.accel_bias)
     i0 = int(np.argmin(np.abs(t_frames - dyn.t)))
     cfg = dataclasses.replace(cfg, init_sigma_tilt=cfg.dynamic_sigma_tilt, init_sigma_v=cfg.dynamic_sigma_v,
                               init_sigma_bg=cfg.dynamic_sigma_bg)
