@@ -111,6 +111,8 @@ class FeatureTracks:
 
     def frames(self) -> Iterator[tuple[int, FeatureTracks]]:
         """Yield ``(timestamp_ns, rows of that frame)`` in time order (rows sorted by time first)."""
+        if len(self.t_ns) == 0:
+            return
         order = np.argsort(self.t_ns, kind="stable")
         sorted_tracks = self.select(order)
         cuts = np.flatnonzero(np.diff(sorted_tracks.t_ns)) + 1

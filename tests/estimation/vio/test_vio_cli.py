@@ -115,3 +115,28 @@ def test_divergence_stops_with_a_message(sim_dir: Path):
     s0 = NavState(np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
     with pytest.raises(VinkitError, match="diverged"):
         run_vio(bad, VioConfig(), init="given", initial_state=s0)
+
+
+def test_header_only_tracks_and_tracks_seen_once(sim_dir: Path, tmp_path: Path, capsys):
+    """No observation at all: a clear error naming the input. Every feature seen once (no track,
+    no stereo match): the run is IMU dead reckoning, and the summary says so."""
+    import shutil
+
+    empty = tmp_path / "empty"
+    shutil.copytree(sim_dir, empty)
+    lines = (empty / "mav0" / "features.csv").read_text().splitlines()
+    (empty / "mav0" / "features.csv").write_text(lines[0] + "\n")
+    assert main(["run", str(empty), "--out", str(tmp_path / "a.txt"), "--quiet"]) == 2
+    assert "hold no observation" in capsys.readouterr().err
+    once = tmp_path / "once"
+    shutil.copytree(sim_dir, once)
+    rows = [line.split(",") for line in lines[1:]]
+    for i, r in enumerate(rows):
+        r[2] = str(i)  # a new feature id on every row
+    (once / "mav0" / "features.csv").write_text("\n".join([lines[0]] + [",".join(r) for r in rows]) + "\n")
+    from vinkit.estimation.vio.pipeline import load_input
+
+    inp = load_input(once)
+    res = run_vio(inp, VioConfig(), init="given",
+                  initial_state=NavState(np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)))
+    assert any("dead reckoning" in w for w in res.warnings)

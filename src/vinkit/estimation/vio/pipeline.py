@@ -157,6 +157,9 @@ def run_vio(
     ext = CameraExtrinsics.from_T_BS([c.T_BS for c in inp.calibs])
     focal = float(inp.calibs[0].intrinsics[0])
     frames = list(inp.features.frames())
+    if not frames:
+        raise VinkitError("the feature tracks hold no observation (a features.csv with only its header?)",
+                          source=inp.source)
     n_input = len(frames)
     warnings: list[str] = []
     t_all = ns_to_s(np.array([t_ns for t_ns, _ in frames]), inp.t_origin_ns)
@@ -188,6 +191,10 @@ def run_vio(
             on_frame(i, len(frames))
     wall = time.perf_counter() - tic
     cpu = time.process_time() - cpu_tic
+    n_lm = np.array([e.n_landmarks for e in est])
+    if len(est) > 1 and not n_lm[1:].any():
+        warnings.append("no feature was tracked long enough to become a landmark: the trajectory is IMU "
+                        "dead reckoning (check the tracks: each feature needs several frames, or a stereo match)")
     timing = {k: np.array([e.timing.get(k, 0.0) for e in est]) for k in TIMING_KEYS}
     return VioResult(
         t=t_all[i0:],  # the processed frames (those before a dynamic start are skipped)
@@ -197,7 +204,7 @@ def run_vio(
         v=np.stack([e.state.v for e in est]),
         bg=np.stack([e.state.bg for e in est]),
         ba=np.stack([e.state.ba for e in est]),
-        n_landmarks=np.array([e.n_landmarks for e in est]),
+        n_landmarks=n_lm,
         timing=timing,
         cov=np.stack([e.cov for e in est]) if cfg.covariance else None,
         landmarks=[e.landmarks or (np.zeros(0, np.int64), np.zeros((0, 3))) for e in est],
