@@ -10,7 +10,7 @@ DEFAULT_TRAJECTORY = "euroc_V1_01_easy.txt"
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "demo", help="simulate, run the VIO, evaluate and plot (a couple of minutes)",
+        "demo", help="simulate, run the VIO, evaluate and plot (about 15 s)",
         description="Simulate a stereo camera+IMU recording along a real recorded trajectory "
         f"(../shared/data/trajectories/{DEFAULT_TRAJECTORY} unless --trajectory), run the "
         "sliding-window VIO on it from the closed-form (in-motion) initialization, evaluate "
