@@ -64,7 +64,7 @@ def marginal_prior(store: WindowStore, ext, sigma: float, cauchy_k: float | None
     involved = set(store.prior.blocks) if store.prior is not None else set()
     for k in imu_frames:
         involved |= {(f, kind) for f in (k, k + 1) for kind in "rpvb"}
-    involved |= {(int(store.fid[f]), kind) for f in pack.fr for kind in "rp"}
+    involved |= {(int(store.fid[f]), kind) for f in np.unique(pack.fr).tolist() for kind in "rp"}
     sep, rows_m, rows_s = [], [], []
     for blk in store.blocks():
         if blk not in involved:
