@@ -3,7 +3,8 @@
 Public API::
 
     pim = preintegrate(t, gyro, accel, t0, t1, model="cpi1" | "cpi2" | "discrete",
-                       bg=..., ba=..., noise=EUROC_IMU_NOISE, R_lin=None, gravity=9.81)
+                       bg=..., ba=..., noise=EUROC_IMU_NOISE, R_lin=None, gravity=9.81,
+                       sampling="hold" | "linear")
     pim.dR, pim.alpha, pim.beta, pim.cov (15x15, [dtheta, db_g, dbeta, db_a, dalpha]),
     pim.J_q, pim.J_alpha, pim.J_beta, pim.H_alpha, pim.H_beta, pim.O_alpha, pim.O_beta
     pim.corrected(bg, ba[, R_WB]) -> (dR, alpha, beta);  pim.needs_reintegration(bg, ba[, R_WB])
@@ -18,7 +19,11 @@ kernels), :mod:`~vinkit.imu.kernel` (the loop and block-sparse covariance propag
 :mod:`~vinkit.imu.layout` (the kernels' workspace slots), :mod:`~vinkit.imu.preintegrator`
 (front end), :mod:`~vinkit.imu.factor` (residuals and Jacobians, App. B).
 
-The kernels are compiled by numba on first use (~15 s of CPU, then cached in ``__pycache__``).
+:mod:`~vinkit.imu.factor_kernel` is the IMU factor as a compiled kernel on packed measurements
+(what the VIO's native solver evaluates).
+
+The kernels are compiled by numba on first use (then cached in ``__pycache__``; ``vinkit compile``
+compiles them all once).
 Numba's cache does not track callees in other modules: after editing a kernel module, delete
 ``src/vinkit/imu/__pycache__``.
 """
