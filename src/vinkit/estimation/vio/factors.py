@@ -41,7 +41,6 @@ __all__ = [
     "TrackObservations",
     "cauchy_transform",
     "imu_factor",
-    "inverse_depth_residuals",
     "observation_factors",
     "track_factor",
 ]
@@ -210,22 +209,6 @@ def dense_track_jacobian(J: Array, slot: np.ndarray, n_frames: int) -> Array:
     cols = 3 + 6 * s[:, None] + np.arange(6)
     D[rows[:, None], cols] = J[rows, 9:15]
     return D
-
-
-def inverse_depth_residuals(
-    lm: Array, R_a: Array, p_a: Array, R_k: Array, p_k: Array, cams: np.ndarray, xy: Array,
-    ext: CameraExtrinsics,
-) -> Array:
-    """Residuals ``e = Pi(h) - z`` (N, 2) in normalized coordinates of N observations at body poses
-    ``(R_k[n], p_k[n])`` by cameras ``cams[n]`` of the feature ``lm = [alpha, beta, rho]`` anchored
-    in camera 0 at ``(R_a, p_a)`` (CPI eq. 106–111; see :func:`_track_kernel`)."""
-    N = len(cams)
-    Rs = np.concatenate([R_a[None], np.asarray(R_k, float)])
-    ps = np.concatenate([p_a[None], np.asarray(p_k, float)])
-    slot = np.arange(1, N + 1)
-    r, _ = _track_kernel(np.asarray(lm, float), Rs, ps, slot, np.asarray(cams, np.int64),
-                         np.asarray(xy, float), ext.R_BC, ext.p_BC, 1.0, 0.0, False)
-    return r.reshape(N, 2)
 
 
 def cauchy_transform(r: Array, k: float | None) -> tuple[Array, Array]:

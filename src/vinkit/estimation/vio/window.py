@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vinkit.geometry import Exp, Log
+from vinkit.geometry import Log
 from vinkit.geometry.so3 import Array
 
 __all__ = ["BLOCK_DIMS", "DensePrior", "NavState", "TrackPack", "WindowStore"]
@@ -94,16 +94,6 @@ class TrackPack:
     cams: np.ndarray
     xy: Array
     obs_start: np.ndarray
-
-    def subset(self, keep: np.ndarray) -> TrackPack:
-        """The tracks ``keep`` (indices into ``rows``)."""
-        fr = [self.fr[self.fr_start[t]:self.fr_start[t + 1]] for t in keep]
-        ob = [np.arange(self.obs_start[t], self.obs_start[t + 1]) for t in keep]
-        cat = np.concatenate
-        o = cat(ob) if ob else np.zeros(0, np.int64)
-        return TrackPack(self.rows[keep], cat(fr) if fr else np.zeros(0, np.int64),
-                         np.cumsum([0] + [len(f) for f in fr]).astype(np.int64), self.slot[o], self.cams[o],
-                         self.xy[o].reshape(-1, 2), np.cumsum([0] + [len(x) for x in ob]).astype(np.int64))
 
 
 @dataclass
@@ -177,16 +167,6 @@ class WindowStore:
         for i, k in enumerate(self.fid.tolist()):
             out += [(k, "r"), (k, "p")] + ([(k, "v"), (k, "b")] if i >= self.first_inertial else [])
         return out
-
-    def retract(self, dx: Array, frame_off: np.ndarray) -> None:
-        """Apply a step ``dx`` (solver order; ``frame_off[i]`` is frame ``i``'s first row)."""
-        for i in range(self.n_frames):
-            o = frame_off[i]
-            self.R[i] = self.R[i] @ Exp(dx[o:o + 3])
-            self.p[i] += dx[o + 3:o + 6]
-            if i >= self.first_inertial:
-                self.v[i] += dx[o + 6:o + 9]
-                self.b[i] += dx[o + 9:o + 15]
 
     def frame_offsets(self) -> tuple[np.ndarray, int]:
         """First solver row of each frame and the number of state unknowns."""
