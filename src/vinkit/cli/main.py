@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
+from pathlib import Path
 
 import vinkit.cli
 from vinkit.errors import VinkitError
@@ -39,6 +41,37 @@ def _threads_option(parser: argparse.ArgumentParser, default) -> None:
         "one thread is fastest for vinkit's small systems, see vinkit.threads)")
 
 
+#: Options that name an output file, and the (command, option) pairs that name an output folder.
+_FILE_OUTPUTS = ("out", "plot", "timing", "rerun")
+_DIR_OUTPUTS = {("simulate", "out"), ("demo", "out_dir"), ("track", "png")}
+
+
+def _prepare_outputs(args: argparse.Namespace) -> None:
+    """Check every output path before any work starts (a file where a folder is expected or the
+    other way round, an unwritable place) and create the missing folders."""
+    names = {(args.command, a) for a in _FILE_OUTPUTS} | {d for d in _DIR_OUTPUTS if d[0] == args.command}
+    for command, attr in sorted(names):
+        value = getattr(args, attr, None)
+        if not value:
+            continue
+        option = "--" + attr.replace("_", "-")
+        path = Path(value)
+        folder = (command, attr) in _DIR_OUTPUTS
+        if folder and path.exists() and not path.is_dir():
+            raise VinkitError(f"{option} {value}: names a file, a folder is expected")
+        if not folder and path.is_dir():
+            raise VinkitError(f"{option} {value}: names a folder, a file is expected")
+        target = path if folder else path.parent
+        for parent in [target, *target.parents]:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise VinkitError(f"{option} {value}: {parent} is a file, not a folder")
+                if not os.access(parent, os.W_OK):
+                    raise VinkitError(f"{option} {value}: cannot write in {parent}")
+                break
+        target.mkdir(parents=True, exist_ok=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``vinkit``; bad input (:class:`VinkitError`) prints its message and returns 2."""
     parser = build_parser()
@@ -50,6 +83,7 @@ def main(argv: list[str] | None = None) -> int:
         from vinkit.threads import limit_threads
 
         limit_threads(args.threads)
+        _prepare_outputs(args)
         return int(args.func(args) or 0)
     except VinkitError as exc:
         print(f"vinkit {args.command}: error: {exc}", file=sys.stderr)
@@ -57,6 +91,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader of our output went away (``vinkit ... | head``): not an error of ours. Point
+        # stdout at /dev/null so that the interpreter's final flush does not raise again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

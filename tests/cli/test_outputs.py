@@ -1,0 +1,58 @@
+"""Output paths are checked before any work, missing folders are created, and a closed pipe
+(``vinkit ... | head``) ends the command quietly."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from vinkit.cli.main import main
+
+
+@pytest.fixture(scope="module")
+def start(shared_dir: Path) -> Path:
+    path = shared_dir / "data" / "euroc_v101_start"
+    if not path.is_dir():
+        pytest.skip(f"{path} is absent")
+    return path
+
+
+def test_missing_output_folders_are_created(start: Path, tmp_path: Path):
+    out = tmp_path / "a" / "b" / "gt.txt"
+    assert main(["convert", str(start), "--out", str(out)]) == 0
+    assert out.is_file() and out.stat().st_size > 0
+
+
+@pytest.mark.parametrize("argv_tail", [["convert", "{start}", "--out", "{tmp}"],
+                                       ["simulate", "--duration", "1", "--out", "{file}"],
+                                       ["convert", "{start}", "--out", "{file}/x.txt"]])
+def test_file_and_folder_mixed_up_are_named(start: Path, tmp_path: Path, capsys, argv_tail):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    argv = [a.format(start=start, tmp=tmp_path, file=afile) for a in argv_tail]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and ("folder" in err or "file" in err)
+    assert afile.read_text() == "x"  # nothing was overwritten
+
+
+def test_closed_pipe_is_not_a_traceback(start: Path):
+    """The reader of stdout is gone before the first write (as ``| head`` after its lines): every
+    write raises EPIPE, and the command must still end with status 0 and no traceback."""
+    import os
+
+    imu = start / "mav0" / "imu0" / "data.csv"
+    cmd = [sys.executable, "-m", "vinkit.cli.main", "preintegrate", str(imu), "--t0", "1403715274",
+           "--t1", "1403715275", "--model", "cpi1"]
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        proc = subprocess.run(cmd, stdout=write_end, stderr=subprocess.PIPE, timeout=300, check=False)
+    finally:
+        os.close(write_end)
+    err = proc.stderr.decode()
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
+    assert proc.returncode == 0
