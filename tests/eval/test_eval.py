@@ -104,3 +104,31 @@ def test_eval_cli(tmp_path: Path):
     assert (tmp_path / "e.png").stat().st_size > 1000
     bad = subprocess.run(cmd[:4] + [str(tmp_path / "nope.txt"), str(tmp_path / "gt.txt")], capture_output=True, text=True)
     assert bad.returncode == 2 and "nope.txt: file not found" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_alignments_the_path_cannot_determine_are_refused():
+    """A rig at rest (2 cm of drift around a point) or a straight line: the alignment would be set
+    by noise, so it is refused with the reason; ``none`` still evaluates (scale not determined)."""
+    n = 200
+    t = 1.4e9 + np.arange(n) * 0.05
+    R = np.stack([np.eye(3)] * n)
+    still = PoseTrajectory(t, rng.normal(scale=0.01, size=(n, 3)), R)
+    drift = PoseTrajectory(t, still.p + rng.normal(scale=0.01, size=(n, 3)), R)
+    for method in ("posyaw", "se3", "sim3"):
+        with pytest.raises(VinkitError, match="static or too short"):
+            ate(drift, still, method)
+    res = ate(drift, still, "none")
+    assert res.rmse_m < 0.05 and np.isnan(res.scale) and res.rot_rmse_deg == pytest.approx(0.0)
+    line = PoseTrajectory(t, np.c_[np.linspace(0, 5, n), np.zeros(n), np.zeros(n)], R)
+    with pytest.raises(VinkitError, match="straight line"):
+        ate(line, line, "se3")
+    assert ate(line, line, "posyaw").rmse_m < 1e-12
+
+
+def test_zero_quaternion_in_a_tum_file_names_the_line(tmp_path: Path):
+    from vinkit.datasets import read_tum
+
+    path = tmp_path / "t.txt"
+    path.write_text("# t x y z qx qy qz qw\n1.0 0 0 0 0 0 0 1\n2.0 1 0 0 0 0 0 0\n")
+    with pytest.raises(VinkitError, match=r"t.txt:3: quaternion .* zero or non-finite norm"):
+        read_tum(path)

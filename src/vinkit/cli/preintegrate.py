@@ -61,7 +61,13 @@ def run(args: argparse.Namespace) -> int:
         raise VinkitError(f"window [{args.t0}, {args.t1}] s lies outside the IMU data [{first}, {last}] s",
                           args.imu_csv)
     noise = read_imu_yaml(args.noise)[0] if args.noise else EUROC_IMU_NOISE
-    R_lin = quat_to_rot(parse_vector(args.q_lin, 4, "--q-lin")) if args.q_lin else None
+    R_lin = None
+    if args.q_lin:
+        q = parse_vector(args.q_lin, 4, "--q-lin")
+        try:
+            R_lin = quat_to_rot(q)
+        except ValueError:
+            raise VinkitError(f"--q-lin must be a quaternion w,x,y,z of non-zero norm, got {args.q_lin!r}") from None
     pim = preintegrate(
         imu.t, imu.gyro, imu.accel, t0, t1, args.model,
         bg=parse_vector(args.bg, 3, "--bg"), ba=parse_vector(args.ba, 3, "--ba"),

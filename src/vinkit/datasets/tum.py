@@ -25,6 +25,11 @@ def read_tum(path: str | Path, min_poses: int = 1) -> PoseTrajectory:
     if len(table.first) < min_poses:
         raise VinkitError(f"{len(table.first)} poses, expected at least {min_poses}", source=path)
     q_xyzw = table.values[:, 3:7]
+    norms = np.linalg.norm(q_xyzw, axis=1)
+    bad = np.flatnonzero(~(norms > 1e-9) | ~np.isfinite(norms))
+    if bad.size:
+        raise VinkitError(f"quaternion {q_xyzw[bad[0]].tolist()} (qx qy qz qw) has zero or non-finite norm; "
+                          "expected a rotation", path, int(table.lines[bad[0]]))
     R = np.stack([quat_to_rot(q[[3, 0, 1, 2]]) for q in q_xyzw])
     return PoseTrajectory(table.first.astype(float), table.values[:, 0:3].copy(), R)
 

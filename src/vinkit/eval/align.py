@@ -48,8 +48,35 @@ def align_posyaw(p_est: Array, p_gt: Array) -> tuple[Array, Array, float]:
     return R, mu_g - R @ mu_e, 1.0
 
 
+#: Below this RMS spread [m] of the reference path an alignment is not determined (a rig at rest:
+#: the estimate's drift would set the rotation and the scale).
+MIN_SPREAD_M = 0.05
+#: Second over first principal spread below which a path is a line (rotation about it free).
+MIN_PLANARITY = 1e-2
+
+
+def check_determined(p_gt: Array, method: str) -> None:
+    """Raise :class:`VinkitError` saying why when the reference path cannot determine ``method``:
+    static or too short (RMS spread < :data:`MIN_SPREAD_M`; for ``posyaw`` in the horizontal
+    plane), or a straight line for ``se3``/``sim3``."""
+    if method == "none":
+        return
+    c = p_gt - p_gt.mean(axis=0)
+    sv = np.linalg.svd(c[:, :2] if method == "posyaw" else c, compute_uv=False) / np.sqrt(max(len(c), 1))
+    where = "horizontal " if method == "posyaw" else ""
+    if sv[0] < MIN_SPREAD_M:
+        raise VinkitError(f"the reference path's {where}RMS spread is {sv[0] * 100:.1f} cm (< "
+                          f"{MIN_SPREAD_M * 100:.0f} cm: static or too short): a {method} alignment is not "
+                          "determined; use --align none")
+    if method != "posyaw" and sv[1] < MIN_PLANARITY * sv[0]:
+        raise VinkitError(f"the reference path is a straight line (spreads {sv[0]:.3g} m and {sv[1]:.2g} m): "
+                          f"the rotation about it is free, a {method} alignment is not determined; use "
+                          "--align posyaw or none")
+
+
 def align(p_est: Array, p_gt: Array, method: str) -> tuple[Array, Array, float]:
-    """Dispatch on ``method`` in :data:`ALIGNMENTS`."""
+    """Dispatch on ``method`` in :data:`ALIGNMENTS` (after :func:`check_determined`)."""
+    check_determined(np.asarray(p_gt, float), method)
     if method == "se3":
         return align_umeyama(p_est, p_gt, with_scale=False)
     if method == "sim3":

@@ -86,13 +86,20 @@ def ate(est: PoseTrajectory, gt: PoseTrajectory, alignment: str = "posyaw",
     """ATE of ``est`` against ``gt`` (already associated, same length) after ``alignment``.
 
     ``scale`` is the Sim(3) scale that best maps the estimate onto the reference (reported for
-    every alignment when ``scale_from_sim3``, since scale error is what a monocular user asks).
+    every alignment when ``scale_from_sim3``, since scale error is what a monocular user asks;
+    NaN when the path cannot determine it). Raises :class:`VinkitError` when the path cannot
+    determine ``alignment`` (:func:`vinkit.eval.align.check_determined`).
     """
     R, t, s = align(est.p, gt.p, alignment)
     p_aligned = s * est.p @ R.T + t
     err = np.linalg.norm(p_aligned - gt.p, axis=1)
     rot_err = np.array([np.linalg.norm(Log(Rg.T @ (R @ Re))) for Re, Rg in zip(est.R, gt.R, strict=True)])
-    scale = align(est.p, gt.p, "sim3")[2] if scale_from_sim3 and len(est) >= 3 else s
+    scale = s
+    if scale_from_sim3 and len(est) >= 3:
+        try:
+            scale = align(est.p, gt.p, "sim3")[2]
+        except VinkitError:  # the path does not determine a scale (static, a line): not reported
+            scale = float("nan")
     return AteResult(alignment, len(err), float(np.sqrt(np.mean(err**2))), float(err.mean()),
                      float(np.median(err)), float(err.max()),
                      float(np.degrees(np.sqrt(np.mean(rot_err**2)))), float(scale), R, t, err)
