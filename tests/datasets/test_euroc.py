@@ -132,6 +132,7 @@ def _edit_line(path: Path, lineno: int, new: str | None):
         (6, "1403715273287142976,1,2,nan,4,5,6", r"imu0/data.csv:6: NaN or infinite"),
         (7, "1403715273262142976,1,2,3,4,5,6", r"imu0/data.csv:7: IMU timestamp goes backwards"),
         (3, "1403715273262142976,1,2,3,4,5,6", r"imu0/data.csv:3: IMU timestamp repeats"),
+        (5, "100000000000000000000000,1,2,3,4,5,6", r"imu0/data.csv:5: integer 1000\d+ is out of range"),
     ],
 )
 def test_broken_imu_csv(tmp_path: Path, line: int, content: str, pattern: str):

@@ -106,9 +106,17 @@ def read_numeric_table(
     return Table(np.asarray(first, dtype=dtype), values_arr, np.asarray(lines), path)
 
 
+#: Integer first columns are nanosecond timestamps held as int64: beyond this they cannot be.
+_INT64_MAX = 2**63 - 1
+
+
 def _parse(field: str, as_int: bool, what: str, path: Path, lineno: int) -> float:
     try:
-        return int(field) if as_int else float(field)
+        value = int(field) if as_int else float(field)
     except ValueError:
         kind = "an integer" if as_int else "a number"
         raise VinkitError(f"field {field!r} is not {kind} (expected {what})", path, lineno) from None
+    if as_int and not -_INT64_MAX <= value <= _INT64_MAX:
+        raise VinkitError(f"integer {field} is out of range (a nanosecond timestamp fits in 64 bits, "
+                          f"|t| <= {_INT64_MAX}; expected {what})", path, lineno)
+    return value
