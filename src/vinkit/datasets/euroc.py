@@ -257,12 +257,14 @@ def _mav0(path: Path) -> Path:
 
 
 def load_euroc(
-    path: str | Path, load_features: bool = True, missing_images: str = "trim"
+    path: str | Path, load_features: bool = True, missing_images: str = "trim",
+    load_ground_truth: bool = True,
 ) -> EurocDataset:
     """Load an EuRoC ASL folder: IMU, cameras (images lazily), ground truth and features if present.
 
     ``missing_images`` is passed to :func:`read_camera_csv`; what was trimmed is listed in
-    ``EurocDataset.warnings``.
+    ``EurocDataset.warnings``. ``load_ground_truth=False`` does not read (or check) the ground
+    truth, for a caller that never uses it (``ground_truth`` is then None).
     """
     mav0 = _mav0(Path(path))
     imu = read_imu_csv(mav0 / "imu0" / "data.csv")
@@ -278,7 +280,7 @@ def load_euroc(
         calib = read_camera_yaml(cam_dir / "sensor.yaml")
         cameras.append(CameraStream(cam_dir.name, cam_dir, calib, t_ns, ns_to_s(t_ns, origin), names))
     gt_csv = mav0 / "state_groundtruth_estimate0" / "data.csv"
-    gt = read_groundtruth_csv(gt_csv, origin) if gt_csv.is_file() else None
+    gt = read_groundtruth_csv(gt_csv, origin) if load_ground_truth and gt_csv.is_file() else None
     feat_csv = mav0 / "features.csv"
     features = read_features_csv(feat_csv) if load_features and feat_csv.is_file() else None
     return EurocDataset(mav0, imu, noise, rate, cameras, gt, features, origin, warnings)

@@ -140,3 +140,15 @@ def test_header_only_tracks_and_tracks_seen_once(sim_dir: Path, tmp_path: Path, 
     res = run_vio(inp, VioConfig(), init="given",
                   initial_state=NavState(np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)))
     assert any("dead reckoning" in w for w in res.warnings)
+
+
+def test_an_unusable_ground_truth_file_is_not_read(sim_dir: Path, tmp_path: Path):
+    """The VIO never uses ground truth, so a broken one in the folder is no reason to fail."""
+    import shutil
+
+    folder = tmp_path / "gt_empty"
+    shutil.copytree(sim_dir, folder)
+    gt = folder / "mav0" / "state_groundtruth_estimate0" / "data.csv"
+    gt.write_text(gt.read_text().splitlines()[0] + "\n")
+    assert main(["run", str(folder), "--out", str(tmp_path / "t.txt"), "--quiet"]) == 0
+    assert len(read_tum(tmp_path / "t.txt")) > 10

@@ -118,7 +118,7 @@ def load_input(path: str | Path, mono: bool = False) -> VioInput:
     if path.is_dir() and not (path / "mav0").is_dir() and any(path.glob("*.csv")):
         csvs = sorted(path.glob("*processed*.csv")) or sorted(path.glob("*.csv"))
         return load_input(csvs[0], mono)
-    ds = load_euroc(path)
+    ds = load_euroc(path, load_ground_truth=False)  # never used here, so never a reason to fail
     feats = ds.features
     if feats is None:
         if not ds.cameras or len(ds.cameras[0]) == 0 or not ds.cameras[0].image_path(0).is_file():
