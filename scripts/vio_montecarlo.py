@@ -26,7 +26,7 @@ MODELS = ("cpi1", "cpi2", "discrete")
 
 
 def trial(seed: int, rate: int, model: str, duration: float, t_offset: float, closed_form: bool = True,
-          trajectory: str = "euroc_V1_01_easy") -> dict:
+          trajectory: str = "euroc_V1_01_easy", imu_sampling: str = "linear") -> dict:
     """One simulated run; returns RMSEs for the true-state and the closed-form initialization."""
     from vinkit.datasets import groundtruth_to_tum, shared_dir
     from vinkit.estimation.vio.config import VioConfig
@@ -43,7 +43,7 @@ def trial(seed: int, rate: int, model: str, duration: float, t_offset: float, cl
     inp = VioInput(data.imu, EUROC_IMU_NOISE, data.tracks, data.calibs, data.trajectory.t_origin_ns, "sim")
     gt = data.ground_truth
     ref = groundtruth_to_tum(gt)
-    cfg = VioConfig(model=model)
+    cfg = VioConfig(model=model, imu_sampling=imu_sampling)
     k = 0
     s0 = NavState(gt.R[k], gt.p[k], gt.v[k], gt.bg[k], gt.ba[k])
     res = run_vio(inp, cfg, init="given", initial_state=s0)
@@ -76,12 +76,14 @@ def main() -> None:
     ap.add_argument("--csv", help="write every trial here")
     ap.add_argument("--trajectory", default="euroc_V1_01_easy",
                     help="name of a path in ../shared/data/trajectories (default the MAV's euroc_V1_01_easy)")
+    ap.add_argument("--imu-sampling", default="linear", choices=["linear", "hold"],
+                    help="VioConfig.imu_sampling (the issue-8 tables were measured with hold)")
     ap.add_argument("--no-closed-form", action="store_true",
                     help="only the true-state runs (the model-ordering study; half the time)")
     args = ap.parse_args()
     res = run_trials(trial, {"rate": args.rates, "model": args.models, "duration": args.duration,
                              "t_offset": args.t_offset, "closed_form": not args.no_closed_form,
-                             "trajectory": args.trajectory},
+                             "trajectory": args.trajectory, "imu_sampling": args.imu_sampling},
                      seeds=args.runs, workers=args.workers)
     t = res.table
     if args.csv:
