@@ -7,6 +7,7 @@ import importlib
 import os
 import pkgutil
 import sys
+import tempfile
 from pathlib import Path
 
 import vinkit.cli
@@ -48,7 +49,7 @@ _DIR_OUTPUTS = {("simulate", "out"), ("demo", "out_dir"), ("track", "png")}
 
 def _prepare_outputs(args: argparse.Namespace) -> None:
     """Check every output path before any work starts (a file where a folder is expected or the
-    other way round, an unwritable place) and create the missing folders."""
+    other way round, a place that cannot be written) and create the missing folders."""
     names = {(args.command, a) for a in _FILE_OUTPUTS} | {d for d in _DIR_OUTPUTS if d[0] == args.command}
     for command, attr in sorted(names):
         value = getattr(args, attr, None)
@@ -62,14 +63,16 @@ def _prepare_outputs(args: argparse.Namespace) -> None:
         if not folder and path.is_dir():
             raise VinkitError(f"{option} {value}: names a folder, a file is expected")
         target = path if folder else path.parent
-        for parent in [target, *target.parents]:
-            if parent.exists():
-                if not parent.is_dir():
-                    raise VinkitError(f"{option} {value}: {parent} is a file, not a folder")
-                if not os.access(parent, os.W_OK):
-                    raise VinkitError(f"{option} {value}: cannot write in {parent}")
-                break
-        target.mkdir(parents=True, exist_ok=True)
+        blocking = next((a for a in (target, *target.parents) if a.exists() and not a.is_dir()), None)
+        if blocking is not None:
+            raise VinkitError(f"{option} {value}: {blocking} is a file, not a folder")
+        try:
+            target.mkdir(parents=True, exist_ok=True)
+            # Permission bits do not tell (root ignores them, /proc refuses anyway): try it.
+            with tempfile.TemporaryFile(dir=target):
+                pass
+        except OSError as exc:
+            raise VinkitError(f"{option} {value}: cannot write in {target} ({exc.strerror})") from None
 
 
 def main(argv: list[str] | None = None) -> int:

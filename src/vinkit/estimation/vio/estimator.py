@@ -256,7 +256,7 @@ class SlidingWindowVio:
     def _triangulate(self, frames: np.ndarray, cams: np.ndarray, xy: Array) -> Array | None:
         """Inverse depth of one feature from its observations (:func:`_triangulate_kernel`)."""
         st = self.store
-        ok, lm = _triangulate_kernel(st.R, st.p, np.searchsorted(st.fid, frames), cams, xy, self.ext.R_BC,
+        ok, lm = _triangulate_kernel(st.R, st.p, frames - st.fid[0], cams, xy, self.ext.R_BC,
                                      self.ext.p_BC, self.cfg.min_depth, self.cfg.max_depth)
         return lm if ok else None
 

@@ -36,12 +36,9 @@ import numpy as np
 
 from vinkit.errors import DegenerateProblemError
 from vinkit.estimation.vio.solver import WindowProblem
-from vinkit.estimation.vio.window import BLOCK_DIMS, DensePrior, WindowStore
+from vinkit.estimation.vio.window import DensePrior, WindowStore
 
 __all__ = ["marginal_prior", "marginalize"]
-
-_ROW = {"r": 0, "p": 3, "v": 6, "b": 9}
-
 
 def marginal_prior(store: WindowStore, ext, sigma: float, cauchy_k: float | None,
                    marg: list[tuple[int, str]], imu_frames: list[int], track_rows: np.ndarray) -> DensePrior:
@@ -69,8 +66,7 @@ def marginal_prior(store: WindowStore, ext, sigma: float, cauchy_k: float | None
     for blk in store.blocks():
         if blk not in involved:
             continue
-        o = prob.frame_off[store.pos(blk[0])] + _ROW[blk[1]]
-        rows = list(range(o, o + BLOCK_DIMS[blk[1]]))
+        rows = store.block_rows(blk, prob.frame_off).tolist()
         if blk in marg:
             rows_m += rows
         else:

@@ -32,7 +32,7 @@ from numba import njit
 
 from vinkit.errors import DegenerateProblemError
 from vinkit.estimation.vio.factors import _track_kernel
-from vinkit.estimation.vio.window import BLOCK_DIMS, TrackPack, WindowStore
+from vinkit.estimation.vio.window import TrackPack, WindowStore
 from vinkit.geometry.so3 import Array
 from vinkit.geometry.so3_nb import Exp_nb, Log_nb, mm, mtm
 from vinkit.imu.factor_kernel import PACKED_SIZE, imu_factor_kernel
@@ -250,11 +250,7 @@ class WindowProblem:
             self.p_lin = np.zeros((len(prior.blocks), 9))
             for q, lin in enumerate(prior.x_lin):
                 self.p_lin[q, :lin.size] = np.ravel(lin)
-            rows = []
-            for (_, kind), q in zip(prior.blocks, self.p_pos, strict=True):
-                o = self.frame_off[q] + {"r": 0, "p": 3, "v": 6, "b": 9}[kind]
-                rows.append(np.arange(o, o + BLOCK_DIMS[kind]))
-            self.p_rows = np.concatenate(rows)
+            self.p_rows = np.concatenate([store.block_rows(blk, self.frame_off) for blk in prior.blocks])
 
     def states(self) -> tuple:
         s = self.store

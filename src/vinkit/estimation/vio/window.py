@@ -35,6 +35,8 @@ from vinkit.geometry.so3 import Array
 __all__ = ["BLOCK_DIMS", "DensePrior", "NavState", "TrackPack", "WindowStore"]
 
 BLOCK_DIMS = {"r": 3, "p": 3, "v": 3, "b": 6}
+#: First row of each block inside its frame's solver rows ``[r, p, v, b]``.
+_BLOCK_ROW = {"r": 0, "p": 3, "v": 6, "b": 9}
 
 
 @dataclass
@@ -168,6 +170,11 @@ class WindowStore:
             out += [(k, "r"), (k, "p")] + ([(k, "v"), (k, "b")] if i >= self.first_inertial else [])
         return out
 
+    def block_rows(self, blk: tuple[int, str], frame_off: np.ndarray) -> np.ndarray:
+        """Solver rows of block ``blk`` given the frames' first rows ``frame_off`` (:meth:`frame_offsets`)."""
+        o = int(frame_off[self.pos(blk[0])]) + _BLOCK_ROW[blk[1]]
+        return np.arange(o, o + BLOCK_DIMS[blk[1]])
+
     def frame_offsets(self) -> tuple[np.ndarray, int]:
         """First solver row of each frame and the number of state unknowns."""
         dims = np.where(np.arange(self.n_frames) >= self.first_inertial, 15, 6)
@@ -247,7 +254,7 @@ class WindowStore:
         lm = lm_of_obs[idx]
         order = np.argsort(lm, kind="stable")  # arrival (= frame) order inside a track
         idx, lm = idx[order], lm[order]
-        fpos = np.searchsorted(self.fid, self.o_frame[idx])
+        fpos = self.o_frame[idx] - self.fid[0]  # frames are consecutive indices
         new_track = np.r_[True, lm[1:] != lm[:-1]] if len(lm) else np.zeros(0, bool)
         new_pair = new_track | np.r_[True, fpos[1:] != fpos[:-1]] if len(lm) else np.zeros(0, bool)
         track_id = np.cumsum(new_track) - 1
