@@ -211,8 +211,13 @@ def test_real_tracks_persist_on_the_static_segment(euroc_tracks):
     left = obs.select(obs.cam_id == 0)
     per_frame = np.array([np.sum(left.t_ns == t) for t in np.unique(left.t_ns)])
     assert per_frame.min() >= 150
-    _, lengths = np.unique(left.feature_id, return_counts=True)
-    assert np.median(lengths) > 50
+    ids, lengths = np.unique(left.feature_id, return_counts=True)
+    last = np.array([left.t_ns[left.feature_id == f].max() for f in ids])
+    # At rest a track ends only at its age cap (or with the recording).
+    cap = TrackerConfig().max_track_length
+    ended_early = (lengths < cap) & (last < left.t_ns.max())
+    assert np.mean(ended_early) < 0.05
+    assert np.median(lengths) == cap
     assert all(s.n_tracks >= 150 for s in stats)
 
 

@@ -43,8 +43,8 @@ def _threads_option(parser: argparse.ArgumentParser, default) -> None:
 
 
 #: Options that name an output file, and the (command, option) pairs that name an output folder.
-_FILE_OUTPUTS = ("out", "plot", "timing", "rerun")
-_DIR_OUTPUTS = {("simulate", "out"), ("demo", "out_dir"), ("track", "png")}
+_FILE_OUTPUTS = ("out", "plot", "timing", "rerun", "landmarks_out")
+_DIR_OUTPUTS = {("simulate", "out"), ("demo", "out_dir"), ("track", "png"), ("render", "out")}
 
 
 def _prepare_outputs(args: argparse.Namespace) -> None:

@@ -35,6 +35,7 @@ from vinkit.datasets import (
     write_imu_yaml,
     write_landmarks_csv,
 )
+from vinkit.datasets.shared import shared_dir
 from vinkit.errors import VinkitError
 from vinkit.geometry import GRAVITY
 from vinkit.geometry.so3 import Array
@@ -176,14 +177,44 @@ def make_trajectory(config: SimConfig, seed: np.random.SeedSequence | int | None
               "constant-acceleration": constant_acceleration}
     if name in makers:
         return makers[name](duration=d)
+    return SplineTrajectory.from_file(trajectory_file(name), knot_dt=config.knot_dt, duration=d,
+                                      t_offset=config.t_offset)
+
+
+def trajectory_file(name: str) -> Path:
+    """The pose file ``name`` names: a path, or a recorded path of the shared data by its name
+    (``udel_gore`` or ``udel_gore.txt`` in ``../shared/data/trajectories``)."""
     path = Path(name)
-    if not path.is_file():
-        raise VinkitError(f"neither a file nor one of {list(TRAJECTORY_NAMES)}", source=f"trajectory={name}")
-    return SplineTrajectory.from_file(path, knot_dt=config.knot_dt, duration=d, t_offset=config.t_offset)
+    if path.is_file():
+        return path
+    shared = shared_dir()
+    folder = shared / "data" / "trajectories" if shared is not None else None
+    for candidate in ((folder / name, folder / f"{name}.txt") if folder is not None else ()):
+        if candidate.is_file():
+            return candidate
+    known = sorted(f.stem for f in folder.glob("*.txt")) if folder is not None and folder.is_dir() else []
+    raise VinkitError(f"neither a file, nor one of {list(TRAJECTORY_NAMES)}, nor a shared trajectory "
+                      f"{known}", source=f"trajectory={name}")
 
 
 def _with_T_BS(calib: CameraCalibration, T_BS: Array) -> CameraCalibration:
     return dataclasses.replace(calib, T_BS=T_BS)
+
+
+def simulate_motion(config: SimConfig, trajectory: Trajectory | None = None
+                    ) -> tuple[Trajectory, ImuData, GroundTruth]:
+    """Trajectory, IMU samples and ground truth of ``config`` (``trajectory`` replaces the one it
+    names). Draws from children 0 (trajectory) and 1 (IMU) of ``SeedSequence(config.seed)``, so a
+    rendered recording (:mod:`vinkit.render`) with the same settings has the very same samples."""
+    traj_seed, imu_seed = np.random.SeedSequence(config.seed).spawn(2)
+    traj = make_trajectory(config, traj_seed) if trajectory is None else trajectory
+    preset_bias = config.noise == "xsens"
+    bg0 = config.bg0 if config.bg0 is not None else (XSENS_MTX_BG if preset_bias else np.zeros(3))
+    ba0 = config.ba0 if config.ba0 is not None else (XSENS_MTX_BA if preset_bias else np.zeros(3))
+    imu, bg, ba = simulate_imu(traj, config.imu_rate, imu_noise_preset(config.noise), bg0, ba0,
+                               config.random_walk, config.gravity, np.random.default_rng(imu_seed))
+    st = traj.state(imu.t)
+    return traj, imu, GroundTruth(imu.t, st.p_W, st.R_WB, st.v_W, bg, ba, traj.t_origin_ns)
 
 
 def simulate_dataset(config: SimConfig, out_dir: str | Path | None = None,
@@ -194,17 +225,9 @@ def simulate_dataset(config: SimConfig, out_dir: str | Path | None = None,
     (e.g. ``RandomMotionTrajectory.icra(v0=...)``); ``sim.yaml`` then records its type and span
     but cannot rebuild it.
     """
-    noise = imu_noise_preset(config.noise)
     generator_cls = LANDMARK_GENERATORS[config.landmarks]
-    traj_seed, imu_seed, feat_seed = np.random.SeedSequence(config.seed).spawn(3)
-    traj = make_trajectory(config, traj_seed) if trajectory is None else trajectory
-    preset_bias = config.noise == "xsens"
-    bg0 = config.bg0 if config.bg0 is not None else (XSENS_MTX_BG if preset_bias else np.zeros(3))
-    ba0 = config.ba0 if config.ba0 is not None else (XSENS_MTX_BA if preset_bias else np.zeros(3))
-    imu, bg, ba = simulate_imu(traj, config.imu_rate, noise, bg0, ba0, config.random_walk,
-                               config.gravity, np.random.default_rng(imu_seed))
-    st = traj.state(imu.t)
-    gt = GroundTruth(imu.t, st.p_W, st.R_WB, st.v_W, bg, ba, traj.t_origin_ns)
+    traj, imu, gt = simulate_motion(config, trajectory)
+    feat_seed = np.random.SeedSequence(config.seed).spawn(3)[2]
 
     rig = camera_preset(config.cameras)
     calibs = list(rig if config.stereo else rig[:1])
@@ -230,17 +253,22 @@ def simulate_dataset(config: SimConfig, out_dir: str | Path | None = None,
     return data
 
 
+def write_inertial(mav0: Path, imu: ImuData, gt: GroundTruth, noise: str, imu_rate: float) -> None:
+    """``imu0/`` (samples and the preset's noise densities) and ``state_groundtruth_estimate0/``."""
+    for sub in ("imu0", "state_groundtruth_estimate0"):
+        (mav0 / sub).mkdir(parents=True, exist_ok=True)
+    write_imu_csv(mav0 / "imu0" / "data.csv", imu)
+    write_imu_yaml(mav0 / "imu0" / "sensor.yaml", imu_noise_preset(noise) or ZERO_IMU_NOISE, imu_rate,
+                   comment=f"vinkit sim ({noise})")
+    write_groundtruth_csv(mav0 / "state_groundtruth_estimate0" / "data.csv", gt)
+
+
 def write_dataset(data: SimulatedDataset, out_dir: str | Path) -> Path:
     """Write ``data`` in the layout of the module docstring; returns ``out_dir / "mav0"``."""
     out = Path(out_dir)
     mav0 = out / "mav0"
-    for sub in ("imu0", "state_groundtruth_estimate0"):
-        (mav0 / sub).mkdir(parents=True, exist_ok=True)
     cfg = data.config
-    noise = imu_noise_preset(cfg.noise) or ZERO_IMU_NOISE
-    write_imu_csv(mav0 / "imu0" / "data.csv", data.imu)
-    write_imu_yaml(mav0 / "imu0" / "sensor.yaml", noise, cfg.imu_rate, comment=f"vinkit sim ({cfg.noise})")
-    write_groundtruth_csv(mav0 / "state_groundtruth_estimate0" / "data.csv", data.ground_truth)
+    write_inertial(mav0, data.imu, data.ground_truth, cfg.noise, cfg.imu_rate)
     frame_ns = s_to_ns(data.trajectory.sample_times(cfg.cam_rate), data.trajectory.t_origin_ns)
     for c, calib in enumerate(data.calibs):
         cam = mav0 / f"cam{c}"

@@ -49,12 +49,20 @@ class TrackerConfig:
         grid: ``(columns, rows)`` of the detection grid; each cell gets an equal share of new corners.
         min_distance: minimum distance between features [px].
         fast_threshold: FAST intensity threshold.
-        win_size: KLT window side [px].
+        win_size: KLT window side [px]. 11 rather than the common 21: a translational KLT
+            window is biased by the perspective change of what it sees, and the bias adds up
+            along a track (rendered V1_01 path, 30 s: median drift 0.27 px and 3.8 % tracks more
+            than 2 px off with 11; 0.35 px and 10.5 % with 21; ``scripts/render_results.md``).
         pyramid_levels: temporal KLT pyramid levels above the full image.
         stereo_levels: left-to-right KLT pyramid levels. Kept low: coarse levels average near and
             far structure with different disparities and pull converged matches away.
         stereo_depths: depth hypotheses [m] that seed the left-to-right KLT of new features
             (``inf`` = the rotation-only guess); tried in order on the still unmatched ones.
+        max_track_length: end a track after this many frames (None: never). KLT re-finds a
+            point from its previous position every frame, so a track drifts with its age (on
+            rendered sequences with exact ground truth, ``scripts/render_results.md``); ending
+            old tracks bounds that drift, and a new feature takes the place. 40 frames (2 s at
+            20 Hz) is longer than the VIO window, so the estimator loses no constraint.
         fb_threshold: forward-backward KLT error limit [px].
         epipolar_threshold: stereo point-to-epipolar-line limit [px, undistorted].
         disparity_tolerance: a stereo match may lie at most this far [px, approximately] beyond
@@ -72,10 +80,11 @@ class TrackerConfig:
     grid: tuple[int, int] = (8, 5)
     min_distance: float = 15.0
     fast_threshold: int = 15
-    win_size: int = 21
+    win_size: int = 11
     pyramid_levels: int = 3
     stereo_levels: int = 1
     stereo_depths: tuple[float, ...] = (np.inf, 3.0, 1.5, 0.9, 0.6)
+    max_track_length: int | None = 40
     fb_threshold: float = 0.5
     epipolar_threshold: float = 2.0
     disparity_tolerance: float = 1.0
@@ -260,6 +269,9 @@ class StereoTracker:
         res = self._ransac(self._xy0[idx], xy_cur, R_cur_prev) if len(idx) >= 8 else None
         if res is not None:
             idx, xy_cur = idx[res.inliers], xy_cur[res.inliers]
+        if self.config.max_track_length is not None:
+            young = self._age[idx] < self.config.max_track_length
+            idx, xy_cur = idx[young], xy_cur[young]
         self._ids, self._age = self._ids[idx], self._age[idx] + 1
         # The right point is predicted to move with the left one (small baseline).
         self._uv1 = self._uv1[idx] + (cur[idx] - prev[idx])

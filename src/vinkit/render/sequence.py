@@ -1,0 +1,285 @@
+"""Rendered recordings in the EuRoC layout: stereo images, IMU and ground truth along a real path.
+
+Written under ``DIR``, readable by every ``vinkit`` command that takes an EuRoC folder::
+
+    DIR/mav0/cam0|cam1/data/<t_ns>.png, data.csv, sensor.yaml   images and the calibration used
+    DIR/mav0/imu0/data.csv, sensor.yaml                         the simulator's IMU (same presets)
+    DIR/mav0/state_groundtruth_estimate0/data.csv               true state at every IMU sample
+    DIR/scene.yaml                                              the scene (``--scene`` format)
+    DIR/render.yaml                                             every RenderConfig field + what was made
+
+No ``features.csv`` is written: ``vinkit track`` / ``vinkit run`` get their tracks from the images.
+The trajectory and the IMU samples are those of ``vinkit simulate`` with the same trajectory,
+duration, rates, noise and seed (the same random streams, ``SeedSequence(seed)`` children 0 and
+1), so a rendered sequence and a features-only simulation of it differ only in where the tracks
+come from.
+
+Image formation, per camera and frame ``k`` (timestamp = middle of the exposure):
+``DN = 255 (0.08 + 0.85 g_k L) + n``, rounded and clipped to ``uint8``, with ``L`` the rendered
+radiance in [0, 1] (the mean over ``blur_samples`` poses spread over ``exposure_s`` with
+``blur``), ``g_k`` the exposure gain (1, or an AR(1) random walk in log gain with
+``exposure_noise``) and ``n`` white sensor noise of ``sensor_noise`` DN. Frame ``k``'s noise is
+drawn from its own seeded stream, so any frame can be rendered again alone, bit for bit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import yaml
+
+from vinkit.datasets import GroundTruth, ImuData, s_to_ns, write_camera_yaml
+from vinkit.datasets.shared import shared_dir
+from vinkit.errors import VinkitError
+from vinkit.geometry.so3 import Array
+from vinkit.render.renderer import Renderer
+from vinkit.render.scene import SCENE_NAMES, Scene, load_scene, make_scene, scene_to_dict
+from vinkit.render.texture import TextureAtlas, default_textures
+from vinkit.sensors import CameraCalibration
+from vinkit.sim.dataset import SimConfig, simulate_motion, write_inertial
+from vinkit.sim.presets import camera_preset, imu_noise_preset
+from vinkit.sim.trajectory import Trajectory, check_positive
+
+#: Black level and contrast of the image formation (module docstring).
+_BLACK, _CONTRAST = 0.08, 0.85
+#: Log-gain random walk of ``exposure_noise``: per-frame step std and pull back to 1.
+_GAIN_STEP, _GAIN_PULL = 0.03, 0.05
+
+
+@dataclass
+class RenderConfig:
+    """Every parameter of a rendered recording (units: s, Hz, m, DN as named).
+
+    Attributes:
+        trajectory: a TUM-like pose file, a shared trajectory's name (``udel_gore``) or one of the
+            simulator's named motions; ``duration``, ``t_offset`` [s], ``knot_dt`` [s] as in
+            :class:`vinkit.sim.SimConfig`.
+        cam_rate, imu_rate: [Hz].
+        noise: IMU noise preset (``euroc``, ``xsens``, ``none``); ``random_walk`` of the biases.
+        scene: ``room``, ``corridor``, ``boxes`` or a scene YAML file; ``texture_dir``: images to
+            texture it with instead of the EuRoC frames and procedural patterns.
+        cameras: camera rig preset (``euroc``: the real VI-Sensor cam0/cam1 calibration);
+            ``stereo`` keeps cam1.
+        sensor_noise: white image noise [DN]; the default 1.8 DN is what two consecutive frames of
+            the real static EuRoC V1_01 start differ by (std of the difference / sqrt 2, cam0
+            frames 10 and 11); ``exposure_noise``: gain changes between frames;
+            ``blur``: motion blur over ``exposure_s`` [s] from ``blur_samples`` poses.
+        seed: root seed of every random draw (trajectory, IMU, scene looks, image noise).
+    """
+
+    trajectory: str = "euroc_V1_01_easy"
+    duration: float = 30.0
+    t_offset: float = 0.0
+    knot_dt: float = 0.1
+    cam_rate: float = 20.0
+    imu_rate: float = 200.0
+    noise: str = "euroc"
+    random_walk: bool = True
+    scene: str = "room"
+    texture_dir: str | None = None
+    cameras: str = "euroc"
+    stereo: bool = True
+    sensor_noise: float = 1.8
+    exposure_noise: bool = False
+    blur: bool = False
+    exposure_s: float = 0.005
+    blur_samples: int = 5
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("duration", "cam_rate", "imu_rate", "knot_dt", "exposure_s"):
+            check_positive(getattr(self, name), name)
+        if not (np.isfinite(self.sensor_noise) and self.sensor_noise >= 0):
+            raise VinkitError(f"expected a noise std >= 0 [DN], got {self.sensor_noise!r}", source="sensor_noise")
+        if int(self.blur_samples) != self.blur_samples or self.blur_samples < 2:
+            raise VinkitError(f"expected a whole number >= 2, got {self.blur_samples!r}", source="blur_samples")
+        if int(self.seed) != self.seed:
+            raise VinkitError(f"expected an integer seed, got {self.seed!r}", source="seed")
+        imu_noise_preset(self.noise)
+        camera_preset(self.cameras)
+        if self.scene not in SCENE_NAMES and not Path(self.scene).is_file():
+            raise VinkitError(f"unknown scene {self.scene!r}; expected one of {list(SCENE_NAMES)} or a "
+                              "scene YAML file", source="--scene")
+        if self.texture_dir is not None and not Path(self.texture_dir).is_dir():
+            raise VinkitError("not a folder", source=f"--texture-dir {self.texture_dir}")
+
+    def sim_config(self) -> SimConfig:
+        """The :class:`~vinkit.sim.SimConfig` whose trajectory and IMU samples this recording shares."""
+        return SimConfig(trajectory=self.trajectory, duration=self.duration, t_offset=self.t_offset,
+                         knot_dt=self.knot_dt, imu_rate=self.imu_rate, cam_rate=self.cam_rate,
+                         noise=self.noise, random_walk=self.random_walk, cameras=self.cameras,
+                         stereo=self.stereo, seed=self.seed)
+
+    def to_dict(self) -> dict:
+        """Plain-Python dict of every field, as written to ``render.yaml``."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> RenderConfig:
+        """Config recorded in a ``render.yaml`` written by :func:`render_dataset`."""
+        path = Path(path)
+        if not path.is_file():
+            raise VinkitError("render.yaml not found", source=path)
+        data = yaml.safe_load(path.read_text())
+        if not isinstance(data, dict) or not isinstance(data.get("config"), dict):
+            raise VinkitError("expected a mapping with a 'config' section", source=path)
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data["config"]) - names)
+        if unknown:
+            raise VinkitError(f"unknown RenderConfig fields {unknown}", source=path)
+        return cls(**data["config"])
+
+
+@dataclass
+class RenderedSequence:
+    """Everything a recording is made of, before any image is written (:func:`prepare`).
+
+    Attributes:
+        config: the parameters.
+        trajectory: true motion (times relative to ``trajectory.t_origin_ns``).
+        imu, ground_truth: the simulated IMU and the true state at its samples.
+        scene, renderer: the scene and its renderer for ``calibs``.
+        frame_t: (K,) frame times [s] (middle of the exposure).
+        gains: (K, C) exposure gain of every frame and camera.
+    """
+
+    config: RenderConfig
+    trajectory: Trajectory
+    imu: ImuData
+    ground_truth: GroundTruth
+    scene: Scene
+    renderer: Renderer
+    calibs: list[CameraCalibration]
+    frame_t: Array
+    gains: Array
+
+    @property
+    def frame_ns(self) -> np.ndarray:
+        """Absolute frame timestamps [ns]."""
+        return s_to_ns(self.frame_t, self.trajectory.t_origin_ns)
+
+    def camera_pose(self, cam: int, t: float) -> tuple[Array, Array]:
+        """True ``(R_WC, p_WC)`` of camera ``cam`` at time ``t`` [s]."""
+        st = self.trajectory.state(np.clip(t, self.trajectory.t_start, self.trajectory.t_end))
+        return self.renderer.camera_pose(cam, st.R_WB[0], st.p_W[0])
+
+    def radiance(self, k: int, cam: int) -> Array:
+        """Rendered radiance (H, W) of frame ``k``, motion-blurred when ``config.blur``."""
+        cfg = self.config
+        t = self.frame_t[k]
+        times = t + cfg.exposure_s * (np.linspace(0.0, 1.0, cfg.blur_samples) - 0.5) if cfg.blur else [t]
+        out = None
+        for ti in times:
+            img = self.renderer.render(cam, *self.camera_pose(cam, ti))
+            out = img if out is None else out + img
+        return out / len(times)
+
+    def image(self, k: int, cam: int) -> np.ndarray:
+        """The ``uint8`` image of frame ``k``, camera ``cam`` (module docstring); deterministic."""
+        dn = 255.0 * (_BLACK + _CONTRAST * self.gains[k, cam] * self.radiance(k, cam))
+        if self.config.sensor_noise > 0:
+            rng = np.random.default_rng((int(self.config.seed), 4, int(k), int(cam)))
+            dn += np.float32(self.config.sensor_noise) * rng.standard_normal(dn.shape, dtype=np.float32)
+        return np.clip(np.rint(dn), 0, 255).astype(np.uint8)
+
+
+def prepare(config: RenderConfig, scene_file: str | Path | None = None) -> RenderedSequence:
+    """Trajectory, IMU, scene and renderer of ``config`` (no image yet); checks that the path stays
+    inside the scene. ``scene_file`` overrides ``config.scene`` (a recording's own ``scene.yaml``)."""
+    traj, imu, gt = simulate_motion(config.sim_config())
+    _, _, _, look_seed, gain_seed = np.random.SeedSequence(config.seed).spawn(5)
+    frame_t = traj.sample_times(config.cam_rate)
+    p_path = traj.state(traj.sample_times(10.0)).p_W
+    rig = camera_preset(config.cameras)
+    calibs = [dataclasses.replace(c, rate_hz=float(config.cam_rate)) for c in (rig if config.stereo else rig[:1])]
+    textures = default_textures(shared_dir(), int(look_seed.generate_state(1)[0]), texture_dir=config.texture_dir)
+    source = scene_file or (config.scene if config.scene not in SCENE_NAMES else None)
+    if source is not None:
+        scene = load_scene(source, p_path, config.seed, len(textures))
+    else:
+        scene = make_scene(config.scene, p_path, config.seed, len(textures))
+    st = traj.state(frame_t)
+    cams = np.vstack([st.p_W + st.R_WB @ np.asarray(c.T_BS)[:3, 3] for c in calibs])
+    scene.check_path(np.vstack([p_path, cams]), np.concatenate([traj.sample_times(10.0)] + [frame_t] * len(calibs)))
+    gains = np.ones((len(frame_t), len(calibs)))
+    if config.exposure_noise:
+        rng = np.random.default_rng(gain_seed)
+        log_g = np.zeros(len(calibs))
+        for k in range(len(frame_t)):
+            log_g = (1.0 - _GAIN_PULL) * log_g + _GAIN_STEP * rng.standard_normal(len(calibs))
+            gains[k] = np.exp(log_g)
+    renderer = Renderer(scene, TextureAtlas.build(textures), calibs)
+    return RenderedSequence(config, traj, imu, gt, scene, renderer, calibs, frame_t, gains)
+
+
+def load_rendered(folder: str | Path) -> RenderedSequence:
+    """The :class:`RenderedSequence` of a folder written by :func:`render_dataset` (its own
+    ``render.yaml`` and ``scene.yaml``): what a tracker is scored against."""
+    folder = Path(folder)
+    return prepare(RenderConfig.from_yaml(folder / "render.yaml"), folder / "scene.yaml")
+
+
+def corner_projections(seq: RenderedSequence) -> list[tuple[int, int, int, float, float, Array]]:
+    """True projections of the scene's corners (:meth:`Scene.corner_points`) in every frame and
+    camera where they are seen: rows ``(t_ns, cam, corner_id, u, v, P_W)``."""
+    corners = seq.scene.corner_points()
+    rows = []
+    for k, t_ns in enumerate(seq.frame_ns):
+        for c in range(len(seq.calibs)):
+            uv, ok = seq.renderer.project_visible(c, *seq.camera_pose(c, seq.frame_t[k]), corners)
+            rows += [(int(t_ns), c, int(i), float(uv[i, 0]), float(uv[i, 1]), corners[i]) for i in np.flatnonzero(ok)]
+    return rows
+
+
+def render_dataset(config: RenderConfig, out_dir: str | Path, landmarks_out: str | Path | None = None,
+                   on_frame: Callable[[int, int], None] | None = None) -> dict:
+    """Render ``config`` into ``out_dir`` (module docstring); returns a summary (frames, wall time
+    of rendering and of writing [s]). ``on_frame(k, K)`` is called after each frame."""
+    import time
+
+    seq = prepare(config)
+    out = Path(out_dir)
+    mav0 = out / "mav0"
+    write_inertial(mav0, seq.imu, seq.ground_truth, config.noise, config.imu_rate)
+    frame_ns = seq.frame_ns
+    for c, calib in enumerate(seq.calibs):
+        cam = mav0 / f"cam{c}"
+        (cam / "data").mkdir(parents=True, exist_ok=True)
+        write_camera_yaml(cam / "sensor.yaml", calib, comment=f"vinkit render ({config.cameras} camera)")
+        (cam / "data.csv").write_text("#timestamp [ns],filename\n" + "".join(f"{t},{t}.png\n" for t in frame_ns))
+    (out / "scene.yaml").write_text(yaml.safe_dump(scene_to_dict(seq.scene), sort_keys=False))
+    t_render = t_write = 0.0
+    png = [cv2.IMWRITE_PNG_COMPRESSION, 1]
+    for k, t_ns in enumerate(frame_ns):
+        for c in range(len(seq.calibs)):
+            tic = time.perf_counter()
+            img = seq.image(k, c)
+            toc = time.perf_counter()
+            if not cv2.imwrite(str(mav0 / f"cam{c}" / "data" / f"{t_ns}.png"), img, png):
+                raise VinkitError("cannot write the image", source=mav0 / f"cam{c}" / "data" / f"{t_ns}.png")
+            t_render += toc - tic
+            t_write += time.perf_counter() - toc
+        if on_frame is not None:
+            on_frame(k, len(frame_ns))
+    n_corners = 0
+    if landmarks_out is not None:
+        rows = corner_projections(seq)
+        n_corners = len(rows)
+        with Path(landmarks_out).open("w") as fh:
+            fh.write("timestamp_ns,cam_id,corner_id,u,v,x,y,z\n")
+            for t_ns, c, i, u, v, P in rows:
+                fh.write(f"{t_ns},{c},{i},{u:.17g},{v:.17g},{P[0]:.17g},{P[1]:.17g},{P[2]:.17g}\n")
+    summary = {
+        "config": config.to_dict(), "t_origin_ns": int(seq.trajectory.t_origin_ns),
+        "t_start": float(seq.trajectory.t_start), "t_end": float(seq.trajectory.t_end),
+        "frames": len(frame_ns), "cameras": len(seq.calibs), "imu_samples": len(seq.imu),
+        "quads": len(seq.scene.quads), "textures": seq.scene.n_textures,
+        "corner_observations": n_corners, "render_s": t_render, "write_s": t_write,
+    }
+    (out / "render.yaml").write_text(yaml.safe_dump(summary, sort_keys=False))
+    return summary
