@@ -69,6 +69,6 @@ def run(args: argparse.Namespace) -> int:
         pairs = summary["frames"] / max(summary["render_s"], 1e-9)
         print(f"rendered {summary['frames']} frames x {summary['cameras']} cameras "
               f"({summary['t_end'] - summary['t_start']:.2f} s, {summary['quads']} rectangles) in "
-              f"{summary['wall_s']:.1f} s: {pairs:.1f} frames/s rendering, {summary['write_s']:.1f} s "
-              f"writing PNGs -> {args.out}")
+              f"{summary['wall_s']:.1f} s ({pairs:.1f} frames/s rendering, PNGs written alongside) "
+              f"-> {args.out}")
     return 0

@@ -16,7 +16,8 @@ view frustum (a little wider than the image), samples the clipped outline, proje
 lens distortion and takes the pixel bounding box; :func:`zbuffer` then keeps the nearest hit per
 pixel. :func:`shade` samples the textures trilinearly from their mip pyramids, the level chosen
 from the pixel's footprint on the rectangle, ``t * w_px / |n . d|`` [m] (``w_px``: the pixel's
-width in normalized coordinates, from the ray table, so distortion is accounted for).
+width in normalized coordinates, from the ray table, so distortion is accounted for). The
+per-image kernels release the GIL, so that PNG encoding in another thread overlaps them.
 """
 
 from __future__ import annotations
@@ -139,7 +140,7 @@ def _hit(qc: np.ndarray, q: int, x: float, y: float) -> tuple[float, float, floa
     return t, a, b
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def zbuffer(xs: np.ndarray, ys: np.ndarray, qc: np.ndarray, bounds: np.ndarray, depth: np.ndarray,
             qid: np.ndarray, A: np.ndarray, B: np.ndarray) -> None:
     """Nearest hit per pixel of the ray table ``xs, ys`` (H, W): ``depth`` (inf where nothing is
@@ -208,7 +209,7 @@ def _bilinear(data: np.ndarray, base: int, size: int, s: float, r: float) -> flo
     return a * (1.0 - fr) + b * fr
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, nogil=True)
 def shade(xs: np.ndarray, ys: np.ndarray, wpx: np.ndarray, depth: np.ndarray, qid: np.ndarray,
           A: np.ndarray, B: np.ndarray, qc: np.ndarray, qtex: np.ndarray, qtexel: np.ndarray,
           qoff: np.ndarray, qalb: np.ndarray, data: np.ndarray, offsets: np.ndarray, size: int,
@@ -241,3 +242,17 @@ def shade(xs: np.ndarray, ys: np.ndarray, wpx: np.ndarray, depth: np.ndarray, qi
                 sc *= 0.5
                 c = c * (1.0 - f) + f * _bilinear(data, offsets[t, l1], size >> l1, s * sc - 0.5, r * sc - 0.5)
             out[v, u] = qalb[q] * c
+
+
+@njit(cache=True, fastmath=True, nogil=True)
+def expose(radiance: np.ndarray, offset: float, scale: float, noise: np.ndarray, sigma: float,
+           out: np.ndarray) -> None:
+    """``uint8`` image ``round(offset + scale L + sigma n)`` clipped to [0, 255] (``noise`` n is
+    ignored when ``sigma`` is 0), written to ``out``."""
+    H, W = radiance.shape
+    for v in range(H):
+        for u in range(W):
+            dn = offset + scale * radiance[v, u]
+            if sigma > 0.0:
+                dn += sigma * noise[v, u]
+            out[v, u] = np.uint8(min(max(np.floor(dn + 0.5), 0.0), 255.0))

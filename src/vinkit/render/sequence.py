@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,11 +38,12 @@ from vinkit.datasets import GroundTruth, ImuData, s_to_ns, write_camera_yaml
 from vinkit.datasets.shared import shared_dir
 from vinkit.errors import VinkitError
 from vinkit.geometry.so3 import Array
+from vinkit.render.raster import expose
 from vinkit.render.renderer import Renderer
 from vinkit.render.scene import SCENE_NAMES, Scene, load_scene, make_scene, scene_to_dict
 from vinkit.render.texture import TextureAtlas, default_textures
 from vinkit.sensors import CameraCalibration
-from vinkit.sim.dataset import SimConfig, simulate_motion, write_inertial
+from vinkit.sim.dataset import SimConfig, config_section, simulate_motion, write_inertial
 from vinkit.sim.presets import camera_preset, imu_noise_preset
 from vinkit.sim.trajectory import Trajectory, check_positive
 
@@ -122,17 +124,11 @@ class RenderConfig:
     @classmethod
     def from_yaml(cls, path: str | Path) -> RenderConfig:
         """Config recorded in a ``render.yaml`` written by :func:`render_dataset`."""
-        path = Path(path)
-        if not path.is_file():
-            raise VinkitError("render.yaml not found", source=path)
-        data = yaml.safe_load(path.read_text())
-        if not isinstance(data, dict) or not isinstance(data.get("config"), dict):
-            raise VinkitError("expected a mapping with a 'config' section", source=path)
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data["config"]) - names)
+        data = config_section(path, "render.yaml")
+        unknown = sorted(set(data) - {f.name for f in dataclasses.fields(cls)})
         if unknown:
             raise VinkitError(f"unknown RenderConfig fields {unknown}", source=path)
-        return cls(**data["config"])
+        return cls(**data)
 
 
 @dataclass
@@ -181,11 +177,15 @@ class RenderedSequence:
 
     def image(self, k: int, cam: int) -> np.ndarray:
         """The ``uint8`` image of frame ``k``, camera ``cam`` (module docstring); deterministic."""
-        dn = 255.0 * (_BLACK + _CONTRAST * self.gains[k, cam] * self.radiance(k, cam))
-        if self.config.sensor_noise > 0:
+        L = self.radiance(k, cam)
+        sigma = float(self.config.sensor_noise)
+        noise = L  # not read when sigma is 0
+        if sigma > 0:
             rng = np.random.default_rng((int(self.config.seed), 4, int(k), int(cam)))
-            dn += np.float32(self.config.sensor_noise) * rng.standard_normal(dn.shape, dtype=np.float32)
-        return np.clip(np.rint(dn), 0, 255).astype(np.uint8)
+            noise = rng.standard_normal(L.shape, dtype=np.float32)
+        out = np.empty(L.shape, np.uint8)
+        expose(L, 255.0 * _BLACK, 255.0 * _CONTRAST * float(self.gains[k, cam]), noise, sigma, out)
+        return out
 
 
 def prepare(config: RenderConfig, scene_file: str | Path | None = None) -> RenderedSequence:
@@ -238,8 +238,8 @@ def corner_projections(seq: RenderedSequence) -> list[tuple[int, int, int, float
 
 def render_dataset(config: RenderConfig, out_dir: str | Path, landmarks_out: str | Path | None = None,
                    on_frame: Callable[[int, int], None] | None = None) -> dict:
-    """Render ``config`` into ``out_dir`` (module docstring); returns a summary (frames, wall time
-    of rendering and of writing [s]). ``on_frame(k, K)`` is called after each frame."""
+    """Render ``config`` into ``out_dir`` (module docstring); returns a summary (frames, time spent
+    rendering [s]). ``on_frame(k, K)`` is called after each frame."""
     import time
 
     seq = prepare(config)
@@ -253,19 +253,28 @@ def render_dataset(config: RenderConfig, out_dir: str | Path, landmarks_out: str
         write_camera_yaml(cam / "sensor.yaml", calib, comment=f"vinkit render ({config.cameras} camera)")
         (cam / "data.csv").write_text("#timestamp [ns],filename\n" + "".join(f"{t},{t}.png\n" for t in frame_ns))
     (out / "scene.yaml").write_text(yaml.safe_dump(scene_to_dict(seq.scene), sort_keys=False))
-    t_render = t_write = 0.0
+    t_render = 0.0
     png = [cv2.IMWRITE_PNG_COMPRESSION, 1]
-    for k, t_ns in enumerate(frame_ns):
-        for c in range(len(seq.calibs)):
-            tic = time.perf_counter()
-            img = seq.image(k, c)
-            toc = time.perf_counter()
-            if not cv2.imwrite(str(mav0 / f"cam{c}" / "data" / f"{t_ns}.png"), img, png):
-                raise VinkitError("cannot write the image", source=mav0 / f"cam{c}" / "data" / f"{t_ns}.png")
-            t_render += toc - tic
-            t_write += time.perf_counter() - toc
-        if on_frame is not None:
-            on_frame(k, len(frame_ns))
+
+    def write(path: Path, img: np.ndarray) -> None:
+        if not cv2.imwrite(str(path), img, png):
+            raise VinkitError("cannot write the image", source=path)
+
+    # PNG encoding (OpenCV, GIL released) of frame k overlaps the rendering of frame k + 1.
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        pending = []
+        for k, t_ns in enumerate(frame_ns):
+            for c in range(len(seq.calibs)):
+                tic = time.perf_counter()
+                img = seq.image(k, c)
+                t_render += time.perf_counter() - tic
+                pending.append(pool.submit(write, mav0 / f"cam{c}" / "data" / f"{t_ns}.png", img))
+            while len(pending) > 4:
+                pending.pop(0).result()
+            if on_frame is not None:
+                on_frame(k, len(frame_ns))
+        for f in pending:
+            f.result()
     n_corners = 0
     if landmarks_out is not None:
         rows = corner_projections(seq)
@@ -279,7 +288,7 @@ def render_dataset(config: RenderConfig, out_dir: str | Path, landmarks_out: str
         "t_start": float(seq.trajectory.t_start), "t_end": float(seq.trajectory.t_end),
         "frames": len(frame_ns), "cameras": len(seq.calibs), "imu_samples": len(seq.imu),
         "quads": len(seq.scene.quads), "textures": seq.scene.n_textures,
-        "corner_observations": n_corners, "render_s": t_render, "write_s": t_write,
+        "corner_observations": n_corners, "render_s": t_render,
     }
     (out / "render.yaml").write_text(yaml.safe_dump(summary, sort_keys=False))
     return summary

@@ -141,13 +141,21 @@ class SimConfig:
     @classmethod
     def from_yaml(cls, path: str | Path) -> SimConfig:
         """Config recorded in a ``sim.yaml`` written by :func:`simulate_dataset`."""
-        path = Path(path)
-        if not path.is_file():
-            raise VinkitError("sim.yaml not found", source=path)
+        return cls.from_dict(config_section(path, "sim.yaml"), source=path)
+
+
+def config_section(path: str | Path, label: str) -> dict:
+    """The ``config`` mapping of a recording's summary file (``sim.yaml``, ``render.yaml``)."""
+    path = Path(path)
+    if not path.is_file():
+        raise VinkitError(f"{label} not found", source=path)
+    try:
         data = yaml.safe_load(path.read_text())
-        if not isinstance(data, dict) or not isinstance(data.get("config"), dict):
-            raise VinkitError("expected a mapping with a 'config' section", source=path)
-        return cls.from_dict(data["config"], source=path)
+    except yaml.YAMLError as exc:
+        raise VinkitError(f"not valid YAML ({exc})", source=path) from None
+    if not isinstance(data, dict) or not isinstance(data.get("config"), dict):
+        raise VinkitError("expected a mapping with a 'config' section", source=path)
+    return data["config"]
 
 
 @dataclass
