@@ -21,7 +21,7 @@ def rendered(tmp_path_factory, shared_dir):
     corners = out.parent / "corners.csv"
     # 4 s in motion along the real V1_01 path.
     rc = main(["render", "--trajectory", "euroc_V1_01_easy", "--t-offset", "20", "--duration", "4",
-               "--out", str(out), "--landmarks-out", str(corners), "--json"])
+               "--out", str(out), "--landmarks-out", str(corners), "--depth", "--json"])
     assert rc == 0
     return out, corners
 
@@ -57,6 +57,15 @@ def test_corner_projections_are_the_true_ones(rendered):
         xy = P_C[:2] / P_C[2]
         uv = seq.renderer.cams[cam].model.normalized_to_pixel(xy)[0]
         np.testing.assert_allclose(row[3:5], uv, atol=1e-9)
+    # Depth maps [mm] agree with ray casting of the same pixels.
+    k = 30
+    dmap = cv2.imread(str(out / "mav0" / "cam1" / "data" / ".." / "depth" / f"{seq.frame_ns[k]}.png"),
+                      cv2.IMREAD_UNCHANGED)
+    assert dmap.dtype == np.uint16
+    R_WC, p_WC = seq.camera_pose(1, seq.frame_t[k])
+    uv = np.array([[100.0, 50.0], [376.0, 240.0], [700.0, 420.0]])
+    z = ((seq.renderer.world_points(1, R_WC, p_WC, uv) - p_WC) @ R_WC)[:, 2]
+    np.testing.assert_allclose(dmap[uv[:, 1].astype(int), uv[:, 0].astype(int)] * 1e-3, z, atol=5e-4)
     # The re-rendered image of a frame is the written one, bit for bit.
     k = 17
     written = cv2.imread(str(out / "mav0" / "cam0" / "data" / f"{seq.frame_ns[k]}.png"), cv2.IMREAD_GRAYSCALE)

@@ -35,6 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--blur", action="store_true", help="motion blur from the true motion during the exposure")
     p.add_argument("--exposure-s", type=float, default=0.005, help="exposure time for --blur [s] (default 0.005)")
     p.add_argument("--seed", type=int, default=0, help="root random seed (default 0)")
+    p.add_argument("--depth", action="store_true",
+                   help="also write depth maps: mav0/camN/depth/<t_ns>.png, uint16 millimetres (0: none)")
     p.add_argument("--landmarks-out", help="CSV of the true projections of the scene's corners in every frame")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
@@ -58,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
         bar.update(1)
 
     try:
-        summary = render_dataset(config, args.out, args.landmarks_out, on_frame)
+        summary = render_dataset(config, args.out, args.landmarks_out, on_frame, depth=args.depth)
     finally:
         bar.close()
     summary["wall_s"] = time.perf_counter() - start

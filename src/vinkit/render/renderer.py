@@ -102,10 +102,8 @@ class Renderer:
         qc[:, 12:14] = w[:, 12:14]
         return qc
 
-    def render(self, cam: int, R_WC: Array, p_WC: Array, with_depth: bool = False
-               ) -> Array | tuple[Array, Array]:
-        """Radiance image (H, W) ``float32`` in [0, 1] of camera ``cam`` at pose ``T_WC``; with
-        ``with_depth`` also the depth map ``z_C`` [m] (inf where nothing is seen)."""
+    def _zbuffer(self, cam: int, R_WC: Array, p_WC: Array) -> tuple[Array, ...]:
+        """Camera-frame rectangles and the nearest hit per pixel: ``qc, depth, qid, A, B``."""
         rays = self.cams[cam]
         m = rays.model
         w, h = m.resolution
@@ -118,7 +116,19 @@ class Renderer:
         A = np.zeros((h, w))
         B = np.zeros((h, w))
         raster.zbuffer(rays.xs, rays.ys, qc, bounds, depth, qid, A, B)
-        out = np.empty((h, w), np.float32)
+        return qc, depth, qid, A, B
+
+    def depth(self, cam: int, R_WC: Array, p_WC: Array) -> Array:
+        """Depth map ``z_C`` [m] (H, W) of camera ``cam`` at pose ``T_WC`` (inf where nothing is seen)."""
+        return self._zbuffer(cam, R_WC, p_WC)[1]
+
+    def render(self, cam: int, R_WC: Array, p_WC: Array, with_depth: bool = False
+               ) -> Array | tuple[Array, Array]:
+        """Radiance image (H, W) ``float32`` in [0, 1] of camera ``cam`` at pose ``T_WC``; with
+        ``with_depth`` also the depth map ``z_C`` [m] (inf where nothing is seen)."""
+        rays = self.cams[cam]
+        qc, depth, qid, A, B = self._zbuffer(cam, R_WC, p_WC)
+        out = np.empty(depth.shape, np.float32)
         at = self.atlas
         raster.shade(rays.xs, rays.ys, rays.wpx, depth, qid, A, B, qc, self._tex, self._texel, self._off,
                      self._alb, at.data, at.offsets, at.size, self.lod_bias, out)

@@ -3,6 +3,7 @@
 Written under ``DIR``, readable by every ``vinkit`` command that takes an EuRoC folder::
 
     DIR/mav0/cam0|cam1/data/<t_ns>.png, data.csv, sensor.yaml   images and the calibration used
+    DIR/mav0/cam0|cam1/depth/<t_ns>.png                         with ``depth``: z_C [mm], uint16 (0: none)
     DIR/mav0/imu0/data.csv, sensor.yaml                         the simulator's IMU (same presets)
     DIR/mav0/state_groundtruth_estimate0/data.csv               true state at every IMU sample
     DIR/scene.yaml                                              the scene (``--scene`` format)
@@ -175,6 +176,13 @@ class RenderedSequence:
             out = img if out is None else out + img
         return out / len(times)
 
+    def depth_mm(self, k: int, cam: int) -> np.ndarray:
+        """Depth map of frame ``k`` (mid-exposure pose) as ``uint16`` millimetres, 0 where nothing
+        is seen or beyond 65.535 m."""
+        z = self.renderer.depth(cam, *self.camera_pose(cam, self.frame_t[k]))
+        mm = np.where(np.isfinite(z) & (z < 65.5345), np.rint(z * 1e3), 0.0)
+        return mm.astype(np.uint16)
+
     def image(self, k: int, cam: int) -> np.ndarray:
         """The ``uint8`` image of frame ``k``, camera ``cam`` (module docstring); deterministic."""
         L = self.radiance(k, cam)
@@ -237,9 +245,10 @@ def corner_projections(seq: RenderedSequence) -> list[tuple[int, int, int, float
 
 
 def render_dataset(config: RenderConfig, out_dir: str | Path, landmarks_out: str | Path | None = None,
-                   on_frame: Callable[[int, int], None] | None = None) -> dict:
+                   on_frame: Callable[[int, int], None] | None = None, depth: bool = False) -> dict:
     """Render ``config`` into ``out_dir`` (module docstring); returns a summary (frames, time spent
-    rendering [s]). ``on_frame(k, K)`` is called after each frame."""
+    rendering [s]). ``on_frame(k, K)`` is called after each frame; ``depth`` also writes the
+    depth maps."""
     import time
 
     seq = prepare(config)
@@ -250,6 +259,8 @@ def render_dataset(config: RenderConfig, out_dir: str | Path, landmarks_out: str
     for c, calib in enumerate(seq.calibs):
         cam = mav0 / f"cam{c}"
         (cam / "data").mkdir(parents=True, exist_ok=True)
+        if depth:
+            (cam / "depth").mkdir(exist_ok=True)
         write_camera_yaml(cam / "sensor.yaml", calib, comment=f"vinkit render ({config.cameras} camera)")
         (cam / "data.csv").write_text("#timestamp [ns],filename\n" + "".join(f"{t},{t}.png\n" for t in frame_ns))
     (out / "scene.yaml").write_text(yaml.safe_dump(scene_to_dict(seq.scene), sort_keys=False))
@@ -269,7 +280,9 @@ def render_dataset(config: RenderConfig, out_dir: str | Path, landmarks_out: str
                 img = seq.image(k, c)
                 t_render += time.perf_counter() - tic
                 pending.append(pool.submit(write, mav0 / f"cam{c}" / "data" / f"{t_ns}.png", img))
-            while len(pending) > 4:
+                if depth:
+                    pending.append(pool.submit(write, mav0 / f"cam{c}" / "depth" / f"{t_ns}.png", seq.depth_mm(k, c)))
+            while len(pending) > 8:
                 pending.pop(0).result()
             if on_frame is not None:
                 on_frame(k, len(frame_ns))

@@ -53,6 +53,10 @@ class TrackerConfig:
             window is biased by the perspective change of what it sees, and the bias adds up
             along a track (rendered V1_01 path, 30 s: median drift 0.27 px and 3.8 % tracks more
             than 2 px off with 11; 0.35 px and 10.5 % with 21; ``scripts/render_results.md``).
+        stereo_win_size: left-to-right KLT window side [px]. A stereo match is made afresh from
+            the left point every frame (no drift to add up), and the two cameras' gains differ:
+            the larger window matches more (real static V1_01 frames: median 106 stereo matches
+            of 200 with 21, 78 with 11).
         pyramid_levels: temporal KLT pyramid levels above the full image.
         stereo_levels: left-to-right KLT pyramid levels. Kept low: coarse levels average near and
             far structure with different disparities and pull converged matches away.
@@ -81,6 +85,7 @@ class TrackerConfig:
     min_distance: float = 15.0
     fast_threshold: int = 15
     win_size: int = 11
+    stereo_win_size: int = 21
     pyramid_levels: int = 3
     stereo_levels: int = 1
     stereo_depths: tuple[float, ...] = (np.inf, 3.0, 1.5, 0.9, 0.6)
@@ -136,8 +141,9 @@ class StereoTracker:
         c = self.config
         self._fast = cv2.FastFeatureDetector_create(c.fast_threshold, nonmaxSuppression=True)
         self._clahe = cv2.createCLAHE(clipLimit=2.0, tileGridSize=(8, 8)) if c.equalize else None
-        self._lk = {"winSize": (c.win_size, c.win_size),
-                    "criteria": (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.03)}
+        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.03)
+        self._lk = {"winSize": (c.win_size, c.win_size), "criteria": criteria}
+        self._lk_stereo = {"winSize": (c.stereo_win_size, c.stereo_win_size), "criteria": criteria}
         if cam1 is not None:
             self.T_10 = relative_pose(cam0, cam1)
             self.E_10 = essential_matrix(self.T_10)
@@ -224,7 +230,7 @@ class StereoTracker:
 
     def _forward(self, img_a: np.ndarray, img_b: np.ndarray, pts: np.ndarray,
                  guess: np.ndarray | None, cam: CameraModel,
-                 levels: int) -> tuple[np.ndarray, np.ndarray]:
+                 levels: int, lk: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Pyramidal KLT of ``pts`` from image a to b; returns (points in b, ok mask).
 
         OpenCV's Python binding cannot take prebuilt pyramids, so each call builds its own.
@@ -232,11 +238,11 @@ class StereoTracker:
         flags = cv2.OPTFLOW_USE_INITIAL_FLOW if guess is not None else 0
         nxt = None if guess is None else guess.astype(np.float32)
         fwd, st, _ = cv2.calcOpticalFlowPyrLK(img_a, img_b, pts, nxt, flags=flags,
-                                              maxLevel=levels, **self._lk)
+                                              maxLevel=levels, **(lk or self._lk))
         return fwd, (st.ravel() == 1) & cam.in_image(fwd, self.config.border)
 
     def _backward_check(self, img_a: np.ndarray, img_b: np.ndarray, pts: np.ndarray,
-                        fwd: np.ndarray, ok: np.ndarray, levels: int) -> np.ndarray:
+                        fwd: np.ndarray, ok: np.ndarray, levels: int, lk: dict | None = None) -> np.ndarray:
         """``ok`` restricted to points that KLT back from b lands within ``fb_threshold`` px.
 
         Only the points still ``ok`` are tracked back (the check is the costliest step).
@@ -246,7 +252,7 @@ class StereoTracker:
             return ok
         back, st, _ = cv2.calcOpticalFlowPyrLK(img_b, img_a, fwd[idx], pts[idx].copy(),
                                                flags=cv2.OPTFLOW_USE_INITIAL_FLOW,
-                                               maxLevel=levels, **self._lk)
+                                               maxLevel=levels, **(lk or self._lk))
         good = (st.ravel() == 1) & (np.linalg.norm(back - pts[idx], axis=1) < self.config.fb_threshold)
         out = ok.copy()
         out[idx[~good]] = False
@@ -345,14 +351,14 @@ class StereoTracker:
             return
         levels = self.config.stereo_levels
         pts = self._uv0[idx]
-        uv1, ok = self._forward(img0, img1, pts, guess, self.cam1, levels)
+        uv1, ok = self._forward(img0, img1, pts, guess, self.cam1, levels, self._lk_stereo)
         good = np.flatnonzero(ok)
         xy0, xy1 = self._xy0[idx[good]], self.cam1.undistort(uv1[good])
         d = epipolar_distance(self.E_10, xy0, xy1) * self.cam1.focal
         # Written as "not (passes)" so that NaN (no ray) is rejected too.
         ok[good[~(d < self.config.epipolar_threshold)]] = False
         ok[good[~(inverse_depth(self.T_10, xy0, xy1) >= -self._min_rho)]] = False
-        ok = self._backward_check(img0, img1, pts, uv1, ok, levels)
+        ok = self._backward_check(img0, img1, pts, uv1, ok, levels, self._lk_stereo)
         out[idx[ok]] = uv1[ok]
 
     def _record(self, timestamp_ns: int) -> None:
