@@ -74,3 +74,21 @@ def test_mc_bound_reports_the_cramer_rao_bound_of_the_same_trials(capsys):
           "--bound", "--json"])
     doc = json.loads(capsys.readouterr().out)
     assert doc["cramer_rao_bound"]["1"]["unobservable"] == 2 and doc["results"]["1"]["failed"] == 2
+
+
+def test_solve_flags_a_solution_that_fails_its_chi_square(tmp_path, capsys):
+    """The simulator's circle preset with gyro-bias refinement lands in a wrong minimum (issue 17):
+    reported as unreliable, with the test's numbers, never as a plain answer."""
+    from vinkit.sim.dataset import SimConfig, simulate_dataset
+
+    simulate_dataset(SimConfig(trajectory="circle"), tmp_path)
+    base = ["closed-form", "solve", str(tmp_path), "--t0", "0", "--duration", "1", "--max-images", "8",
+            "--max-features", "40", "--json"]
+    assert main(base) == 0
+    good = json.loads(capsys.readouterr().out)
+    assert good["status"] == "ok" and good["quality"]["dof"] == 2 * 8 * 40 - (5 + 3 * 40)
+    assert main([*base, "--gyro-bias"]) == 0
+    out = capsys.readouterr()
+    bad = json.loads(out.out)
+    assert bad["status"] == "unreliable" and bad["quality"]["p_value"] < 1e-3
+    assert "fails its chi-square test" in out.err

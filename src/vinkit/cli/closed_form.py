@@ -86,6 +86,8 @@ def _solution_dict(sol) -> dict:
 
 
 def run_solve(args: argparse.Namespace) -> int:
+    import sys
+
     import numpy as np
 
     from vinkit.cli._common import emit_json
@@ -130,6 +132,13 @@ def run_solve(args: argparse.Namespace) -> int:
     }
     if res.inliers is not None:
         report["inlier_feature_ids"] = win.feature_ids[res.inliers]
+    # Quality gate: the fit against the bearing noise (given, else 1 px of cam0).
+    noise = sigma if sigma is not None else 1.0 / float(data.cameras[0].calib.intrinsics[0])
+    test = res.chi_square(noise)
+    report["quality"] = {"chi2": test.stat, "dof": test.dof, "p_value": test.p_value,
+                         "bearing_sigma_deg": float(np.degrees(noise)),
+                         "bearing_sigma_from": "--bearing-sigma-deg" if sigma is not None else "1 px of cam0"}
+    report["status"] = "ok" if test.passes() else "unreliable"
     gt = data.ground_truth
     if gt is not None and gt.t[0] <= win.t_images[0] <= gt.t[-1]:
         k = int(np.argmin(np.abs(gt.t - win.t_images[0])))
@@ -139,6 +148,11 @@ def run_solve(args: argparse.Namespace) -> int:
             "t_offset_s": float(gt.t[k] - win.t_images[0]), "v_body": R.T @ gt.v[k],
             "roll_deg": float(np.degrees(roll)), "pitch_deg": float(np.degrees(pitch)), "bias_gyro": gt.bg[k],
         }
+    if report["status"] != "ok":
+        print(f"vinkit closed-form solve: warning: the solution fails its chi-square test (chi2 {test.stat:.0f} "
+              f"for {test.dof} dof, p = {test.p_value:.1e}, bearing noise {np.degrees(noise):.4f} deg from "
+              f"{report['quality']['bearing_sigma_from']}): it explains the bearings much worse than their "
+              "noise; do not trust it (try another window or --reject-outliers)", file=sys.stderr)
     if args.json:
         emit_json(report)
         return 0
@@ -151,7 +165,8 @@ def run_solve(args: argparse.Namespace) -> int:
               f"roll {s['roll_deg']:+.3f} deg  pitch {s['pitch_deg']:+.3f} deg")
     if res.bias_gyro is not None:
         print(f"bias_gyro    {np.array2string(res.bias_gyro, precision=5)} rad/s")
-    print(f"residual     {report['residual_rms_deg']:.4f} deg RMS")
+    print(f"residual     {report['residual_rms_deg']:.4f} deg RMS; chi2 {test.stat:.0f} for {test.dof} dof "
+          f"(p = {test.p_value:.2g}): {report['status']}")
     if "ground_truth" in report:
         g = report["ground_truth"]
         print(f"truth        |v| {np.linalg.norm(g['v_body']):.4f} m/s  roll {g['roll_deg']:+.3f}  pitch {g['pitch_deg']:+.3f} deg")

@@ -218,6 +218,20 @@ class Solution:
 
 
 @dataclass(frozen=True)
+class ChiSquare:
+    """Chi-square test of a fit: statistic, degrees of freedom, upper-tail probability."""
+
+    stat: float
+    dof: int
+    p_value: float
+
+    def passes(self, alpha: float = 1e-3) -> bool:
+        """True unless the fit is worse than the noise at significance ``alpha`` (no redundancy:
+        ``dof <= 0`` cannot fail)."""
+        return not (self.p_value < alpha)
+
+
+@dataclass(frozen=True)
 class ClosedFormResult:
     """Output of :meth:`ClosedFormSolver.solve`; the top-level fields are the best solution's.
 
@@ -264,6 +278,27 @@ class ClosedFormResult:
     @property
     def roll_deg(self) -> float:
         return float(np.degrees(self.roll))
+
+    def chi_square(self, bearing_sigma: float) -> ChiSquare:
+        """Goodness of fit of the solution for a bearing noise of ``bearing_sigma`` [rad] per axis.
+
+        ``stat = n_b residual_rms^2 / sigma^2`` with ``n_b`` the bearings used (each a 2-D error:
+        chord ~ angle); ``dof = 2 n_b - n_x`` with ``n_x`` the unknowns (``G`` on its sphere: 2,
+        ``V``: 3, 3 per feature, 3 per estimated bias). A solution with ``p_value`` ~ 0 explains the
+        bearings much worse than their noise: a wrong solution (a flat cost valley, an outlier
+        track, a wrong model), however small its residual looks.
+        """
+        from scipy.stats import chi2
+
+        if not (np.isfinite(bearing_sigma) and bearing_sigma > 0):
+            raise VinkitError(f"bearing_sigma must be a positive angle [rad], got {bearing_sigma!r}")
+        n_b = int(np.sum(np.isfinite(self.lambdas)))
+        n_f = int(np.sum(np.all(np.isfinite(self.features), axis=1)))
+        n_x = 5 + 3 * n_f + 3 * (self.bias_gyro is not None) + 3 * (self.bias_accel is not None)
+        dof = 2 * n_b - n_x
+        stat = n_b * self.residual_rms ** 2 / bearing_sigma ** 2
+        p = float(chi2.sf(stat, dof)) if dof > 0 else float("nan")
+        return ChiSquare(float(stat), int(dof), p)
 
     @property
     def pitch_deg(self) -> float:
@@ -717,6 +752,7 @@ def _rotation_from_roll_pitch(roll: float, pitch: float) -> Array:
 
 
 __all__ = [
+    "ChiSquare",
     "ClosedFormResult",
     "ClosedFormSolver",
     "ImuTerms",

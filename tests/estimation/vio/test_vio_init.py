@@ -64,3 +64,55 @@ def test_known_accel_bias_removes_the_tilt_error_at_rest():
     cal = static_initialization(imu, t_start=0.0, accel_bias=ba)
     assert np.degrees(np.linalg.norm(Log(cal.state.R @ R_true.T)[:2])) < 0.05
     np.testing.assert_array_equal(cal.state.ba, ba)
+
+
+@pytest.fixture(scope="module")
+def v1_features(shared_dir):
+    from vinkit.sim import SimConfig, simulate_dataset
+
+    # 60 s of the V1_01 path at 20 Hz, 200 features, 1 px: its first closed-form window has a
+    # wrong solution (|V| ~5 m/s against a true 0.5 m/s) with a residual only twice the noise.
+    cfg = SimConfig(trajectory=str(shared_dir / "data" / "trajectories" / "euroc_V1_01_easy.txt"), t_offset=20.0,
+                    duration=60.0, n_features=200, seed=0)
+    return simulate_dataset(cfg)
+
+
+@pytest.mark.slow
+def test_chi_square_of_closed_form_solutions_matches_the_bearing_noise(v1_features):
+    """Fits that pass have stat/dof ~ 1 at the true noise and a sane speed; the wrong solution of
+    the first window (|V| ~10x the truth, residual only 2x the noise) fails."""
+    from vinkit.init import ClosedFormSolver
+    from vinkit.init.windows import track_window
+
+    d = v1_features
+    sigma = 1.0 / d.calibs[0].intrinsics[0]  # 1 px
+    solver = ClosedFormSolver(T_BS=d.calibs[0].T_BS, model="cpi1", estimate_gyro_bias=True)
+    gt = d.ground_truth
+    ratios, tests = [], {}
+    for t0 in (0.0, 4.0, 5.0, 6.0, 9.0, 10.0):
+        win = track_window(d.tracks, d.trajectory.t_origin_ns, t0, 1.0, 8, 40)
+        res = solver.solve(d.imu.t, d.imu.gyro, d.imu.accel, win.t_images, win.xy)
+        v_true = np.linalg.norm(gt.v[np.searchsorted(gt.t, win.t_images[0])])
+        tests[t0] = test = res.chi_square(sigma)
+        assert test.dof == 2 * 8 * 40 - (5 + 3 * 40 + 3)
+        if test.passes():
+            ratios.append(test.stat / test.dof)
+            assert abs(np.linalg.norm(res.V) - v_true) < 0.5 * v_true
+            assert not res.chi_square(sigma / 2).passes()  # the same fit, noise claimed too small
+    assert len(ratios) >= 3 and 0.7 < np.mean(ratios) < 1.1
+    assert not tests[0.0].passes()
+
+
+def test_dynamic_initialization_skips_a_window_that_fails_its_chi_square(v1_features):
+    from vinkit.estimation.vio.initialization import dynamic_initialization
+
+    d = v1_features
+    sigma = 1.0 / d.calibs[0].intrinsics[0]
+    args = (d.imu, d.tracks, d.trajectory.t_origin_ns, d.calibs[0].T_BS, 0.0)
+    blind = dynamic_initialization(*args, max_attempts=10)
+    gated = dynamic_initialization(*args, max_attempts=10, bearing_sigma=sigma)
+    assert blind.t == pytest.approx(0.0, abs=0.06)
+    assert np.linalg.norm(blind.state.v) > 3.0  # the wrong solution, taken without the test
+    assert gated.t > 0.9 and "chi-square" in gated.attempts[0]
+    v_true = d.ground_truth.v[np.searchsorted(d.ground_truth.t, gated.t)]
+    assert abs(np.linalg.norm(gated.state.v) - np.linalg.norm(v_true)) < 0.2

@@ -12,8 +12,10 @@ Dynamic: the solver, run on the first ``window_s`` of camera-0 tracks (features 
 image), returns the velocity ``V`` and gravity ``G`` in the IMU frame at the first image and the
 gyroscope bias (refined on the bearings). ``R_WB`` is the zero-yaw rotation that maps ``-G`` onto
 ``+z_W`` and ``v_W = R_WB V``. A window whose solution is degenerate or implausible
-(``|V| > max_speed``, residual above ``max_residual``) is reported and the next window is tried;
-no state is ever made up.
+(``|V| > max_speed``, residual above ``max_residual``) or fails its chi-square test against the
+bearing noise (:meth:`vinkit.init.ClosedFormResult.chi_square`: a residual only twice the noise
+over ~500 bearings is a wrong solution, e.g. |V| 10x the truth) is reported and the next window
+is tried; no state is ever made up.
 """
 
 from __future__ import annotations
@@ -113,6 +115,8 @@ def dynamic_initialization(
     max_speed: float = 10.0,
     max_residual: float = 0.01,
     accel_bias: Array | None = None,
+    bearing_sigma: float | None = None,
+    alpha: float = 1e-3,
 ) -> DynamicInit:
     """Closed-form initialization on the first window at or after ``t_start`` that solves.
 
@@ -123,6 +127,8 @@ def dynamic_initialization(
         max_attempts: windows tried, each starting where the previous one ended.
         max_speed [m/s], max_residual [rad]: plausibility limits of a solution.
         accel_bias: known accelerometer bias [m/s^2] the window is integrated with (None: zero).
+        bearing_sigma: bearing noise [rad per axis] of the tracks; when given, a solution whose
+            chi-square test fails at significance ``alpha`` is rejected.
 
     Raises:
         DegenerateProblemError: no window gave a plausible solution; the message lists why each
@@ -146,6 +152,13 @@ def dynamic_initialization(
         if speed > max_speed or not res.residual_rms < max_residual:
             attempts.append(f"[{t0:.2f}, {t0 + window_s:.2f}] s: implausible solution "
                             f"(|V| = {speed:.2f} m/s, residual {res.residual_rms:.2e} rad)")
+            t0 += window_s
+            continue
+        test = res.chi_square(bearing_sigma) if bearing_sigma is not None else None
+        if test is not None and not test.passes(alpha):
+            attempts.append(f"[{t0:.2f}, {t0 + window_s:.2f}] s: the solution fails its chi-square test "
+                            f"(chi2 {test.stat:.0f} for {test.dof} dof, p = {test.p_value:.1e}; residual "
+                            f"{res.residual_rms:.2e} rad vs bearing noise {bearing_sigma:.2e} rad; |V| = {speed:.2f} m/s)")
             t0 += window_s
             continue
         R = gravity_aligned_rotation(-np.asarray(res.G))

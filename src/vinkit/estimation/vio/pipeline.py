@@ -236,7 +236,8 @@ def _initialize(inp: VioInput, imu: ImuData, t_frames: Array, cfg: VioConfig, me
         reason = "dynamic initialization requested"
     dyn = dynamic_initialization(imu, inp.features, inp.t_origin_ns, inp.calibs[0].T_BS, float(t_frames[0]),
                                  cfg.gravity, cfg.init_window_s, max_attempts=cfg.init_attempts,
-                                 accel_bias=cfg.accel_bias)
+                                 accel_bias=cfg.accel_bias,
+                                 bearing_sigma=cfg.sigma_px / float(inp.calibs[0].intrinsics[0]))
     i0 = int(np.argmin(np.abs(t_frames - dyn.t)))
     cfg = dataclasses.replace(cfg, init_sigma_tilt=cfg.dynamic_sigma_tilt, init_sigma_v=cfg.dynamic_sigma_v,
                               init_sigma_bg=cfg.dynamic_sigma_bg)
