@@ -16,7 +16,9 @@ view frustum (a little wider than the image), samples the clipped outline, proje
 lens distortion and takes the pixel bounding box; :func:`zbuffer` then keeps the nearest hit per
 pixel. :func:`shade` samples the textures trilinearly from their mip pyramids, the level chosen
 from the pixel's footprint on the rectangle, ``t * w_px / |n . d|`` [m] (``w_px``: the pixel's
-width in normalized coordinates, from the ray table, so distortion is accounted for). The
+width in normalized coordinates, from the ray table, so distortion is accounted for): level
+``l`` with ``2^l <= footprint / texel < 2^(l+1)``, blended towards ``l + 1`` linearly in that
+ratio. The
 per-image kernels release the GIL, so that PNG encoding in another thread overlaps them.
 """
 
@@ -213,7 +215,7 @@ def _bilinear(data: np.ndarray, base: int, size: int, s: float, r: float) -> flo
 def shade(xs: np.ndarray, ys: np.ndarray, wpx: np.ndarray, depth: np.ndarray, qid: np.ndarray,
           A: np.ndarray, B: np.ndarray, qc: np.ndarray, qtex: np.ndarray, qtexel: np.ndarray,
           qoff: np.ndarray, qalb: np.ndarray, data: np.ndarray, offsets: np.ndarray, size: int,
-          lod_bias: float, out: np.ndarray) -> None:
+          out: np.ndarray) -> None:
     """Radiance (H, W) in [0, 1] of every pixel: albedo x trilinear texture sample (module
     docstring); 0 where nothing is hit."""
     n_levels = offsets.shape[1]
@@ -228,15 +230,20 @@ def shade(xs: np.ndarray, ys: np.ndarray, wpx: np.ndarray, depth: np.ndarray, qi
             ndot = abs(qc[q, N] * x + qc[q, N + 1] * y + qc[q, N + 2])
             texel = qtexel[q]
             footprint = depth[v, u] * wpx[v, u] / max(ndot, 1e-6)
-            lam = np.log2(max(footprint / texel, 1e-12)) + lod_bias
-            lam = min(max(lam, 0.0), n_levels - 1.0)
-            l0 = int(lam)
+            # Level l0 with 2^l0 <= footprint / texel < 2^(l0 + 1), blended towards l0 + 1
+            # linearly in the ratio: continuous and monotonic like log2, at a fraction of its cost.
+            ratio = footprint / texel
+            l0 = 0
+            scale0 = 1.0
+            while ratio >= 2.0 * scale0 and l0 < n_levels - 1:
+                scale0 *= 2.0
+                l0 += 1
             l1 = min(l0 + 1, n_levels - 1)
-            f = lam - l0
+            f = min(max(ratio / scale0 - 1.0, 0.0), 1.0) if l1 > l0 else 0.0
             s = A[v, u] / texel + qoff[q, 0]
             r = B[v, u] / texel + qoff[q, 1]
             t = qtex[q]
-            sc = 1.0 / (1 << l0)
+            sc = 1.0 / scale0
             c = _bilinear(data, offsets[t, l0], size >> l0, s * sc - 0.5, r * sc - 0.5)
             if f > 1e-3:  # magnified (level 0) pixels need no second level
                 sc *= 0.5

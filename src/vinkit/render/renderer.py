@@ -31,7 +31,6 @@ from vinkit.vision.camera import CameraModel
 _LENS = {"none": raster.LENS_NONE, "radial-tangential": raster.LENS_RADTAN, "equidistant": raster.LENS_EQUI}
 #: Relative depth agreement for a point to count as the one a pixel sees (occlusion test).
 _VISIBLE_RTOL = 1e-6
-LOD_BIAS = 0.0
 
 
 @dataclass(frozen=True)
@@ -78,7 +77,6 @@ class Renderer:
         self.scene = scene
         self.atlas = atlas
         self.cams = [CameraRays.of(c) for c in calibs]
-        self.lod_bias = LOD_BIAS
         qs = scene.quads
         self._world = np.array([np.r_[q.origin, q.e_u, q.e_v, q.normal, q.size] for q in qs]).reshape(-1, 14)
         n_tex = len(atlas.offsets)
@@ -131,7 +129,7 @@ class Renderer:
         out = np.empty(depth.shape, np.float32)
         at = self.atlas
         raster.shade(rays.xs, rays.ys, rays.wpx, depth, qid, A, B, qc, self._tex, self._texel, self._off,
-                     self._alb, at.data, at.offsets, at.size, self.lod_bias, out)
+                     self._alb, at.data, at.offsets, at.size, out)
         return (out, depth) if with_depth else out
 
     def world_points(self, cam: int, R_WC: Array, p_WC: Array, uv: ArrayLike) -> Array:
