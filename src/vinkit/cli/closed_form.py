@@ -92,6 +92,7 @@ def run_solve(args: argparse.Namespace) -> int:
 
     from vinkit.cli._common import emit_json
     from vinkit.datasets import load_euroc
+    from vinkit.datasets.inspect import check_imu_holes
     from vinkit.errors import VinkitError
     from vinkit.init import ClosedFormSolver, InfiniteSolutionsError, roll_pitch_from_rotation
     from vinkit.init.windows import track_window
@@ -103,6 +104,7 @@ def run_solve(args: argparse.Namespace) -> int:
         raise VinkitError("no camera folder (mav0/cam0)", source=args.dataset)
     t0 = float(data.imu.t[0]) + args.t0
     win = track_window(data.features, data.t_origin_ns, t0, args.duration, args.max_images, args.max_features)
+    check_imu_holes(data.imu, float(win.t_images[0]), float(win.t_images[-1]), data.root / "imu0" / "data.csv")
     sigma = None if args.bearing_sigma_deg is None else np.deg2rad(args.bearing_sigma_deg)
     solver = ClosedFormSolver(
         T_BS=data.cameras[0].calib.T_BS, model=args.model, refine=not args.no_refine,

@@ -47,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
 
     from vinkit.cli._common import emit_json, parse_vector
     from vinkit.datasets import read_imu_csv, read_imu_yaml
+    from vinkit.datasets.inspect import check_imu_holes
     from vinkit.errors import VinkitError
     from vinkit.geometry import quat_to_rot
     from vinkit.imu import preintegrate
@@ -60,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
         first, last = (Decimal(int(imu.t_ns[i])) / Decimal(10**9) for i in (0, -1))
         raise VinkitError(f"window [{args.t0}, {args.t1}] s lies outside the IMU data [{first}, {last}] s",
                           args.imu_csv)
+    check_imu_holes(imu, t0, t1, args.imu_csv)
     noise = read_imu_yaml(args.noise)[0] if args.noise else EUROC_IMU_NOISE
     R_lin = None
     if args.q_lin:

@@ -8,6 +8,7 @@ import numpy as np
 
 from vinkit.datasets.euroc import EurocDataset
 from vinkit.datasets.types import ImuData
+from vinkit.errors import VinkitError
 
 
 @dataclass
@@ -37,6 +38,26 @@ def stream_stats(t: np.ndarray, gap_factor: float = 3.0) -> StreamStats:
     med = float(np.median(d))
     return StreamStats(len(t), float(t[0]), float(t[-1]), 1.0 / med, med, float(d.max()),
                        int(np.sum(d > gap_factor * med)))
+
+
+def check_imu_holes(imu: ImuData, t0: float, t1: float, source, max_periods: float = 2.0) -> None:
+    """Raise :class:`VinkitError` when the IMU samples covering ``[t0, t1]`` [s] have a hole longer
+    than ``max_periods`` nominal sample periods (the median one): integrating straight across it
+    (holding or interpolating a sample for a whole second) gives a silently wrong result."""
+    t = imu.t
+    i0 = max(int(np.searchsorted(t, t0, side="right")) - 1, 0)
+    i1 = min(int(np.searchsorted(t, t1, side="left")), len(t) - 1)
+    if i1 <= i0:
+        return
+    period = float(np.median(np.diff(t)))
+    d = np.diff(t[i0:i1 + 1])
+    big = np.flatnonzero(d > max_periods * period)
+    if len(big):
+        k = i0 + int(big[np.argmax(d[big])])
+        raise VinkitError(
+            f"the IMU data has a {t[k + 1] - t[k]:.3f} s hole at [{t[k]:.3f}, {t[k + 1]:.3f}] s (times from "
+            f"the first sample) inside the window [{t0:.3f}, {t1:.3f}] s: more than {max_periods:g} sample "
+            f"periods ({1e3 * period:.1f} ms); integrating across it would be wrong", source=source)
 
 
 def detect_static_intervals(
