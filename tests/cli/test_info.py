@@ -8,7 +8,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
+from vinkit.cli.main import main
 from vinkit.datasets import ImuData
 from vinkit.datasets.inspect import detect_static_intervals
 
@@ -60,3 +62,33 @@ def test_steady_circle_is_not_rest():
     traj = circle()
     imu, _, _ = simulate_imu(traj, 200.0, EUROC_IMU_NOISE, seed=0)
     assert detect_static_intervals(imu) == []
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda rows: rows.insert(5, rows[5]), "data.csv:7: timestamp .* repeats the previous one"),
+    (lambda rows: rows.__setitem__(slice(7, 9), rows[8:6:-1]), "data.csv:9: timestamp .* goes backwards"),
+])
+def test_repeated_or_swapped_frame_times_are_errors_not_clock_offsets(tmp_path: Path, capsys, edit, message):
+    """A duplicated cam0 row once read as "cam1: clock offset of 50 ms" (issue 17)."""
+    import re
+
+    from vinkit.sim.dataset import SimConfig, simulate_dataset
+
+    simulate_dataset(SimConfig(duration=2.0, n_features=20), tmp_path)
+    csv = tmp_path / "mav0" / "cam0" / "data.csv"
+    rows = csv.read_text().splitlines(keepends=True)
+    edit(rows)
+    csv.write_text("".join(rows))
+    assert main(["info", str(tmp_path)]) == 2
+    assert re.search(message, capsys.readouterr().err)
+
+
+def test_negative_feature_and_image_counts_are_refused(tmp_path: Path, capsys):
+    from vinkit.sim.dataset import SimConfig, simulate_dataset
+
+    simulate_dataset(SimConfig(duration=2.0, n_features=20, stereo=False), tmp_path)
+    base = ["closed-form", "solve", str(tmp_path), "--t0", "0.2", "--duration", "1"]
+    assert main([*base, "--max-features", "-3"]) == 2
+    assert "--max-features must be a whole number >= 1, got -3" in capsys.readouterr().err
+    assert main([*base, "--max-images", "1"]) == 2
+    assert "--max-images must be a whole number >= 2" in capsys.readouterr().err

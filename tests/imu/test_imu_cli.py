@@ -35,22 +35,36 @@ def _abs(t_rel: float) -> str:
 def test_json_matches_library(imu_csv, capsys, model: str) -> None:
     q = [0.9, 0.1, -0.2, 0.3]
     argv = ["preintegrate", str(imu_csv), "--t0", _abs(0.0123), "--t1", _abs(0.3321), "--model", model,
-            "--bg", "0.01,0,-0.02", "--ba", "0.1,0.2,0.3", "--q-lin", ",".join(map(str, q)), "--json"]
+            "--bg", "0.01,0,-0.02", "--ba", "0.1,0.2,0.3", "--json"]
+    if model == "cpi2":
+        argv += ["--q-lin", ",".join(map(str, q))]
     assert main(argv) == 0
     out = json.loads(capsys.readouterr().out)
     imu = read_imu_csv(imu_csv)
     ref = preintegrate(imu.t, imu.gyro, imu.accel, 0.0123, 0.3321, model, [0.01, 0, -0.02], [0.1, 0.2, 0.3],
-                       R_lin=quat_to_rot(q))
-    expected = {"dt": ref.dt, "R": ref.dR, "alpha": ref.alpha, "beta": ref.beta, "cov": ref.cov,
-                "J_q": ref.J_q, "J_alpha": ref.J_alpha, "J_beta": ref.J_beta,
-                "H_alpha": ref.H_alpha, "H_beta": ref.H_beta}
+                       R_lin=quat_to_rot(q) if model == "cpi2" else None)
+    # Model 2's preintegrals keep gravity inside (CPI eq. 79-80) and are named for what they are.
+    p, v = ("delta_p", "delta_v") if model == "cpi2" else ("alpha", "beta")
+    expected = {"dt": ref.dt, "R": ref.dR, p: ref.alpha, v: ref.beta, "cov": ref.cov,
+                "J_q": ref.J_q, f"J_{p}": ref.J_alpha, f"J_{v}": ref.J_beta,
+                f"H_{p}": ref.H_alpha, f"H_{v}": ref.H_beta}
+    assert out["gravity_inside"] == (model == "cpi2")
     if model == "cpi2":
         expected.update(O_alpha=ref.O_alpha, O_beta=ref.O_beta)
+        assert "alpha" not in out
     else:
         assert "O_alpha" not in out
     for key, value in expected.items():
         np.testing.assert_allclose(np.array(out[key]), value, rtol=1e-6, atol=1e-12, err_msg=key)
     assert np.array(out["cov"]).shape == (15, 15)
+
+
+def test_cpi2_needs_its_orientation_and_others_refuse_it(imu_csv, capsys) -> None:
+    base = ["preintegrate", str(imu_csv), "--t0", _abs(0.0123), "--t1", _abs(0.3321)]
+    assert main([*base, "--model", "cpi2"]) == 2
+    assert "needs --q-lin" in capsys.readouterr().err
+    assert main([*base, "--model", "cpi1", "--q-lin", "1,0,0,0"]) == 2
+    assert "cpi2 only" in capsys.readouterr().err
 
 
 def test_real_euroc_imu(euroc_start, capsys) -> None:

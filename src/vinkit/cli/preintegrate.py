@@ -23,7 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--bg", default="0,0,0", help="gyro linearization bias x,y,z [rad/s]")
     p.add_argument("--ba", default="0,0,0", help="accelerometer linearization bias x,y,z [m/s^2]")
     p.add_argument("--q-lin", default=None,
-                   help="cpi2: orientation of body k in the world, Hamilton w,x,y,z (default identity)")
+                   help="cpi2 (required there): orientation of body k in the world, Hamilton w,x,y,z; "
+                   "Model 2 integrates gravity in frame k, so its result depends on it")
     p.add_argument("--noise", default=None, help="IMU sensor.yaml with noise densities (default EuRoC)")
     p.add_argument("--gravity", type=float, default=9.81, help="gravity magnitude [m/s^2]")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
@@ -64,6 +65,12 @@ def run(args: argparse.Namespace) -> int:
     check_imu_holes(imu, t0, t1, args.imu_csv)
     noise = read_imu_yaml(args.noise)[0] if args.noise else EUROC_IMU_NOISE
     R_lin = None
+    if args.model == "cpi2" and not args.q_lin:
+        raise VinkitError("--model cpi2 needs --q-lin W,X,Y,Z: CPI Model 2 integrates gravity in body frame k "
+                          "(CPI eq. 79-80), so its Delta p, Delta v depend on that orientation; an identity "
+                          "would be assumed silently otherwise")
+    if args.q_lin and args.model != "cpi2":
+        raise VinkitError(f"--q-lin is used by --model cpi2 only (got --model {args.model})")
     if args.q_lin:
         q = parse_vector(args.q_lin, 4, "--q-lin")
         try:
@@ -75,22 +82,26 @@ def run(args: argparse.Namespace) -> int:
         bg=parse_vector(args.bg, 3, "--bg"), ba=parse_vector(args.ba, 3, "--ba"),
         noise=noise, R_lin=R_lin, gravity=args.gravity,
     )  # fmt: skip
+    # Model 2's position/velocity preintegrals keep gravity inside (CPI eq. 79-80): named so.
+    p_name, v_name = ("delta_p", "delta_v") if pim.model == "cpi2" else ("alpha", "beta")
     out = {
         "model": pim.model, "t0": args.t0, "t1": args.t1, "samples": int(pim.segments[0].size),
-        "dt": pim.dt, "R": pim.dR, "alpha": pim.alpha, "beta": pim.beta, "cov": pim.cov,
-        "J_q": pim.J_q, "J_alpha": pim.J_alpha, "J_beta": pim.J_beta,
-        "H_alpha": pim.H_alpha, "H_beta": pim.H_beta,
+        "dt": pim.dt, "R": pim.dR, p_name: pim.alpha, v_name: pim.beta, "cov": pim.cov,
+        "J_q": pim.J_q, f"J_{p_name}": pim.J_alpha, f"J_{v_name}": pim.J_beta,
+        f"H_{p_name}": pim.H_alpha, f"H_{v_name}": pim.H_beta,
+        "gravity_inside": pim.model == "cpi2",
     }  # fmt: skip
     if pim.model == "cpi2":
-        out.update(O_alpha=pim.O_alpha, O_beta=pim.O_beta)
+        out.update(O_alpha=pim.O_alpha, O_beta=pim.O_beta, q_lin=[float(v) for v in args.q_lin.split(",")])
     if args.json:
         emit_json(out)
         return 0
     with np.printoptions(precision=6, suppress=False):
         print(f"model   {pim.model}, {out['samples']} intervals, dt {pim.dt:.6f} s")
         print(f"R       {pim.dR.tolist()}")
-        print(f"alpha   {pim.alpha} m")
-        print(f"beta    {pim.beta} m/s")
+        gravity = " (gravity inside, CPI eq. 79)" if pim.model == "cpi2" else " (gravity-free, eq. 53)"
+        print(f"{p_name:7s} {pim.alpha} m{gravity}")
+        print(f"{v_name:7s} {pim.beta} m/s")
         print(f"sigma   theta {np.sqrt(np.diag(pim.cov)[0:3])} rad")
         print(f"        beta  {np.sqrt(np.diag(pim.cov)[6:9])} m/s")
         print(f"        alpha {np.sqrt(np.diag(pim.cov)[12:15])} m")

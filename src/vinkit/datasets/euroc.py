@@ -207,6 +207,7 @@ def read_camera_csv(
             raise VinkitError(f"timestamp {fields[0]!r} is not an integer [ns]", path, lineno) from None
         names.append(fields[1])
         lines.append(lineno)
+    _check_increasing(np.asarray(t_ns, dtype=np.int64), path, lines)
     present = [(folder / "data" / name).is_file() for name in names]
     n_keep = len(names)
     if missing_images == "trim" and names and not any(present):
@@ -224,12 +225,17 @@ def read_camera_csv(
     if absent:
         i = absent[0]
         raise VinkitError(f"image {names[i]!r} listed but absent from {folder / 'data'}", path, lines[i])
-    arr = np.asarray(t_ns[:n_keep], dtype=np.int64)
-    bad = np.flatnonzero(np.diff(arr) <= 0)
+    return np.asarray(t_ns[:n_keep], dtype=np.int64), names[:n_keep]
+
+
+def _check_increasing(t_ns: np.ndarray, path: Path, lines: list[int]) -> None:
+    """A repeated or swapped frame time is an error naming its line (never a clock offset)."""
+    bad = np.flatnonzero(np.diff(t_ns) <= 0)
     if bad.size:
-        raise VinkitError("camera timestamps repeat or go backwards; expected strictly increasing",
-                          path, lines[int(bad[0]) + 1])
-    return arr, names[:n_keep]
+        i = int(bad[0]) + 1
+        what = "repeats the previous one" if t_ns[i] == t_ns[i - 1] else "goes backwards"
+        raise VinkitError(f"timestamp {int(t_ns[i])} {what}; camera timestamps must be strictly increasing",
+                          path, lines[i])
 
 
 @dataclass

@@ -45,6 +45,9 @@ def track_window(
     """
     if not (np.isfinite(t0) and np.isfinite(duration) and duration > 0.0):
         raise VinkitError(f"--t0/--duration must be finite with duration > 0, got t0={t0!r}, duration={duration!r}")
+    for name, value, least in (("max_images", max_images, 2), ("max_features", max_features, 1)):
+        if value is not None and (int(value) != value or value < least):
+            raise VinkitError(f"--{name.replace('_', '-')} must be a whole number >= {least}, got {value!r}")
     sel = tracks.cam_id == cam_id
     t_obs = ns_to_s(tracks.t_ns[sel], t_origin_ns)
     ids, xy = tracks.feature_id[sel], tracks.xy[sel]
@@ -54,8 +57,6 @@ def track_window(
             f"window [{t0:.3f}, {t0 + duration:.3f}] s holds {frames.size} frame(s) of cam{cam_id}; need >= 2"
         )
     if max_images is not None and frames.size > max_images:
-        if max_images < 2:
-            raise VinkitError(f"max_images must be >= 2, got {max_images}")
         frames = frames[np.unique(np.round(np.linspace(0, frames.size - 1, max_images)).astype(int))]
     in_window = np.isin(t_obs, frames) & np.all(np.isfinite(xy), axis=1)
     uid, counts = np.unique(ids[in_window], return_counts=True)
