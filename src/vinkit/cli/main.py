@@ -6,6 +6,7 @@ import argparse
 import importlib
 import os
 import pkgutil
+import re
 import sys
 import tempfile
 from pathlib import Path
@@ -75,9 +76,37 @@ def _prepare_outputs(args: argparse.Namespace) -> None:
             raise VinkitError(f"{option} {value}: cannot write in {target} ({exc.strerror})") from None
 
 
+_NEGATIVE = re.compile(r"^-(\d|\.\d)")
+
+
+def _join_negative_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
+    """``--bg -0.002,0.01,0.03`` as users type it: argparse takes a value that starts with ``-``
+    for an option, so join it to its option (``--bg=-0.002,...``) when that option takes one."""
+    sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+    command = next((t for t in argv if sub is not None and t in sub.choices), None)
+    actions = dict(parser._option_string_actions)
+    if command is not None:
+        actions |= sub.choices[command]._option_string_actions
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        token = argv[i]
+        action = actions.get(token)
+        takes_value = action is not None and action.nargs is None and not isinstance(
+            action, argparse._StoreConstAction | argparse._StoreTrueAction | argparse._StoreFalseAction)
+        if takes_value and i + 1 < len(argv) and _NEGATIVE.match(argv[i + 1]):
+            out.append(f"{token}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(token)
+        i += 1
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``vinkit``; bad input (:class:`VinkitError`) prints its message and returns 2."""
     parser = build_parser()
+    argv = _join_negative_values(parser, list(sys.argv[1:] if argv is None else argv))
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
