@@ -21,7 +21,7 @@ import numpy as np
 import yaml
 
 from vinkit.datasets.features import read_features_csv
-from vinkit.datasets.table import read_numeric_table
+from vinkit.datasets.table import parse_int64, read_numeric_table
 from vinkit.datasets.types import FeatureTracks, GroundTruth, ImuData, ns_to_s, s_to_ns
 from vinkit.errors import VinkitError
 from vinkit.geometry.quaternion import quat_to_rot, rot_to_quat
@@ -94,6 +94,11 @@ def _numbers(value, n: int | tuple[int, int], key: str, path: Path) -> list[floa
     return out
 
 
+def _optional_number(data: dict, key: str, default: float, path: Path) -> float:
+    """``data[key]`` as a finite number, ``default`` when absent."""
+    return _numbers([data[key]], 1, key, path)[0] if key in data else default
+
+
 def parse_T_BS(data: dict, path: Path) -> Array:
     """The ``T_BS`` 4x4 pose of a sensor.yaml (``{rows, cols, data}``), validated as a rigid transform."""
     node = _field(data, "T_BS", path, "a 4x4 matrix {rows: 4, cols: 4, data: [16 numbers]}")
@@ -123,7 +128,7 @@ def read_camera_yaml(path: str | Path) -> CameraCalibration:
     return CameraCalibration(
         intrinsics=tuple(intr), distortion_model=dist_model, distortion=tuple(dist),
         resolution=(int(res[0]), int(res[1])), T_BS=parse_T_BS(data, path),
-        rate_hz=float(data.get("rate_hz", 20.0)),
+        rate_hz=_optional_number(data, "rate_hz", 20.0, path),
     )
 
 
@@ -136,7 +141,7 @@ def read_imu_yaml(path: str | Path) -> tuple[ImuNoise, float]:
     vals = [_numbers([_field(data, k, path, "a noise density")], 1, k, path)[0] for k in keys]
     if min(vals) < 0:
         raise VinkitError(f"noise densities must be >= 0, got {dict(zip(keys, vals, strict=True))}", path)
-    return ImuNoise(*vals), float(data.get("rate_hz", 200.0))
+    return ImuNoise(*vals), _optional_number(data, "rate_hz", 200.0, path)
 
 
 @dataclass
@@ -201,10 +206,7 @@ def read_camera_csv(
             raise VinkitError(
                 f"expected 2 columns (timestamp [ns], filename), found {len(fields)}", path, lineno
             )
-        try:
-            t_ns.append(int(fields[0]))
-        except ValueError:
-            raise VinkitError(f"timestamp {fields[0]!r} is not an integer [ns]", path, lineno) from None
+        t_ns.append(parse_int64(fields[0], "timestamp [ns]", path, lineno))
         names.append(fields[1])
         lines.append(lineno)
     _check_increasing(np.asarray(t_ns, dtype=np.int64), path, lines)

@@ -22,7 +22,7 @@ def read_features_csv(path: str | Path) -> FeatureTracks:
     path = Path(path)
     if not path.is_file():
         raise VinkitError(f"features file not found (expected header {HEADER})", source=path)
-    with path.open() as fh:
+    with path.open(encoding="utf-8", errors="replace") as fh:
         header = fh.readline().strip().lstrip("#").replace(" ", "")
         if header != HEADER:
             raise VinkitError(f"unexpected header {header!r} (expected {HEADER})", path, 1)
@@ -76,7 +76,7 @@ def read_landmarks_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
 
     path = Path(path)
     if path.is_file():
-        header = path.open().readline().strip()
+        header = path.open(encoding="utf-8", errors="replace").readline().strip()
         if header != LANDMARKS_HEADER:
             raise VinkitError(f"unexpected header {header!r} (expected {LANDMARKS_HEADER})", path, 1)
     table = read_numeric_table(path, 4, LANDMARKS_HEADER, int_first_column=True, skip_first_line=True)

@@ -110,6 +110,11 @@ def read_numeric_table(
 _INT64_MAX = 2**63 - 1
 
 
+def parse_int64(field: str, what: str, path: Path, lineno: int) -> int:
+    """``field`` as an exact int64 (a nanosecond timestamp); :class:`VinkitError` naming the line."""
+    return int(_parse(field, True, what, path, lineno))
+
+
 def _parse(field: str, as_int: bool, what: str, path: Path, lineno: int) -> float:
     try:
         value = int(field) if as_int else float(field)

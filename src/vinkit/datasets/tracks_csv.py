@@ -48,6 +48,16 @@ def _float(row: dict, key: str, path: Path, line: int) -> float:
     return value
 
 
+def _meta_number(meta: dict[str, str], key: str, path: Path) -> float:
+    try:
+        value = float(meta[key])
+    except (TypeError, ValueError):
+        value = float("nan")
+    if not np.isfinite(value):
+        raise VinkitError(f"meta {key} = {meta[key]!r} is not a finite number", source=path)
+    return value
+
+
 def load_tracks_csv(path: str | Path) -> TracksRecording:
     """Read the eqvio-style tracks CSV (see module docstring) into vinkit's containers.
 
@@ -62,7 +72,7 @@ def load_tracks_csv(path: str | Path) -> TracksRecording:
     feat_id: list[int] = []
     feat_xy: list[tuple[float, float]] = []
     meta: dict[str, str] = {}
-    with path.open(newline="") as fh:
+    with path.open(newline="", encoding="utf-8", errors="replace") as fh:
         reader = csv.DictReader(fh)
         missing = [c for c in _COLUMNS if c not in (reader.fieldnames or [])]
         if missing:
@@ -86,7 +96,12 @@ def load_tracks_csv(path: str | Path) -> TracksRecording:
         raise VinkitError(f"meta rows lack keys {absent}", source=path)
     if not imu_rows or not feat_t:
         raise VinkitError("expected both imu and vision_feature rows", source=path)
-    m = {k: float(meta[k]) for k in _META_REQUIRED}
+    m = {k: _meta_number(meta, k, path) for k in _META_REQUIRED}
+    if not abs(m["t0_abs"]) < 9.2e9:  # seconds that fit an int64 of nanoseconds
+        raise VinkitError(f"meta t0_abs = {meta['t0_abs']!r} s does not fit a nanosecond timestamp", source=path)
+    if not (m["camera_fx"] > 0 and m["camera_fy"] > 0):
+        raise VinkitError(f"meta camera_fx/camera_fy must be > 0, got {meta['camera_fx']!r}, {meta['camera_fy']!r}",
+                          source=path)
     origin = int(round(m["t0_abs"] * 1e9))
     imu_arr = np.asarray(imu_rows)
     if np.any(np.diff(imu_arr[:, 0]) <= 0):
@@ -94,7 +109,10 @@ def load_tracks_csv(path: str | Path) -> TracksRecording:
     t_ns = origin + np.round(np.asarray(feat_t) * 1e9).astype(np.int64)
     if np.any(np.diff(t_ns) < 0):
         raise VinkitError("vision_feature rows: t_rel goes backwards", source=path)
-    R_BS = quat_to_rot([m["T_ci_qw"], m["T_ci_qx"], m["T_ci_qy"], m["T_ci_qz"]])
+    try:
+        R_BS = quat_to_rot([m["T_ci_qw"], m["T_ci_qx"], m["T_ci_qy"], m["T_ci_qz"]])
+    except ValueError:
+        raise VinkitError("meta T_ci_q* is not a quaternion of non-zero norm", source=path) from None
     calib = CameraCalibration(
         intrinsics=(m["camera_fx"], m["camera_fy"], m["camera_cx"], m["camera_cy"]),
         distortion_model="none", distortion=(), resolution=(752, 480),

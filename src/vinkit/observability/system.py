@@ -340,7 +340,7 @@ def load_system(path: str | Path) -> ControlSystem:
 
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
         raise VinkitError(f"cannot read system file ({exc.strerror})", path) from None
     try:

@@ -203,7 +203,7 @@ def load_scene(path: str | Path, p_W: Array, seed: int = 0, n_textures: int = 1)
     if not path.is_file():
         raise VinkitError("scene file not found", source=path)
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_text(encoding="utf-8", errors="replace"))
     except yaml.YAMLError as exc:
         raise VinkitError(f"not valid YAML ({exc})", source=path) from None
     if not isinstance(data, dict) or not set(data) & {"room", "boxes", "planes"}:

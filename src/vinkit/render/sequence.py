@@ -44,7 +44,13 @@ from vinkit.render.renderer import Renderer
 from vinkit.render.scene import SCENE_NAMES, Scene, load_scene, make_scene, scene_to_dict
 from vinkit.render.texture import TextureAtlas, default_textures
 from vinkit.sensors import CameraCalibration
-from vinkit.sim.dataset import SimConfig, config_section, simulate_motion, write_inertial
+from vinkit.sim.dataset import (
+    SimConfig,
+    config_section,
+    simulate_motion,
+    typed_fields,
+    write_inertial,
+)
 from vinkit.sim.presets import camera_preset, imu_noise_preset
 from vinkit.sim.trajectory import Trajectory, check_positive
 
@@ -129,7 +135,7 @@ class RenderConfig:
         unknown = sorted(set(data) - {f.name for f in dataclasses.fields(cls)})
         if unknown:
             raise VinkitError(f"unknown RenderConfig fields {unknown}", source=path)
-        return cls(**data)
+        return cls(**typed_fields(cls, data, path))
 
 
 @dataclass

@@ -135,13 +135,41 @@ class SimConfig:
         if unknown:
             raise VinkitError(f"unknown SimConfig fields {unknown}; expected some of {sorted(names)}",
                               source=source)
-        kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
-        return cls(**kwargs)
+        return cls(**typed_fields(cls, data, source))
 
     @classmethod
     def from_yaml(cls, path: str | Path) -> SimConfig:
         """Config recorded in a ``sim.yaml`` written by :func:`simulate_dataset`."""
         return cls.from_dict(config_section(path, "sim.yaml"), source=path)
+
+
+_TYPES = {"float": (int, float), "int": (int,), "bool": (bool,), "str": (str,), "None": (type(None),)}
+
+
+def typed_fields(cls, data: dict, source) -> dict:
+    """``data``'s values checked against the dataclass ``cls``'s field annotations (``float``,
+    ``int``, ``bool``, ``str``, ``tuple[...]`` and ``| None``; lists become tuples), so that a
+    value of the wrong kind is a :class:`VinkitError` naming the field, not a crash further on."""
+    out = {}
+    for f in dataclasses.fields(cls):
+        if f.name not in data:
+            continue
+        value = data[f.name]
+        kinds = [k.strip() for k in str(f.type).split("|")]
+        ok = False
+        for kind in kinds:
+            if kind.startswith("tuple"):
+                n = kind.count(",") + 1
+                if isinstance(value, list | tuple) and len(value) == n and all(
+                        isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+                    value, ok = tuple(value), True
+            elif kind in _TYPES and isinstance(value, _TYPES[kind]) and not (
+                    kind in ("float", "int") and isinstance(value, bool)):
+                ok = True
+        if not ok:
+            raise VinkitError(f"field {f.name!r}: expected {f.type}, got {value!r}", source=source)
+        out[f.name] = value
+    return out
 
 
 def config_section(path: str | Path, label: str) -> dict:
@@ -150,7 +178,7 @@ def config_section(path: str | Path, label: str) -> dict:
     if not path.is_file():
         raise VinkitError(f"{label} not found", source=path)
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml.safe_load(path.read_text(encoding="utf-8", errors="replace"))
     except yaml.YAMLError as exc:
         raise VinkitError(f"not valid YAML ({exc})", source=path) from None
     if not isinstance(data, dict) or not isinstance(data.get("config"), dict):

@@ -161,7 +161,7 @@ class VioConfig:
 
         path = Path(path)
         try:
-            text = path.read_text()
+            text = path.read_text(encoding="utf-8", errors="replace")
         except OSError as exc:
             raise VinkitError(f"cannot read the estimator file: {exc.strerror}", source=path) from None
         try:
