@@ -9,6 +9,7 @@ duplicated or swapped with the next, or the file truncated; a few examples write
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 
@@ -18,7 +19,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from vinkit.datasets import read_features_csv, read_imu_csv, read_tum
-from vinkit.datasets.euroc import read_camera_csv, read_camera_yaml, read_groundtruth_csv, read_imu_yaml
+from vinkit.datasets.euroc import (
+    read_camera_csv,
+    read_camera_yaml,
+    read_groundtruth_csv,
+    read_imu_yaml,
+)
 from vinkit.datasets.tracks_csv import load_tracks_csv
 from vinkit.errors import VinkitError
 from vinkit.observability.system import load_system
@@ -78,10 +84,8 @@ def _fuzz(seed_text: str, path: Path, read) -> None:
     @given(corrupted(seed_text))
     def run(content):
         _write(path, content)
-        try:
+        with contextlib.suppress(VinkitError):  # a clean refusal is fine; anything else fails
             read(path)
-        except VinkitError:
-            pass
 
     run()
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import cv2
@@ -119,3 +120,40 @@ def test_pixels_to_trajectory_with_no_ground_truth(tmp_path, capsys, shared_dir)
     assert main(["eval", str(traj), str(gt), "--align", "posyaw", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["ate"]["rmse_m"] < 0.1, report["ate"]
+
+
+@pytest.mark.parametrize("scene", ["corridor", "boxes"])
+def test_named_scenes_render(tmp_path, capsys, scene, shared_dir):
+    out = tmp_path / scene
+    assert main(["render", "--duration", "0.3", "--t-offset", "20", "--scene", scene, "--out", str(out),
+                 "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["quads"] == (6 if scene == "corridor" else 6 + 6 * len(load_rendered(out).scene.boxes))
+    img = cv2.imread(str(next((out / "mav0" / "cam0" / "data").glob("*.png"))), cv2.IMREAD_GRAYSCALE)
+    assert img.std() > 10  # textured walls in view, nothing left black
+    assert np.mean(img == 0) < 0.01
+
+
+def test_texture_dir_and_exposure_noise(tmp_path, capsys, shared_dir):
+    tex = tmp_path / "tex"
+    tex.mkdir()
+    rng = np.random.default_rng(0)
+    for i in range(2):
+        cv2.imwrite(str(tex / f"t{i}.png"), rng.integers(0, 255, (64, 80), dtype=np.uint8))
+    out = tmp_path / "r"
+    assert main(["render", "--duration", "1", "--cam-rate", "10", "--texture-dir", str(tex), "--exposure-noise",
+                 "--sensor-noise", "0", "--out", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["textures"] == 2
+    seq = load_rendered(out)
+    assert np.std(seq.gains) > 0.01 and np.all(seq.gains > 0)
+    # The gain scales the radiance above the black level, frame by frame.
+    k = int(np.argmax(np.abs(seq.gains[:, 0] - 1.0)))
+    plain = dataclasses.replace(seq, gains=np.ones_like(seq.gains))
+    a, b = seq.image(k, 0).astype(float), plain.image(k, 0).astype(float)
+    black = 255 * 0.08
+    sel = (b > black + 20) & (b < 230) & (a < 250)
+    assert np.median((a[sel] - black) / (b[sel] - black)) == pytest.approx(seq.gains[k, 0], rel=0.02)
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["render", "--duration", "1", "--texture-dir", str(empty), "--out", str(tmp_path / "x")]) == 2
+    assert "holds no image" in capsys.readouterr().err
