@@ -1,7 +1,7 @@
 """``vinkit compile``: compile every numba kernel ahead of the first real run (a warm-up at install).
 
 vinkit's hot loops (preintegration of the three models, the VIO's track, IMU-factor and
-elimination kernels, triangulation) are numba functions with ``cache=True``: compiled on first
+elimination kernels, triangulation, the renderer's ray casting and texturing) are numba functions with ``cache=True``: compiled on first
 use (about a minute of CPU in total) and then loaded from numba's cache in milliseconds (next to
 the sources, or the user-wide numba cache when that is read-only). Running this once after
 ``pip install`` moves that minute out of the first real run, so a fresh install's first
@@ -58,7 +58,26 @@ def warm_up() -> dict[str, float]:
     with contextlib.suppress(VinkitError):  # compiled whether or not this recording initializes
         run_vio(inp, VioConfig(), init="dynamic")
     times["closed_form_init"] = time.perf_counter() - tic
+    tic = time.perf_counter()
+    _warm_renderer(data.trajectory.state(0.0))
+    times["renderer"] = time.perf_counter() - tic
     return times
+
+
+def _warm_renderer(state) -> None:
+    """Render one tiny image (its kernels) in a room around a pose."""
+    import numpy as np
+
+    from vinkit.render import Renderer, TextureAtlas, make_scene, procedural_texture
+    from vinkit.render.raster import expose
+    from vinkit.sim.presets import EUROC_CAM0
+
+    p = state.p_W[0]
+    scene = make_scene("boxes", np.array([p - 1.0, p + 1.0]), n_textures=1)
+    renderer = Renderer(scene, TextureAtlas.build([procedural_texture(np.random.default_rng(0), 64)]), [EUROC_CAM0])
+    L = renderer.render(0, *renderer.camera_pose(0, state.R_WB[0], p))
+    renderer.world_points(0, *renderer.camera_pose(0, state.R_WB[0], p), np.array([[10.0, 10.0]]))
+    expose(L, 20.0, 200.0, L, 1.0, np.empty(L.shape, np.uint8))
 
 
 def run(args: argparse.Namespace) -> int:
