@@ -132,3 +132,70 @@ def test_zero_quaternion_in_a_tum_file_names_the_line(tmp_path: Path):
     path.write_text("# t x y z qx qy qz qw\n1.0 0 0 0 0 0 0 1\n2.0 1 0 0 0 0 0 0\n")
     with pytest.raises(VinkitError, match=r"t.txt:3: quaternion .* zero or non-finite norm"):
         read_tum(path)
+
+
+def test_plotted_estimate_is_the_evaluated_one_for_a_scaled_estimate():
+    """A 10 % scale error with posyaw: the aligned curve's distance to the reference is the error
+    reported (the plot once applied the Sim3 scale on top and drew it elsewhere)."""
+    gt = _traj()
+    est = _transformed(gt, Exp([0, 0, 0.7]), np.array([1.0, 2.0, 0.0]), scale=1.1)
+    res = ate(est, gt, "posyaw")
+    assert res.scale == pytest.approx(1.1, rel=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(res.p_aligned - gt.p, axis=1), res.errors_m, atol=1e-12)
+    sim = ate(est, gt, "sim3")
+    assert sim.rmse_m < 1e-9 < res.rmse_m
+
+
+@pytest.mark.parametrize("method", ["se3", "sim3"])
+def test_ate_and_rpe_match_evo_with_scale_and_noise(method):
+    from evo.core import metrics
+    from evo.core.units import Unit
+
+    from vinkit.eval.metrics import _to_evo
+
+    gt = _traj()
+    noisy = PoseTrajectory(gt.t, gt.p + 0.03 * rng.normal(size=gt.p.shape),
+                           np.stack([R @ Exp(0.01 * rng.normal(size=3)) for R in gt.R]))
+    est = _transformed(noisy, Exp([0.2, -0.1, 0.9]), np.array([0.5, -1.0, 2.0]), 1.2 if method == "sim3" else 1.0)
+    res = ate(est, gt, method)
+    ref_e, est_e = _to_evo(gt), _to_evo(est)
+    est_e.align(ref_e, correct_scale=method == "sim3")
+    ape = metrics.APE(metrics.PoseRelation.translation_part)
+    ape.process_data((ref_e, est_e))
+    assert res.rmse_m == pytest.approx(ape.get_statistic(metrics.StatisticsType.rmse), rel=1e-6)
+    ours = rpe_segments(noisy, gt, lengths=(5.0,))["5"]
+    rpe = metrics.RPE(metrics.PoseRelation.translation_part, delta=5.0, delta_unit=Unit.meters, all_pairs=True)
+    rpe.process_data((_to_evo(gt), _to_evo(noisy)))
+    assert ours["trans_mean_m"] == pytest.approx(rpe.get_statistic(metrics.StatisticsType.mean), rel=1e-6)
+
+
+def test_eval_options_align_first_offset_deltas_and_several_estimates(tmp_path: Path, capsys):
+    import json
+
+    from vinkit.cli.main import main
+
+    gt = _traj(200)
+    write_tum(tmp_path / "gt.txt", gt)
+    drift = PoseTrajectory(gt.t, gt.p + np.linspace(0, 1, len(gt))[:, None] * [0.3, 0.0, 0.0], gt.R)
+    write_tum(tmp_path / "drift.txt", drift)
+    late = PoseTrajectory(gt.t - 0.5, gt.p, gt.R)  # clock 0.5 s early
+    write_tum(tmp_path / "late.txt", late)
+    base = [str(tmp_path / "gt.txt"), "--json", "--align", "se3"]
+    assert main(["eval", str(tmp_path / "drift.txt"), *base]) == 0
+    full = json.loads(capsys.readouterr().out)
+    assert main(["eval", str(tmp_path / "drift.txt"), *base, "--align-first", "20"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert first["ate"]["max_m"] > 0.25 > full["ate"]["max_m"]  # the end's drift shows
+    assert main(["eval", str(tmp_path / "late.txt"), *base, "--t-offset", "0.5", "--rpe-deltas", "1,2"]) == 0
+    shifted = json.loads(capsys.readouterr().out)
+    assert shifted["ate"]["rmse_m"] < 1e-9 and set(shifted["rpe"]) == {"1", "2"}
+    png = tmp_path / "both.png"
+    assert main(["eval", str(tmp_path / "drift.txt"), str(tmp_path / "late.txt"), *base, "--t-offset", "0.0",
+                 "--plot", str(png), "--plot-view", "3d"]) == 0
+    both = json.loads(capsys.readouterr().out)
+    assert [r["estimate"] for r in both["runs"]] == [str(tmp_path / "drift.txt"), str(tmp_path / "late.txt")]
+    assert png.stat().st_size > 1000
+    assert main(["eval", str(tmp_path / "drift.txt"), *base, "--rpe-deltas", "0,-1"]) == 2
+    assert "--rpe-deltas expects" in capsys.readouterr().err
+    assert main(["eval", str(tmp_path / "drift.txt"), str(tmp_path / "gt.txt"), "--rpe-deltas", "500"]) == 0
+    assert "shorter than the segment" in capsys.readouterr().out

@@ -63,7 +63,8 @@ def run(args: argparse.Namespace) -> int:
     gt = groundtruth_to_tum(sim.ground_truth)
     est, ref = associate(res.trajectory(), gt)
     result = ate(est, ref, "posyaw")
-    plot_ate(est, ref, result, out / "plot.png", title=f"vinkit demo ({Path(traj).name}, {args.model})")
+    plot_ate([est], ref, [result], out / "plot.png", labels=["vinkit"],
+             title=f"vinkit demo ({Path(traj).name}, {args.model})")
     summary = {"vio": res.summary(), "ate_posyaw": result.to_dict(), "path_length_m": path_length(ref),
                "outputs": {k: str(out / v) for k, v in
                            (("dataset", "sim"), ("trajectory", "traj.txt"), ("plot", "plot.png"),

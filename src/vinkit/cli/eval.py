@@ -7,17 +7,26 @@ from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("eval", help="ATE / relative error of a TUM trajectory against ground truth",
-                       description="Evaluate an estimated TUM trajectory (absolute seconds, body "
-                       "frame) against ground truth: a TUM file (.txt) or EuRoC "
-                       "state_groundtruth_estimate0/data.csv (.csv).")
-    p.add_argument("estimate", help="estimated trajectory, TUM format")
+    p = sub.add_parser("eval", help="ATE / relative error of TUM trajectories against ground truth",
+                       description="Evaluate estimated TUM trajectories (absolute seconds, body "
+                       "frame) against one ground truth: a TUM file (.txt) or EuRoC "
+                       "state_groundtruth_estimate0/data.csv (.csv). Several estimates give one "
+                       "table and one figure (as evo_res).")
+    p.add_argument("estimate", nargs="+", help="estimated trajectories, TUM format")
     p.add_argument("groundtruth", help="reference: TUM .txt or EuRoC ground-truth .csv")
     p.add_argument("--align", default="posyaw", choices=["se3", "sim3", "posyaw", "none"],
                    help="alignment before the ATE (default posyaw: yaw + translation, the VIO gauge)")
     p.add_argument("--max-diff", type=float, default=0.01,
                    help="max timestamp difference for association [s] (default 0.01)")
+    p.add_argument("--align-first", type=int, default=None, metavar="N",
+                   help="fit the alignment on the first N matched poses only (the drift at the end shows)")
+    p.add_argument("--t-offset", type=float, default=0.0, metavar="S",
+                   help="add S seconds to the estimates' timestamps before matching (a clock offset)")
+    p.add_argument("--rpe-deltas", default=None, metavar="D1,D2,...",
+                   help="RPE segment lengths [m] (default 7,14,21,28,35, the CPI paper's)")
     p.add_argument("--plot", help="write a PNG figure here")
+    p.add_argument("--plot-view", choices=["xy", "xz", "yz", "3d"], default="xy",
+                   help="projection of the trajectory plot (default xy)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
 
@@ -34,27 +43,62 @@ def load_reference(path: str | Path):
     return read_tum(path)
 
 
+def _deltas(text: str | None) -> tuple[float, ...]:
+    from vinkit.errors import VinkitError
+    from vinkit.eval.metrics import SEGMENTS_M
+
+    if text is None:
+        return SEGMENTS_M
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if not values or not all(v > 0 and v < float("inf") for v in values):
+        raise VinkitError(f"--rpe-deltas expects comma-separated lengths > 0 [m], got {text!r}")
+    return values
+
+
 def run(args: argparse.Namespace) -> int:
+    import dataclasses
+
     from vinkit.cli._common import emit_json
     from vinkit.datasets import read_tum
     from vinkit.eval import associate, ate, path_length, rpe_segments
 
-    est, gt = associate(read_tum(args.estimate), load_reference(args.groundtruth), args.max_diff)
-    result = ate(est, gt, args.align)
-    out = {"ate": result.to_dict(), "rpe": rpe_segments(est, gt), "path_length_m": path_length(gt)}
+    deltas = _deltas(args.rpe_deltas)
+    reference = load_reference(args.groundtruth)
+    runs, pairs, results = [], [], []
+    for name in args.estimate:
+        traj = read_tum(name)
+        if args.t_offset:
+            traj = dataclasses.replace(traj, t=traj.t + args.t_offset)
+        est, gt = associate(traj, reference, args.max_diff)
+        result = ate(est, gt, args.align, align_first=args.align_first)
+        runs.append({"estimate": name, "ate": result.to_dict(),
+                     "rpe": rpe_segments(est, gt, deltas, progress=not args.json),
+                     "path_length_m": path_length(gt)})
+        pairs.append((est, gt))
+        results.append(result)
+    out = runs[0] if len(runs) == 1 else {"runs": runs}
     if args.plot:
         from vinkit.eval.plot import plot_ate
 
-        plot_ate(est, gt, result, args.plot, title=Path(args.estimate).name)
+        plot_ate([e for e, _ in pairs], pairs[0][1], results, args.plot,
+                 labels=[Path(n).name for n in args.estimate], view=args.plot_view)
         out["plot"] = args.plot
     if args.json:
         emit_json(out)
         return 0
-    a = out["ate"]
-    print(f"matched poses  {a['n']}  (path {out['path_length_m']:.2f} m)")
-    print(f"ATE ({a['alignment']})  rmse {a['rmse_m']:.4f} m  mean {a['mean_m']:.4f} m  "
-          f"max {a['max_m']:.4f} m  rot {a['rot_rmse_deg']:.3f} deg  scale {a['scale']:.4f}")
-    for length, e in out["rpe"].items():
-        if e["n"]:
-            print(f"RPE {length:>3} m    {e['trans_mean_m']:.4f} m  {e['rot_mean_deg']:.3f} deg  (n={e['n']})")
+    for r in runs:
+        a = r["ate"]
+        if len(runs) > 1:
+            print(f"== {r['estimate']}")
+        print(f"matched poses  {a['n']}  (path {r['path_length_m']:.2f} m)")
+        print(f"ATE ({a['alignment']})  rmse {a['rmse_m']:.4f} m  mean {a['mean_m']:.4f} m  "
+              f"max {a['max_m']:.4f} m  rot {a['rot_rmse_deg']:.3f} deg  scale {a['scale']:.4f}")
+        for length, e in r["rpe"].items():
+            if e["n"]:
+                print(f"RPE {length:>3} m    {e['trans_mean_m']:.4f} m  {e['rot_mean_deg']:.3f} deg  (n={e['n']})")
+            else:
+                print(f"RPE {length:>3} m    none: {e['note']}")
     return 0

@@ -73,6 +73,7 @@ class AteResult:
     R: np.ndarray
     t: np.ndarray
     errors_m: np.ndarray
+    p_aligned: np.ndarray  # (N, 3) the estimate after the alignment: what the errors are of
 
     def to_dict(self) -> dict:
         return {"alignment": self.alignment, "n": self.n, "rmse_m": self.rmse_m,
@@ -82,15 +83,21 @@ class AteResult:
 
 
 def ate(est: PoseTrajectory, gt: PoseTrajectory, alignment: str = "posyaw",
-        scale_from_sim3: bool = True) -> AteResult:
+        scale_from_sim3: bool = True, align_first: int | None = None) -> AteResult:
     """ATE of ``est`` against ``gt`` (already associated, same length) after ``alignment``.
 
     ``scale`` is the Sim(3) scale that best maps the estimate onto the reference (reported for
     every alignment when ``scale_from_sim3``, since scale error is what a monocular user asks;
-    NaN when the path cannot determine it). Raises :class:`VinkitError` when the path cannot
-    determine ``alignment`` (:func:`vinkit.eval.align.check_determined`).
+    NaN when the path cannot determine it); the alignment itself uses a scale only for ``sim3``,
+    and ``p_aligned`` is exactly what the errors are measured on. ``align_first``: fit the
+    alignment on the first N poses only (evo's ``--n_to_align``: the drift at the end shows).
+    Raises :class:`VinkitError` when the path cannot determine ``alignment``
+    (:func:`vinkit.eval.align.check_determined`).
     """
-    R, t, s = align(est.p, gt.p, alignment)
+    n = len(est) if align_first is None else int(align_first)
+    if not 1 <= n <= len(est):
+        raise VinkitError(f"--align-first must be between 1 and the {len(est)} matched poses, got {align_first}")
+    R, t, s = align(est.p[:n], gt.p[:n], alignment)
     p_aligned = s * est.p @ R.T + t
     err = np.linalg.norm(p_aligned - gt.p, axis=1)
     rot_err = np.array([np.linalg.norm(Log(Rg.T @ (R @ Re))) for Re, Rg in zip(est.R, gt.R, strict=True)])
@@ -102,22 +109,26 @@ def ate(est: PoseTrajectory, gt: PoseTrajectory, alignment: str = "posyaw",
             scale = float("nan")
     return AteResult(alignment, len(err), float(np.sqrt(np.mean(err**2))), float(err.mean()),
                      float(np.median(err)), float(err.max()),
-                     float(np.degrees(np.sqrt(np.mean(rot_err**2)))), float(scale), R, t, err)
+                     float(np.degrees(np.sqrt(np.mean(rot_err**2)))), float(scale), R, t, err, p_aligned)
 
 
-def rpe_segments(est: PoseTrajectory, gt: PoseTrajectory, lengths=SEGMENTS_M) -> dict[str, dict]:
+def rpe_segments(est: PoseTrajectory, gt: PoseTrajectory, lengths=SEGMENTS_M, progress: bool = False
+                 ) -> dict[str, dict]:
     """Relative error over segments of travelled distance (evo RPE, all pairs, 10 % tolerance).
 
     Returns ``{"7": {"trans_mean_m", "trans_rmse_m", "rot_mean_deg", "n"}, ...}``; segments longer
-    than the path are reported with ``n = 0``.
+    than the path are reported with ``n = 0`` and a ``note`` saying so. ``progress``: a tqdm bar
+    over the segment lengths (evo's RPE costs seconds per length on long paths).
     """
     from evo.core import metrics
     from evo.core.filters import FilterException
     from evo.core.units import Unit
+    from tqdm import tqdm
 
     out: dict[str, dict] = {}
     pair = (_to_evo(gt), _to_evo(est))
-    for length in lengths:
+    total = path_length(gt)
+    for length in tqdm(lengths, desc="RPE", unit="length", disable=not progress or None):
         entry = {"trans_mean_m": float("nan"), "trans_rmse_m": float("nan"),
                  "rot_mean_deg": float("nan"), "n": 0}
         for relation, keys in ((metrics.PoseRelation.translation_part, ("trans_mean_m", "trans_rmse_m")),
@@ -132,5 +143,8 @@ def rpe_segments(est: PoseTrajectory, gt: PoseTrajectory, lengths=SEGMENTS_M) ->
             if keys[1]:
                 entry[keys[1]] = float(stats["rmse"])
             entry["n"] = int(len(rpe.error))
+        if entry["n"] == 0:
+            entry["note"] = (f"the path ({total:.2f} m) is shorter than the segment" if length > total
+                             else "no pose pair this far apart along the path")
         out[f"{length:g}"] = entry
     return out
