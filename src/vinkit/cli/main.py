@@ -22,6 +22,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Visual-inertial navigation toolkit: preintegration, closed-form VI-SfM, "
         "observability, VIO, simulation and evaluation.",
     )
+    from vinkit import __version__
+
+    parser.add_argument("--version", action="version", version=f"vinkit {__version__}")
     _threads_option(parser, None)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for info in sorted(pkgutil.iter_modules(vinkit.cli.__path__), key=lambda m: m.name):
