@@ -24,7 +24,8 @@ from vinkit.sensors import CameraCalibration
 
 _META_REQUIRED = ("t0_abs", "camera_fx", "camera_fy", "camera_cx", "camera_cy",
                   "T_ci_tx", "T_ci_ty", "T_ci_tz", "T_ci_qw", "T_ci_qx", "T_ci_qy", "T_ci_qz")
-_COLUMNS = ("row_type", "t_rel", "frame_idx", "landmark_id", "gx", "az", "u_norm", "v_norm", "key", "value")
+_COLUMNS = ("row_type", "t_rel", "frame_idx", "landmark_id", "gx", "gy", "gz", "ax", "ay", "az", "u_norm", "v_norm",
+            "key", "value")
 
 
 @dataclass
