@@ -70,7 +70,10 @@ class VioConfig:
             rest, without detectable rest, has too little parallax and excitation: later windows
             with more motion solve).
         gravity: gravity magnitude [m/s^2].
-        max_speed: a speed estimate above this [m/s] stops the run as diverged.
+        max_speed: a speed estimate above this [m/s] (or a non-finite state) is a divergence.
+        max_restarts: re-initializations after a divergence (static where the rig rests, else the
+            closed form on the next windows; from the last good position and yaw) before the run
+            stops with the error; 0 stops at the first.
         covariance: also compute each new frame's marginal pose covariance (for NEES; costs one
             more elimination per frame).
         record_landmarks: also return each frame's in-window landmarks in W (for recordings).
@@ -106,6 +109,7 @@ class VioConfig:
     init_attempts: int = 30
     gravity: float = 9.81
     max_speed: float = 50.0
+    max_restarts: int = 3
     covariance: bool = False
     record_landmarks: bool = False
 
@@ -136,6 +140,8 @@ class VioConfig:
             raise VinkitError(f"max_depth must exceed min_depth, got {self.max_depth} <= {self.min_depth}")
         if self.init_attempts < 1:
             raise VinkitError(f"init_attempts must be >= 1, got {self.init_attempts}")
+        if not (isinstance(self.max_restarts, int) and self.max_restarts >= 0):
+            raise VinkitError(f"max_restarts must be a whole number >= 0, got {self.max_restarts!r}")
         if self.max_iterations < 1 or self.min_track_frames < 2:
             raise VinkitError(f"max_iterations must be >= 1 and min_track_frames >= 2, got "
                               f"{self.max_iterations}, {self.min_track_frames}")

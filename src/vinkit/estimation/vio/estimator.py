@@ -48,6 +48,7 @@ class FrameEstimate:
     timing: dict[str, float]
     cov: Array | None = None  # 6x6 covariance of [dtheta (right perturbation), p] when requested
     landmarks: tuple[np.ndarray, Array] | None = None  # in-window (ids (M,), p_W (M, 3) [m])
+    reproj_median_px: float = float("nan")  # median over landmarks of their largest error [px]
 
 
 class SlidingWindowVio:
@@ -76,6 +77,7 @@ class SlidingWindowVio:
         self.imu = (np.asarray(imu_t, float), np.asarray(imu_gyro, float), np.asarray(imu_accel, float))
         self.noise = noise.scaled(self.cfg.imu_noise_scale) if self.cfg.imu_noise_scale != 1.0 else noise
         self.sigma = self.cfg.sigma_px / focal
+        self.focal = float(focal)
         self.g = gravity_vector(self.cfg.gravity)
         self.store = WindowStore()
         self._max_error = np.zeros(0)  # per landmark row, after the last optimization
@@ -165,9 +167,11 @@ class SlidingWindowVio:
         timing["optimization"] = time.perf_counter() - tic
 
         self._check_divergence(t)
+        # The window's fit: what the landmarks that survived the outlier test still miss by.
+        fit = float(np.median(self._max_error)) * self.focal if len(self._max_error) else float("nan")
         est = FrameEstimate(t, t_ns, self.state(k), len(st.lm_feat), timing,
                             self.pose_covariance(k) if self.cfg.covariance else None,
-                            self.landmarks_world() if self.cfg.record_landmarks else None)
+                            self.landmarks_world() if self.cfg.record_landmarks else None, fit)
         tic = time.perf_counter()
         self._marginalize()
         timing["marginalization"] = time.perf_counter() - tic

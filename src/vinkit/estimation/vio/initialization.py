@@ -140,7 +140,10 @@ def dynamic_initialization(
     solver = ClosedFormSolver(gravity=gravity, T_BS=T_BS, model="cpi1", estimate_gyro_bias=True)
     attempts: list[str] = []
     t0 = t_start
+    t_last = float(np.max(tracks.t_ns) - t_origin_ns) * 1e-9 if len(tracks) else t_start
     for _ in range(max_attempts):
+        if t0 >= t_last:  # no frame left to build a window of (never list windows past the data)
+            break
         try:
             win = track_window(tracks, t_origin_ns, t0, window_s, max_images, max_features)
             res = solver.solve(imu.t, imu.gyro, imu.accel, win.t_images, win.xy, ba=accel_bias)

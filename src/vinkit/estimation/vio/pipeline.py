@@ -18,10 +18,11 @@ import numpy as np
 from vinkit.datasets.types import FeatureTracks, ImuData, PoseTrajectory, ns_to_s
 from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.estimation.vio.config import VioConfig
-from vinkit.estimation.vio.estimator import SlidingWindowVio
+from vinkit.estimation.vio.estimator import FrameEstimate, SlidingWindowVio
 from vinkit.estimation.vio.factors import CameraExtrinsics
 from vinkit.estimation.vio.initialization import dynamic_initialization, static_initialization
 from vinkit.estimation.vio.window import NavState
+from vinkit.geometry import Exp
 from vinkit.geometry.so3 import Array
 from vinkit.sensors import EUROC_IMU_NOISE, CameraCalibration, ImuNoise
 
@@ -180,24 +181,43 @@ def run_vio(
     state, i0, init_info, cfg = _initialize(inp, imu, t_all, cfg, init, initial_state)
     if i0 > 0:
         warnings.append(f"{i0} frames before the initialization at t = {t_all[i0]:.3f} s were skipped")
-    vio = SlidingWindowVio(ext, imu.t, imu.gyro, imu.accel, inp.noise, focal, cfg)
-    t_ns0, obs0 = frames[i0]
-    est = [vio.initialize(t_all[i0], t_ns0, obs0.cam_id, obs0.feature_id, obs0.xy, state)]
+    def start(j: int, s: NavState, c: VioConfig) -> SlidingWindowVio:
+        v = SlidingWindowVio(ext, imu.t, imu.gyro, imu.accel, inp.noise, focal, c)
+        t_ns_j, obs_j = frames[j]
+        est.append(v.initialize(t_all[j], t_ns_j, obs_j.cam_id, obs_j.feature_id, obs_j.xy, s))
+        kept.append(j)
+        return v
+
+    est: list[FrameEstimate] = []
+    kept: list[int] = []  # index (into frames) of every estimate
+    restarts: list[dict] = []
+    vio = start(i0, state, cfg)
     est[0].timing["initialization"] = time.perf_counter() - tic
-    for i in range(i0 + 1, len(frames)):
+    i = i0 + 1
+    while i < len(frames):
         t_ns, obs = frames[i]
-        est.append(vio.add_frame(t_all[i], t_ns, obs.cam_id, obs.feature_id, obs.xy))
+        try:
+            est.append(vio.add_frame(t_all[i], t_ns, obs.cam_id, obs.feature_id, obs.xy))
+            kept.append(i)
+        except DegenerateProblemError as exc:
+            if init == "given" or len(restarts) >= cfg.max_restarts:
+                raise
+            tic_r = time.perf_counter()
+            j, vio = _restart(inp, imu, t_all, i, cfg, est[-1].state, exc, restarts, warnings, start)
+            est[-1].timing["initialization"] = time.perf_counter() - tic_r
+            i = j
         if on_frame is not None:
             on_frame(i, len(frames))
+        i += 1
     wall = time.perf_counter() - tic
     cpu = time.process_time() - cpu_tic
     n_lm = np.array([e.n_landmarks for e in est])
-    if len(est) > 1 and not n_lm[1:].any():
-        warnings.append("no feature was tracked long enough to become a landmark: the trajectory is IMU "
-                        "dead reckoning (check the tracks: each feature needs several frames, or a stereo match)")
+    _health_warnings(est, n_lm, cfg, warnings)
     timing = {k: np.array([e.timing.get(k, 0.0) for e in est]) for k in TIMING_KEYS}
+    if restarts:
+        init_info = {**init_info, "restarts": restarts}
     return VioResult(
-        t=t_all[i0:],  # the processed frames (those before a dynamic start are skipped)
+        t=t_all[np.array(kept)],  # the processed frames (those before a (re)start are skipped)
         t_ns=np.array([e.t_ns for e in est], dtype=np.int64),
         R=np.stack([e.state.R for e in est]),
         p=np.stack([e.state.p for e in est]),
@@ -245,6 +265,60 @@ def _initialize(inp: VioInput, imu: ImuData, t_frames: Array, cfg: VioConfig, me
             "solvability": dyn.solvability, "failed_windows": dyn.attempts, "bg": dyn.state.bg,
             "v": dyn.state.v}
     return dyn.state, i0, info, cfg
+
+
+#: A window whose landmarks miss their observations by more than this many ``sigma_px`` (median
+#: over landmarks of each one's largest error component) no longer fits its measurements. With a
+#: correct fit and Gaussian noise that median is ~2.7 sigma (the largest of the 10-60 components
+#: of a track; simulated V1_01 and udel_gore: 99th percentile 3.1-3.2, maximum 3.4 sigma).
+_MISFIT_SIGMAS = 5.0
+#: Share of frames (after the first few) without any landmark, or misfit, above which to warn.
+_HEALTH_SHARE = 0.05
+
+
+def _health_warnings(est: list, n_lm: Array, cfg: VioConfig, warnings: list[str]) -> None:
+    """Warn when the visual constraints are missing or do not fit (no silent IMU-only stretches)."""
+    if len(est) <= 1:
+        return
+    if not n_lm[1:].any():
+        warnings.append("no feature was tracked long enough to become a landmark: the trajectory is IMU "
+                        "dead reckoning (check the tracks: each feature needs several frames, or a stereo match)")
+        return
+    settled = np.arange(len(est)) >= min(len(est) - 1, cfg.min_track_frames + 2)
+    blind = settled & (n_lm == 0)
+    if blind.mean() > _HEALTH_SHARE:
+        first = est[int(np.argmax(blind))].t
+        warnings.append(f"{100 * blind.mean():.0f} % of the frames ({int(blind.sum())}, the first at t = {first:.2f} s) "
+                        "had no landmark in the window: IMU dead reckoning there")
+    fit = np.array([e.reproj_median_px for e in est])
+    misfit = settled & (fit > _MISFIT_SIGMAS * cfg.sigma_px)
+    if misfit.mean() > _HEALTH_SHARE:
+        first = est[int(np.argmax(misfit))].t
+        warnings.append(f"in {100 * misfit.mean():.0f} % of the frames (the first at t = {first:.2f} s) the landmarks "
+                        f"miss their observations by more than {_MISFIT_SIGMAS:g} x sigma_px ({cfg.sigma_px:g} px; "
+                        f"median {np.nanmedian(fit[misfit]):.1f} px): the estimate does not fit the tracks "
+                        "(calibration, time offset, pixel noise or outliers)")
+
+
+def _restart(inp: VioInput, imu: ImuData, t_all: Array, i: int, cfg: VioConfig, last: NavState, exc: Exception,
+             restarts: list[dict], warnings: list[str], start) -> tuple[int, SlidingWindowVio]:
+    """Re-initialize after a divergence at frame ``i`` (static if the rig rests there, else the
+    closed form on the next windows), keeping the last good position and yaw (a restart loses
+    the gauge, not the path); returns the new first frame and estimator."""
+    state, j, info, cfg_j = _initialize(inp, imu, t_all[i:], cfg, "auto", None)
+    j += i
+    dyaw = _yaw(last.R) - _yaw(state.R)
+    Rz = Exp(np.array([0.0, 0.0, dyaw]))
+    state = NavState(Rz @ state.R, last.p.copy(), Rz @ state.v, state.bg, state.ba)
+    restarts.append({"diverged_at_s": float(t_all[i]), "restarted_at_s": float(t_all[j]), "method": info["method"],
+                     "why": str(exc)})
+    warnings.append(f"re-initialized ({info['method']}) at t = {t_all[j]:.3f} s from the last good position and "
+                    f"yaw, {j - i} frames skipped, after: {exc}")
+    return j, start(j, state, cfg_j)
+
+
+def _yaw(R: Array) -> float:
+    return float(np.arctan2(R[1, 0], R[0, 0]))
 
 
 def _hold_to_cover(imu: ImuData, t_frames: Array, warnings: list[str]) -> ImuData:
