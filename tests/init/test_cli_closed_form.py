@@ -25,13 +25,14 @@ def sim_dir(tmp_path_factory):
 def test_solve_json_matches_simulated_truth(sim_dir, capsys):
     out, data = sim_dir
     rc = main(["closed-form", "solve", str(out), "--t0", "1.0", "--duration", "1.5",
-               "--max-images", "16", "--max-features", "12", "--json"])
+               "--max-images", "16", "--max-features", "12", "--no-gyro-bias", "--json"])
     doc = json.loads(capsys.readouterr().out)
     assert rc == 0
     assert doc["solvability"] == "unique"
     for key in ("v_body", "gravity_body", "roll_deg", "pitch_deg", "solutions", "features"):
         assert key in doc
-    assert "bias_gyro" not in doc  # only when refined (--gyro-bias)
+    assert "bias_gyro" not in doc  # only when refined (--gyro-bias, the default)
+    assert doc["options"]["gyro_bias"] is False
     gt = data.ground_truth
     t_abs = data.imu.t[0] + doc["t0"]
     k = int(np.argmin(np.abs(gt.t - t_abs)))
@@ -84,10 +85,10 @@ def test_solve_flags_a_solution_that_fails_its_chi_square(tmp_path, capsys):
     simulate_dataset(SimConfig(trajectory="circle"), tmp_path)
     base = ["closed-form", "solve", str(tmp_path), "--t0", "0", "--duration", "1", "--max-images", "8",
             "--max-features", "40", "--json"]
-    assert main(base) == 0
+    assert main([*base, "--no-gyro-bias"]) == 0
     good = json.loads(capsys.readouterr().out)
     assert good["status"] == "ok" and good["quality"]["dof"] == 2 * 8 * 40 - (5 + 3 * 40)
-    assert main([*base, "--gyro-bias"]) == 0
+    assert main(base) == 0  # gyro-bias refinement, the default
     out = capsys.readouterr()
     bad = json.loads(out.out)
     assert bad["status"] == "unreliable" and bad["quality"]["p_value"] < 1e-3

@@ -33,7 +33,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--max-images", type=int, default=None, help="use at most this many frames, evenly spread")
     s.add_argument("--max-features", type=int, default=None, help="use at most this many (longest) tracks")
     s.add_argument("--model", choices=("cpi1", "cpi2", "discrete"), default="cpi1", help="preintegration model")
-    s.add_argument("--gyro-bias", action="store_true", help="estimate the gyroscope bias (refinement)")
+    s.add_argument("--gyro-bias", action=argparse.BooleanOptionalAction, default=True,
+                   help="estimate the gyroscope bias in the refinement (default on: on the real EuRoC IMU it "
+                   "takes the median speed error from 100 %% to 28 %% and the tilt error from 2.9 to 1.0 deg, "
+                   "scripts/closed_form_results.md; --no-gyro-bias gives the papers' method)")
     s.add_argument("--accel-bias", action="store_true", help="add the accelerometer bias as unknowns")
     s.add_argument("--accel-bias-sigma", type=float, default=None,
                    help="with --accel-bias: zero-mean prior std [m/s^2], estimated in the refinement "
@@ -113,6 +116,9 @@ def run_solve(args: argparse.Namespace) -> int:
         bearing_sigma=sigma, noise=data.imu_noise, reject_outliers=args.reject_outliers,
     )
     report: dict = {
+        "options": {"model": args.model, "refine": not args.no_refine, "gyro_bias": args.gyro_bias,
+                    "accel_bias": args.accel_bias, "accel_bias_sigma": args.accel_bias_sigma,
+                    "reject_outliers": args.reject_outliers, "bearing_sigma_deg": args.bearing_sigma_deg},
         "dataset": str(args.dataset), "t0": float(win.t_images[0] - data.imu.t[0]),
         "t_end": float(win.t_images[-1] - data.imu.t[0]), "n_images": int(win.t_images.size),
         "n_features": int(win.feature_ids.size), "feature_ids": win.feature_ids,
@@ -158,6 +164,8 @@ def run_solve(args: argparse.Namespace) -> int:
     if args.json:
         emit_json(report)
         return 0
+    used = ", ".join(f"{k}={v}" for k, v in report["options"].items() if v not in (None, False))
+    print(f"options      {used}")
     print(f"window       {report['t0']:.3f} - {report['t_end']:.3f} s, {report['n_images']} images, "
           f"{report['n_features']} features")
     print(f"solvability  {res.solvability}: {res.explanation}")
