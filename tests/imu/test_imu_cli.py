@@ -81,7 +81,7 @@ def test_real_euroc_imu(euroc_start, capsys) -> None:
         (["--t0", _abs(0.1), "--t1", _abs(0.9)], "outside the IMU data"),
         (["--t0", "soon", "--t1", _abs(0.2)], "--t0 expects a time"),
         (["--t0", _abs(0.1), "--t1", _abs(0.2), "--bg", "1,2"], "--bg expects 3"),
-        (["--t0", _abs(0.2), "--t1", _abs(0.1)], "t0 < t1"),
+        (["--t0", _abs(0.2), "--t1", _abs(0.1)], "must be after --t0"),
         (["--t0", _abs(0.1), "--t1", _abs(0.2), "--model", "cpi2", "--q-lin", "0,0,0,0"],
          "--q-lin must be a quaternion w,x,y,z of non-zero norm"),
     ],

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from decimal import Decimal, InvalidOperation
 from typing import Any
 
 import numpy as np
@@ -44,3 +45,21 @@ def parse_vector(text: str, n: int, name: str) -> np.ndarray:
     if values.size != n or not np.all(np.isfinite(values)):
         raise VinkitError(f"{name} expects {n} finite comma-separated numbers, got {text!r}")
     return values
+
+
+def parse_time(text: str, first_ns: int, name: str) -> tuple[float, Decimal]:
+    """One time convention for every command: ``text`` [s] is an absolute timestamp (the CSV's
+    nanoseconds / 1e9, exact decimal) when it is at least the recording's first timestamp
+    ``first_ns``, else seconds from that first timestamp. Returns ``(seconds from the start,
+    absolute seconds)``; the commands echo both."""
+    try:
+        value = Decimal(str(text).strip())
+    except InvalidOperation:
+        raise VinkitError(f"{name} expects a time in seconds, got {text!r}") from None
+    if not value.is_finite():
+        raise VinkitError(f"{name} expects a finite time in seconds, got {text!r}")
+    first = Decimal(int(first_ns)) / Decimal(10**9)
+    absolute = value if value >= first else first + value
+    if absolute < first:
+        raise VinkitError(f"{name} {text} s lies before the recording's start ({first} s, or 0 s from it)")
+    return float(absolute - first), absolute

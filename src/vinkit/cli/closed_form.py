@@ -28,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         description="Solve one window of an EuRoC-layout folder that has "
                         "mav0/features.csv (e.g. written by 'vinkit simulate').")
     s.add_argument("dataset", help="dataset folder (mav0/imu0, mav0/cam0/sensor.yaml, mav0/features.csv)")
-    s.add_argument("--t0", type=float, required=True, help="window start [s] from the first IMU sample")
+    s.add_argument("--t0", required=True, help="window start [s]: from the first IMU sample, or absolute (as in "
+                   "the CSV / 1e9) when at least the first timestamp")
     s.add_argument("--duration", type=float, required=True, help="window length [s]")
     s.add_argument("--max-images", type=int, default=None, help="use at most this many frames, evenly spread")
     s.add_argument("--max-features", type=int, default=None, help="use at most this many (longest) tracks")
@@ -90,10 +91,11 @@ def _solution_dict(sol) -> dict:
 
 def run_solve(args: argparse.Namespace) -> int:
     import sys
+    from decimal import Decimal
 
     import numpy as np
 
-    from vinkit.cli._common import emit_json
+    from vinkit.cli._common import emit_json, parse_time
     from vinkit.datasets import load_euroc
     from vinkit.datasets.inspect import check_imu_holes
     from vinkit.errors import VinkitError
@@ -105,7 +107,8 @@ def run_solve(args: argparse.Namespace) -> int:
         raise VinkitError("no mav0/features.csv: 'solve' needs feature tracks", source=args.dataset)
     if not data.cameras:
         raise VinkitError("no camera folder (mav0/cam0)", source=args.dataset)
-    t0 = float(data.imu.t[0]) + args.t0
+    t0_rel, t0_abs = parse_time(args.t0, int(data.imu.t_ns[0]), "--t0")
+    t0 = float(data.imu.t[0]) + t0_rel
     win = track_window(data.features, data.t_origin_ns, t0, args.duration, args.max_images, args.max_features)
     check_imu_holes(data.imu, float(win.t_images[0]), float(win.t_images[-1]), data.root / "imu0" / "data.csv")
     sigma = None if args.bearing_sigma_deg is None else np.deg2rad(args.bearing_sigma_deg)
@@ -120,6 +123,7 @@ def run_solve(args: argparse.Namespace) -> int:
                     "accel_bias": args.accel_bias, "accel_bias_sigma": args.accel_bias_sigma,
                     "reject_outliers": args.reject_outliers, "bearing_sigma_deg": args.bearing_sigma_deg},
         "dataset": str(args.dataset), "t0": float(win.t_images[0] - data.imu.t[0]),
+        "t0_abs": str(Decimal(int(data.imu.t_ns[0])) / Decimal(10**9) + Decimal(repr(float(win.t_images[0] - data.imu.t[0])))),
         "t_end": float(win.t_images[-1] - data.imu.t[0]), "n_images": int(win.t_images.size),
         "n_features": int(win.feature_ids.size), "feature_ids": win.feature_ids,
     }

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import argparse
-from decimal import Decimal, InvalidOperation
+from decimal import Decimal
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -17,8 +17,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "orientation) Jacobians. Right perturbations, g_W = [0, 0, -g].",
     )
     p.add_argument("imu_csv", help="EuRoC imu0/data.csv (timestamp [ns], gyro xyz, accel xyz)")
-    p.add_argument("--t0", required=True, help="window start, absolute time [s] (as in the CSV / 1e9)")
-    p.add_argument("--t1", required=True, help="window end, absolute time [s]")
+    p.add_argument("--t0", required=True, help="window start [s]: absolute (as in the CSV / 1e9) or from the "
+                   "first IMU sample (a value below the first timestamp)")
+    p.add_argument("--t1", required=True, help="window end [s], the same convention")
     p.add_argument("--model", choices=("cpi1", "cpi2", "discrete"), default="cpi1")
     p.add_argument("--bg", default="0,0,0", help="gyro linearization bias x,y,z [rad/s]")
     p.add_argument("--ba", default="0,0,0", help="accelerometer linearization bias x,y,z [m/s^2]")
@@ -31,22 +32,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _abs_seconds(text: str, name: str) -> Decimal:
-    from vinkit.errors import VinkitError
-
-    try:
-        value = Decimal(text)
-    except InvalidOperation:
-        raise VinkitError(f"{name} expects a time in seconds, got {text!r}") from None
-    if not value.is_finite():
-        raise VinkitError(f"{name} expects a finite time in seconds, got {text!r}")
-    return value
-
-
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from vinkit.cli._common import emit_json, parse_vector
+    from vinkit.cli._common import emit_json, parse_time, parse_vector
     from vinkit.datasets import read_imu_csv, read_imu_yaml
     from vinkit.datasets.inspect import check_imu_holes
     from vinkit.errors import VinkitError
@@ -55,13 +44,17 @@ def run(args: argparse.Namespace) -> int:
     from vinkit.sensors import EUROC_IMU_NOISE
 
     imu = read_imu_csv(args.imu_csv)
-    origin = Decimal(imu.t_origin_ns) / Decimal(10**9)  # exact: float seconds lose ~0.2 us here
-    t0 = float(_abs_seconds(args.t0, "--t0") - origin)
-    t1 = float(_abs_seconds(args.t1, "--t1") - origin)
+    first_ns = int(imu.t_ns[0])
+    # Exact decimals: float seconds lose ~0.2 us at EuRoC's 1.4e9 s.
+    (r0, a0), (r1, a1) = parse_time(args.t0, first_ns, "--t0"), parse_time(args.t1, first_ns, "--t1")
+    shift = float((Decimal(first_ns) - Decimal(imu.t_origin_ns)) / Decimal(10**9))
+    t0, t1 = r0 + shift, r1 + shift
     if t0 < imu.t[0] or t1 > imu.t[-1]:
         first, last = (Decimal(int(imu.t_ns[i])) / Decimal(10**9) for i in (0, -1))
-        raise VinkitError(f"window [{args.t0}, {args.t1}] s lies outside the IMU data [{first}, {last}] s",
+        raise VinkitError(f"window [{a0}, {a1}] s lies outside the IMU data [{first}, {last}] s",
                           args.imu_csv)
+    if not t1 > t0:
+        raise VinkitError(f"--t1 ({a1} s) must be after --t0 ({a0} s)")
     check_imu_holes(imu, t0, t1, args.imu_csv)
     noise = read_imu_yaml(args.noise)[0] if args.noise else EUROC_IMU_NOISE
     R_lin = None
@@ -85,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
     # Model 2's position/velocity preintegrals keep gravity inside (CPI eq. 79-80): named so.
     p_name, v_name = ("delta_p", "delta_v") if pim.model == "cpi2" else ("alpha", "beta")
     out = {
-        "model": pim.model, "t0": args.t0, "t1": args.t1, "samples": int(pim.segments[0].size),
+        "model": pim.model, "t0": str(a0), "t1": str(a1), "t0_s": r0, "t1_s": r1,
+        "samples": int(pim.segments[0].size),
         "dt": pim.dt, "R": pim.dR, p_name: pim.alpha, v_name: pim.beta, "cov": pim.cov,
         "J_q": pim.J_q, f"J_{p_name}": pim.J_alpha, f"J_{v_name}": pim.J_beta,
         f"H_{p_name}": pim.H_alpha, f"H_{v_name}": pim.H_beta,

@@ -13,7 +13,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "an EuRoC-layout folder. Writes features.csv rows (timestamp_ns,cam_id,feature_id,u,v,"
         "x_norm,y_norm; a stereo match has the same feature_id in cam 0 and cam 1).")
     p.add_argument("dataset", help="EuRoC folder (containing mav0/ or imu0/)")
-    p.add_argument("--start", type=float, default=0.0, help="start [s after the first frame]")
+    p.add_argument("--start", default="0", help="start [s]: after the first cam0 frame, or absolute (as in the "
+                   "CSV / 1e9) when at least its timestamp (default 0)")
     p.add_argument("--duration", type=float, default=None, help="length [s] (default: to the end)")
     p.add_argument("--out", default=None, help="write the tracks to this features.csv")
     p.add_argument("--png", default=None, metavar="DIR", help="write one picture per frame here")
@@ -32,19 +33,20 @@ def run(args: argparse.Namespace) -> int:
 
     import cv2
 
-    from vinkit.cli._common import emit_json
+    from vinkit.cli._common import emit_json, parse_time
     from vinkit.datasets import load_euroc, write_features_csv
     from vinkit.errors import VinkitError
     from vinkit.vision.frontend import draw_tracks, track_euroc
     from vinkit.vision.tracker import TrackerConfig
 
-    if args.start < 0:
-        raise VinkitError(f"--start must be >= 0 s, got {args.start}")
     if args.duration is not None and args.duration <= 0:
         raise VinkitError(f"--duration must be > 0 s, got {args.duration}")
     if args.features < 1:
         raise VinkitError(f"--features must be >= 1, got {args.features}")
     ds = load_euroc(args.dataset, load_features=False)
+    if not ds.cameras or not len(ds.cameras[0]):
+        raise VinkitError("no cam0 frames to track", source=args.dataset)
+    start_s, start_abs = parse_time(args.start, int(ds.cameras[0].t_ns[0]), "--start")
     png_dir = Path(args.png) if args.png else None
     if png_dir is not None:
         png_dir.mkdir(parents=True, exist_ok=True)
@@ -70,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
 
     config = TrackerConfig(n_features=args.features, equalize=args.equalize)
     try:
-        result = track_euroc(ds, args.start, args.duration, config, not args.no_imu, on_frame)
+        result = track_euroc(ds, start_s, args.duration, config, not args.no_imu, on_frame)
     finally:
         bar.close()
         for vw in writer:
@@ -82,8 +84,8 @@ def run(args: argparse.Namespace) -> int:
                "n_lost": f.n_lost, "n_stereo": f.n_stereo, "inlier_ratio": f.inlier_ratio,
                "ransac": f.ransac_method, "ms": f.ms} for f in result.frames]
     if args.json:
-        emit_json({"dataset": str(ds.root), "frames": frames, "summary": summary,
-                   "warnings": ds.warnings + result.warnings, "out": args.out})
+        emit_json({"dataset": str(ds.root), "start_s": start_s, "start_abs": str(start_abs), "frames": frames,
+                   "summary": summary, "warnings": ds.warnings + result.warnings, "out": args.out})
         return 0
     for w in ds.warnings + result.warnings:
         print(f"warning: {w}")
