@@ -87,16 +87,32 @@ def test_frame_time_going_backwards_is_refused():
         vio.add_frame(0.55, 2, *none)
 
 
-def test_imu_gap_inside_the_camera_stream_stops_with_a_message(sim_dir: Path):
+def test_imu_gap_inside_the_camera_stream_restarts_after_it(sim_dir: Path, shared_dir: Path):
+    """A 0.4 s hole in the IMU: the state cannot be carried across, so the run starts again after
+    it (and says so) instead of integrating across it or stopping; with too little data after the
+    hole to start again it stops there, with the trajectory so far and the reason."""
     from vinkit.estimation.vio.pipeline import load_input
 
-    inp = load_input(sim_dir, mono=True)
-    t = inp.imu.t
-    keep = (t < t[0] + 0.8) | (t > t[0] + 1.2)  # a 0.4 s hole
-    inp = VioInput(ImuData(t[keep], inp.imu.gyro[keep], inp.imu.accel[keep], inp.imu.t_origin_ns),
-                   inp.noise, inp.features, inp.calibs, inp.t_origin_ns, "sim")
+    d = simulate_dataset(SimConfig(trajectory=str(shared_dir / "data" / "trajectories" / "euroc_V1_01_easy.txt"),
+                                   duration=5.0, t_offset=20.0, n_features=40, cam_rate=10.0, seed=3))
+    t = d.imu.t
+    keep = (t < 1.5) | (t > 1.9)  # a 0.4 s hole
+    inp = VioInput(ImuData(t[keep], d.imu.gyro[keep], d.imu.accel[keep], d.imu.t_origin_ns), EUROC_IMU_NOISE,
+                   d.tracks, d.calibs, d.trajectory.t_origin_ns, "sim")
+    res = run_vio(inp, VioConfig())
+    r = res.init["restarts"][0]
+    assert "gap" in r["why"] and r["restarted_at_s"] >= 1.9
+    assert not np.any((res.t > 1.5) & (res.t < 1.9))  # nothing inside the hole
+    assert np.all(np.isfinite(res.p)) and res.t[-1] > 4.5
     with pytest.raises(VinkitError, match="gap"):
-        run_vio(inp, VioConfig())
+        run_vio(inp, VioConfig(max_restarts=0))
+    short = load_input(sim_dir, mono=True)
+    ts = short.imu.t
+    cut = (ts < ts[0] + 0.8) | (ts > ts[0] + 1.2)
+    short = VioInput(ImuData(ts[cut], short.imu.gyro[cut], short.imu.accel[cut], short.imu.t_origin_ns),
+                     short.noise, short.features, short.calibs, short.t_origin_ns, "sim")
+    res = run_vio(short, VioConfig())
+    assert res.t[-1] < ts[0] + 0.81 and any("re-initializing after it failed" in w for w in res.warnings)
 
 
 def test_bad_config_names_the_argument():

@@ -150,8 +150,10 @@ def run_vio(
     frame, e.g. ground truth for a simulation study).
 
     Frames outside the IMU's time span cannot be predicted and are skipped with a warning in
-    :attr:`VioResult.warnings` (never silently); a camera interval with a hole in the IMU data
-    longer than 0.1 s stops with :class:`VinkitError`.
+    :attr:`VioResult.warnings` (never silently). A hole of more than 0.1 s in the IMU data, or a
+    divergence (non-finite state, speed above ``max_speed``), restarts the estimator on the data
+    after it (static where the rig rests, else the closed form; from the last good position and
+    yaw), at most ``config.max_restarts`` times, each listed in ``warnings`` and ``init["restarts"]``.
     """
     cfg = config or VioConfig()
     imu = inp.imu
@@ -173,7 +175,7 @@ def run_vio(
         warnings.append(f"{int((~inside).sum())} frames outside the IMU time span were skipped")
     frames = [f for f, ok in zip(frames, inside, strict=True) if ok]
     t_all = t_all[inside]
-    _check_imu_gaps(imu, t_all, inp.source)
+    gaps = _imu_gaps(imu)
     if init not in INIT_METHODS:
         raise VinkitError(f"init must be one of {', '.join(INIT_METHODS)}, got {init!r}")
 
@@ -196,14 +198,28 @@ def run_vio(
     i = i0 + 1
     while i < len(frames):
         t_ns, obs = frames[i]
+        gap = next(((a, b) for a, b in gaps if a < t_all[i] and b > t_all[kept[-1]]), None)
         try:
+            if gap is not None:
+                # The IMU cannot carry the state across a hole: start again after it.
+                i = int(np.searchsorted(t_all, gap[1]))
+                raise DegenerateProblemError(f"the IMU data has a {gap[1] - gap[0]:.3f} s gap in "
+                                             f"[{gap[0]:.3f}, {gap[1]:.3f}] s")
             est.append(vio.add_frame(t_all[i], t_ns, obs.cam_id, obs.feature_id, obs.xy))
             kept.append(i)
         except DegenerateProblemError as exc:
-            if init == "given" or len(restarts) >= cfg.max_restarts:
+            if i >= len(frames) - 1:
+                warnings.append(f"stopped at t = {t_all[kept[-1]]:.3f} s: {exc}, and no frame is left after it")
+                break
+            if len(restarts) >= cfg.max_restarts:
                 raise
             tic_r = time.perf_counter()
-            j, vio = _restart(inp, imu, t_all, i, cfg, est[-1].state, exc, restarts, warnings, start)
+            try:
+                j, vio = _restart(inp, imu, t_all, i, cfg, est[-1].state, exc, restarts, warnings, start)
+            except DegenerateProblemError as again:
+                warnings.append(f"stopped at t = {t_all[kept[-1]]:.3f} s: {exc}; re-initializing after it "
+                                f"failed: {again}")
+                break
             est[-1].timing["initialization"] = time.perf_counter() - tic_r
             i = j
         if on_frame is not None:
@@ -336,11 +352,8 @@ def _hold_to_cover(imu: ImuData, t_frames: Array, warnings: list[str]) -> ImuDat
     return ImuData(t, gyro, accel, imu.t_origin_ns)
 
 
-def _check_imu_gaps(imu: ImuData, t_frames: Array, source: str, max_gap_s: float = 0.1) -> None:
-    gaps = np.flatnonzero(np.diff(imu.t) > max_gap_s)
-    for g in gaps:
-        a, b = imu.t[g], imu.t[g + 1]
-        if np.any((t_frames > a) & (t_frames < b)) or np.any((t_frames[:-1] < b) & (t_frames[1:] > a)):
-            raise VinkitError(
-                f"IMU data has a {b - a:.3f} s gap in [{a:.3f}, {b:.3f}] s inside the camera stream: "
-                "the VIO cannot bridge it", source=source)
+def _imu_gaps(imu: ImuData, max_gap_s: float = 0.1) -> list[tuple[float, float]]:
+    """Holes ``(a, b)`` [s] in the IMU data longer than ``max_gap_s``: the VIO restarts after each
+    (:func:`_restart`) rather than integrate across it."""
+    d = np.diff(imu.t)
+    return [(float(imu.t[g]), float(imu.t[g + 1])) for g in np.flatnonzero(d > max_gap_s)]
