@@ -120,17 +120,22 @@ def test_bad_config_names_the_argument():
         VioConfig(model="euler")
 
 
-def test_divergence_stops_with_a_message(sim_dir: Path):
-    """A gross accelerometer scale error (wrong units) stops the run (``vinkit run`` writes its
-    file only after a complete run) instead of producing a wrong trajectory."""
+def test_divergence_is_never_a_silent_trajectory(sim_dir: Path):
+    """A gross accelerometer scale error (wrong units): the estimate diverges, every restart
+    diverges or cannot initialize, and the run stops there with the trajectory so far and the
+    reason (or, with no restart allowed, with the error) instead of a wrong trajectory."""
     from vinkit.estimation.vio.pipeline import load_input
 
     inp = load_input(sim_dir, mono=True)
     bad = VioInput(ImuData(inp.imu.t, inp.imu.gyro, 30.0 * inp.imu.accel, inp.imu.t_origin_ns),
                    inp.noise, inp.features, inp.calibs, inp.t_origin_ns, "sim")
     s0 = NavState(np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    res = run_vio(bad, VioConfig(), init="given", initial_state=s0)
+    assert any("diverged" in w for w in res.warnings)
+    assert res.summary()["processed_fraction"] < 1.0
+    assert np.all(np.linalg.norm(res.v, axis=1) <= VioConfig().max_speed)
     with pytest.raises(VinkitError, match="diverged"):
-        run_vio(bad, VioConfig(), init="given", initial_state=s0)
+        run_vio(bad, VioConfig(max_restarts=0), init="given", initial_state=s0)
 
 
 def test_header_only_tracks_and_tracks_seen_once(sim_dir: Path, tmp_path: Path, capsys):
