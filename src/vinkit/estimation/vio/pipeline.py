@@ -215,7 +215,8 @@ def run_vio(
                 raise
             tic_r = time.perf_counter()
             try:
-                j, vio = _restart(inp, imu, t_all, i, cfg, est[-1].state, exc, restarts, warnings, start)
+                j, vio = _restart(inp, imu, t_all, i, cfg, est[-1].state, est[-1].t, exc, restarts, warnings,
+                                  start)
             except DegenerateProblemError as again:
                 warnings.append(f"stopped at t = {t_all[kept[-1]]:.3f} s: {exc}; re-initializing after it "
                                 f"failed: {again}")
@@ -316,20 +317,23 @@ def _health_warnings(est: list, n_lm: Array, cfg: VioConfig, warnings: list[str]
                         "(calibration, time offset, pixel noise or outliers)")
 
 
-def _restart(inp: VioInput, imu: ImuData, t_all: Array, i: int, cfg: VioConfig, last: NavState, exc: Exception,
-             restarts: list[dict], warnings: list[str], start) -> tuple[int, SlidingWindowVio]:
-    """Re-initialize after a divergence at frame ``i`` (static if the rig rests there, else the
-    closed form on the next windows), keeping the last good position and yaw (a restart loses
-    the gauge, not the path); returns the new first frame and estimator."""
+def _restart(inp: VioInput, imu: ImuData, t_all: Array, i: int, cfg: VioConfig, last: NavState, t_last: float,
+             exc: Exception, restarts: list[dict], warnings: list[str], start) -> tuple[int, SlidingWindowVio]:
+    """Re-initialize from frame ``i`` after a divergence or an IMU hole (static if the rig rests
+    there, else the closed form on the next windows), keeping the last good yaw and position
+    (moved on at the last good velocity from ``t_last``: a restart loses the gauge, not the path);
+    returns the new first frame and estimator."""
     state, j, info, cfg_j = _initialize(inp, imu, t_all[i:], cfg, "auto", None)
     j += i
     dyaw = _yaw(last.R) - _yaw(state.R)
     Rz = Exp(np.array([0.0, 0.0, dyaw]))
-    state = NavState(Rz @ state.R, last.p.copy(), Rz @ state.v, state.bg, state.ba)
+    # Across the skipped stretch the rig kept moving: carry the last good velocity over it.
+    p = last.p + last.v * float(t_all[j] - t_last)
+    state = NavState(Rz @ state.R, p, Rz @ state.v, state.bg, state.ba)
     restarts.append({"diverged_at_s": float(t_all[i]), "restarted_at_s": float(t_all[j]), "method": info["method"],
                      "why": str(exc)})
-    warnings.append(f"re-initialized ({info['method']}) at t = {t_all[j]:.3f} s from the last good position and "
-                    f"yaw, {j - i} frames skipped, after: {exc}")
+    warnings.append(f"re-initialized ({info['method']}) at t = {t_all[j]:.3f} s from the last good position, "
+                    f"velocity and yaw, {j - i} frames skipped, after: {exc}")
     return j, start(j, state, cfg_j)
 
 
