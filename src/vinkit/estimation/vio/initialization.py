@@ -146,22 +146,13 @@ def dynamic_initialization(
             break
         try:
             win = track_window(tracks, t_origin_ns, t0, window_s, max_images, max_features)
-            res = solver.solve(imu.t, imu.gyro, imu.accel, win.t_images, win.xy, ba=accel_bias)
-        except VinkitError as exc:  # includes DegenerateProblemError / InfiniteSolutionsError
+        except VinkitError as exc:
             attempts.append(f"[{t0:.2f}, {t0 + window_s:.2f}] s: {exc}")
             t0 += window_s
             continue
-        speed = float(np.linalg.norm(res.V))
-        if speed > max_speed or not res.residual_rms < max_residual:
-            attempts.append(f"[{t0:.2f}, {t0 + window_s:.2f}] s: implausible solution "
-                            f"(|V| = {speed:.2f} m/s, residual {res.residual_rms:.2e} rad)")
-            t0 += window_s
-            continue
-        test = res.chi_square(bearing_sigma) if bearing_sigma is not None else None
-        if test is not None and not test.passes(alpha):
-            attempts.append(f"[{t0:.2f}, {t0 + window_s:.2f}] s: the solution fails its chi-square test "
-                            f"(chi2 {test.stat:.0f} for {test.dof} dof, p = {test.p_value:.1e}; residual "
-                            f"{res.residual_rms:.2e} rad vs bearing noise {bearing_sigma:.2e} rad; |V| = {speed:.2f} m/s)")
+        res, why = _try_window(solver, imu, win, accel_bias, max_speed, max_residual, bearing_sigma, alpha)
+        if why is not None:
+            attempts.append(f"[{t0:.2f}, {t0 + window_s:.2f}] s: {why}")
             t0 += window_s
             continue
         R = gravity_aligned_rotation(-np.asarray(res.G))
@@ -172,3 +163,21 @@ def dynamic_initialization(
         return DynamicInit(state, float(win.t_images[0]), float(res.residual_rms), res.solvability, attempts)
     raise DegenerateProblemError(
         "closed-form initialization failed on every window: " + "; ".join(attempts))
+
+
+def _try_window(solver, imu: ImuData, win, accel_bias, max_speed: float, max_residual: float,
+                bearing_sigma: float | None, alpha: float):
+    """``(result, None)`` for a plausible solution of the window, else ``(None, why not)``."""
+    try:
+        res = solver.solve(imu.t, imu.gyro, imu.accel, win.t_images, win.xy, ba=accel_bias)
+    except VinkitError as exc:  # includes DegenerateProblemError / InfiniteSolutionsError
+        return None, str(exc)
+    speed = float(np.linalg.norm(res.V))
+    if speed > max_speed or not res.residual_rms < max_residual:
+        return None, f"implausible solution (|V| = {speed:.2f} m/s, residual {res.residual_rms:.2e} rad)"
+    test = res.chi_square(bearing_sigma) if bearing_sigma is not None else None
+    if test is not None and not test.passes(alpha):
+        return None, (f"the solution fails its chi-square test (chi2 {test.stat:.0f} for {test.dof} dof, "
+                      f"p = {test.p_value:.1e}; residual {res.residual_rms:.2e} rad vs bearing noise "
+                      f"{bearing_sigma:.2e} rad; |V| = {speed:.2f} m/s)")
+    return res, None

@@ -341,6 +341,10 @@ def _yaw(R: Array) -> float:
     return float(np.arctan2(R[1, 0], R[0, 0]))
 
 
+#: Holding the IMU over less than this [s] is the rounding of nanosecond timestamps, not worth a word.
+_SILENT_HOLD_S = 1e-6
+
+
 def _hold_to_cover(imu: ImuData, t_frames: Array, warnings: list[str]) -> ImuData:
     """Extend the IMU by holding its first/last sample when a frame lies less than one IMU
     period outside its span (timestamps of the two streams are rounded independently)."""
@@ -349,10 +353,12 @@ def _hold_to_cover(imu: ImuData, t_frames: Array, warnings: list[str]) -> ImuDat
     lead, tail = imu.t[0] - t_frames.min(), t_frames.max() - imu.t[-1]
     if 0 < lead <= period:
         t, gyro, accel = np.r_[t_frames.min(), t], np.vstack([gyro[:1], gyro]), np.vstack([accel[:1], accel])
-        warnings.append(f"first frame {lead * 1e6:.3f} us before the first IMU sample: held it")
+        if lead > _SILENT_HOLD_S:
+            warnings.append(f"first frame {lead * 1e6:.3f} us before the first IMU sample: held it")
     if 0 < tail <= period:
         t, gyro, accel = np.r_[t, t_frames.max()], np.vstack([gyro, gyro[-1:]]), np.vstack([accel, accel[-1:]])
-        warnings.append(f"last frame {tail * 1e6:.3f} us after the last IMU sample: held it")
+        if tail > _SILENT_HOLD_S:
+            warnings.append(f"last frame {tail * 1e6:.3f} us after the last IMU sample: held it")
     return ImuData(t, gyro, accel, imu.t_origin_ns)
 
 
