@@ -34,6 +34,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--accel-bias", metavar="BX,BY,BZ", type=_vector3,
                    help="known accelerometer bias [m/s^2, IMU frame], e.g. final_bias of a run with "
                    "motion on the same IMU (at rest it is indistinguishable from tilt)")
+    p.add_argument("--calib", metavar="CAMCHAIN.yaml",
+                   help="Kalibr camchain.yaml: its cameras (intrinsics, distortion, T_cam_imu) replace the "
+                   "folder's sensor.yaml for the front end and the VIO; its timeshift_cam_imu is applied")
+    p.add_argument("--imu-calib", metavar="IMU.yaml", help="Kalibr imu.yaml: its noise densities replace the folder's")
     p.add_argument("--timing", help="write per-frame timing CSV here")
     p.add_argument("--rerun", metavar="FILE.rrd",
                    help="also write a Rerun recording of the poses and landmarks (needs vinkit[viz])")
@@ -84,7 +88,19 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.dataset is None or args.out is None:
         raise VinkitError("the DATASET argument and --out are required (unless --dump-config)")
-    inp = load_input(args.dataset, mono=args.mono)
+    calibs, shift = None, 0.0
+    if args.calib:
+        from vinkit.datasets.kalibr import read_camchain
+
+        calibs, shifts = read_camchain(args.calib)
+        shift = shifts[0]
+    inp = load_input(args.dataset, mono=args.mono, calibs=calibs, time_shift_s=shift)
+    if args.imu_calib:
+        import dataclasses
+
+        from vinkit.datasets.kalibr import read_kalibr_imu
+
+        inp = dataclasses.replace(inp, noise=read_kalibr_imu(args.imu_calib)[0])
     bar = tqdm(total=len(inp.features.timestamps_ns), disable=args.quiet or None, desc="vio", unit="frame")
     res = run_vio(inp, cfg, on_frame=lambda i, n: bar.update(1), init=args.init)
     bar.close()

@@ -102,24 +102,39 @@ class VioResult:
         }
 
 
-def load_input(path: str | Path, mono: bool = False) -> VioInput:
+def load_input(path: str | Path, mono: bool = False, calibs: list[CameraCalibration] | None = None,
+               time_shift_s: float = 0.0) -> VioInput:
     """Load an EuRoC folder or a real-tracks CSV file.
 
     An EuRoC folder's tracks come from ``mav0/features.csv`` when present (simulated data, or a
     previous ``vinkit track``), else from the front end (``vinkit.vision.frontend.track_euroc``,
     stereo KLT with IMU-aided RANSAC) run on its images.
-    ``mono`` keeps only camera 0. Raises :class:`VinkitError` naming the path when neither fits.
+    ``mono`` keeps only camera 0. ``calibs`` (e.g. a Kalibr ``camchain.yaml``,
+    :func:`vinkit.datasets.kalibr.read_camchain`) replace the folder's camera calibrations for the
+    front end and the VIO (a ``features.csv``'s normalized coordinates are kept as written);
+    ``time_shift_s`` (Kalibr's ``timeshift_cam_imu``) moves the camera times onto the IMU clock.
+    Raises :class:`VinkitError` naming the path when neither fits.
     """
     from vinkit.datasets import load_euroc, load_tracks_csv
 
     path = Path(path)
     if path.is_file():
         rec = load_tracks_csv(path)
-        return VioInput(rec.imu, EUROC_IMU_NOISE, rec.features, [rec.calib], rec.t_origin_ns, str(path))
+        feats = rec.features
+        if time_shift_s:
+            feats = dataclasses.replace(feats, t_ns=feats.t_ns + int(round(time_shift_s * 1e9)))
+        return VioInput(rec.imu, EUROC_IMU_NOISE, feats, [rec.calib] if calibs is None else calibs[:1],
+                        rec.t_origin_ns, str(path))
     if path.is_dir() and not (path / "mav0").is_dir() and any(path.glob("*.csv")):
         csvs = sorted(path.glob("*processed*.csv")) or sorted(path.glob("*.csv"))
-        return load_input(csvs[0], mono)
+        return load_input(csvs[0], mono, calibs, time_shift_s)
     ds = load_euroc(path, load_ground_truth=False)  # never used here, so never a reason to fail
+    if calibs is not None:
+        if len(calibs) < len(ds.cameras[:1 if mono else None]):
+            raise VinkitError(f"the calibration has {len(calibs)} camera(s), the recording {len(ds.cameras)}",
+                              source=path)
+        ds.cameras = [dataclasses.replace(c, calib=calibs[i]) for i, c in enumerate(ds.cameras)
+                      if i < len(calibs)]
     feats = ds.features
     if feats is None:
         if not ds.cameras or len(ds.cameras[0]) == 0 or not ds.cameras[0].image_path(0).is_file():
@@ -132,6 +147,8 @@ def load_input(path: str | Path, mono: bool = False) -> VioInput:
     calibs = [c.calib for c in ds.cameras[:n_cams]]
     if not calibs:
         raise VinkitError("no camera folders (cam0/sensor.yaml) found", source=path)
+    if time_shift_s:
+        feats = dataclasses.replace(feats, t_ns=feats.t_ns + int(round(time_shift_s * 1e9)))
     return VioInput(ds.imu, ds.imu_noise, feats, calibs, ds.t_origin_ns, str(path))
 
 
