@@ -13,8 +13,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from vinkit.datasets.yamlfile import load_yaml_mapping
 from vinkit.errors import VinkitError
 from vinkit.geometry import is_rotation
 from vinkit.sensors import CameraCalibration, ImuNoise
@@ -24,16 +24,7 @@ _MODELS = {"radtan": "radial-tangential", "radial-tangential": "radial-tangentia
 
 
 def _load(path: str | Path) -> tuple[Path, dict]:
-    path = Path(path)
-    if not path.is_file():
-        raise VinkitError("Kalibr file not found", source=path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8", errors="replace"))
-    except yaml.YAMLError as exc:
-        raise VinkitError(f"not valid YAML ({exc})", source=path) from None
-    if not isinstance(data, dict):
-        raise VinkitError("expected a YAML mapping", source=path)
-    return path, data
+    return Path(path), load_yaml_mapping(path, "Kalibr file")
 
 
 def _numbers(value, n: int, key: str, path: Path) -> np.ndarray:

@@ -28,8 +28,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from vinkit.datasets.yamlfile import load_yaml_mapping
 from vinkit.errors import VinkitError
 from vinkit.geometry.so3 import Array
 
@@ -200,13 +200,8 @@ def _place_boxes(p_W: Array, lo: Array, hi: Array, n: int, clearance: float,
 def load_scene(path: str | Path, p_W: Array, seed: int = 0, n_textures: int = 1) -> Scene:
     """Scene from a YAML file (module docstring); errors name the file and the key."""
     path = Path(path)
-    if not path.is_file():
-        raise VinkitError("scene file not found", source=path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8", errors="replace"))
-    except yaml.YAMLError as exc:
-        raise VinkitError(f"not valid YAML ({exc})", source=path) from None
-    if not isinstance(data, dict) or not set(data) & {"room", "boxes", "planes"}:
+    data = load_yaml_mapping(path, "scene file")
+    if not set(data) & {"room", "boxes", "planes"}:
         raise VinkitError("expected a mapping with 'room', 'boxes' and/or 'planes'", source=path)
     unknown = sorted(set(data) - {"room", "boxes", "planes", "texel_size"})
     if unknown:

@@ -36,6 +36,7 @@ from vinkit.datasets import (
     write_landmarks_csv,
 )
 from vinkit.datasets.shared import shared_dir
+from vinkit.datasets.yamlfile import load_yaml_mapping
 from vinkit.errors import VinkitError
 from vinkit.geometry import GRAVITY
 from vinkit.geometry.so3 import Array
@@ -174,14 +175,8 @@ def typed_fields(cls, data: dict, source) -> dict:
 
 def config_section(path: str | Path, label: str) -> dict:
     """The ``config`` mapping of a recording's summary file (``sim.yaml``, ``render.yaml``)."""
-    path = Path(path)
-    if not path.is_file():
-        raise VinkitError(f"{label} not found", source=path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8", errors="replace"))
-    except yaml.YAMLError as exc:
-        raise VinkitError(f"not valid YAML ({exc})", source=path) from None
-    if not isinstance(data, dict) or not isinstance(data.get("config"), dict):
+    data = load_yaml_mapping(path, label)
+    if not isinstance(data.get("config"), dict):
         raise VinkitError("expected a mapping with a 'config' section", source=path)
     return data["config"]
 
