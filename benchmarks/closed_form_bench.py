@@ -77,8 +77,8 @@ def main() -> int:
 
     from functools import partial
 
-    from vinkit.init.protocols import run_trial
     from vinkit.sim.montecarlo import run_trials
+    from vinkit.studies.closed_form_protocols import run_trial
 
     fn = partial(run_trial, refine=True)
     params = {"protocol": ["fnt"], "n_features": [2]}

@@ -13,7 +13,7 @@ import warnings
 import numpy as np
 
 from vinkit.estimation.ekf import FullStateEkf, ObservableModeEkf
-from vinkit.estimation.ekf.scenarios import fnt_scenario, icra_scenario
+from vinkit.studies.ekf_scenarios import fnt_scenario, icra_scenario
 
 
 def _median_time(fn, repeats: int = 5) -> float:
@@ -87,7 +87,7 @@ def main() -> None:
             full_start_from_closed_form,
             observable_start_from_closed_form,
         )
-        from vinkit.estimation.ekf.studies import WINDOW_IMAGES, closed_form
+        from vinkit.studies.ekf_studies import WINDOW_IMAGES, closed_form
 
         res = closed_form(fnt, WINDOW_IMAGES["fnt"])
         t_cf = _median_time(lambda: closed_form(fnt, WINDOW_IMAGES["fnt"]))

@@ -8,7 +8,7 @@ Usage (all print JSON lines; ``--out DIR`` also writes the tables and figures)::
     .venv/bin/python scripts/closed_form_mc.py sweep    --trials 40   --workers 2   # window length
     .venv/bin/python scripts/closed_form_mc.py bound    --trials 200  --workers 2   # Cramer-Rao
 
-Seeds are ``0 .. trials-1``; every trial depends only on its seed (``vinkit.init.protocols``).
+Seeds are ``0 .. trials-1``; every trial depends only on its seed (``vinkit.studies.closed_form_protocols``).
 """
 
 from __future__ import annotations
@@ -26,9 +26,9 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import numpy as np  # noqa: E402
 
-from vinkit.cli.closed_form import mc_figure, mc_results  # noqa: E402
-from vinkit.init import protocols  # noqa: E402
 from vinkit.sim.montecarlo import run_trials  # noqa: E402
+from vinkit.studies import closed_form_protocols as protocols  # noqa: E402
+from vinkit.studies.closed_form_mc import mc_figure, mc_results  # noqa: E402
 
 PAPER_TABLE32 = {
     "1": {"E_v": 0.0809, "E_scale_pct": 2.5482, "E_roll_deg": 0.4870, "E_pitch_deg": 0.4745},
@@ -99,7 +99,7 @@ def sweep(args) -> dict:
 
 def bound(args) -> dict:
     """Mean (and median) Cramer-Rao bounds over the same trials (exact IMU, exact extrinsics)."""
-    from vinkit.init.bounds import protocol_bound
+    from vinkit.studies.closed_form_bounds import protocol_bound
 
     keys = ("E_v", "E_scale_pct", "E_roll_deg", "E_pitch_deg")
     cases = [("fnt", n_f, n_i) for n_i in (6, 11, 21, 31, 51, 101) for n_f in (1, 2, 5)]

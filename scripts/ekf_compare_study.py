@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import chi2
 
-from vinkit.estimation.ekf.plots import plot_compare
-from vinkit.estimation.ekf.studies import compare
+from vinkit.studies.ekf_plots import plot_compare
+from vinkit.studies.ekf_studies import compare
 
 
 def nees_band_fraction(tracks, dim: int) -> tuple[float, float]:

@@ -24,9 +24,9 @@ from vinkit.cli.main import main as vinkit
 def bound(trials: int, windows: list[int], duration: float) -> dict:
     """Median / max Cramer-Rao bounds of the closed-form start of FnT Sec. 3.4 (scale as the
     least-squares range ratio of ``vinkit.init.bounds``; attitude as the gravity-direction tilt)."""
-    from vinkit.estimation.ekf.scenarios import scenario
     from vinkit.init import imu_terms
     from vinkit.init.bounds import cramer_rao
+    from vinkit.studies.ekf_scenarios import scenario
 
     out = {}
     for n in windows:

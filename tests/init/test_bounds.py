@@ -3,9 +3,11 @@
 import numpy as np
 import pytest
 
-from vinkit.init import ClosedFormSolver, bounds, imu_terms, protocols
+from vinkit.init import ClosedFormSolver, bounds, imu_terms
 from vinkit.sensors import ImuNoise
 from vinkit.sim import simulate_imu
+from vinkit.studies import closed_form_protocols as protocols
+from vinkit.studies.closed_form_bounds import protocol_bound
 
 
 def _world(n_features=5, n_images=11, seed=3):
@@ -42,12 +44,12 @@ def test_bound_scales_linearly_with_bearing_noise_and_shrinks_with_more_images()
     b2 = bounds.cramer_rao(terms, *args, np.deg2rad(2.0))
     assert b2.E_scale_pct == pytest.approx(2.0 * b1.E_scale_pct, rel=1e-4)
     assert b2.E_roll_deg == pytest.approx(2.0 * b1.E_roll_deg, rel=1e-4)
-    short = bounds.protocol_bound("fnt", 5, 3, n_images=11)
-    long = bounds.protocol_bound("fnt", 5, 3, n_images=31)
+    short = protocol_bound("fnt", 5, 3, n_images=11)
+    long = protocol_bound("fnt", 5, 3, n_images=31)
     assert long["E_scale_pct"] < short["E_scale_pct"] and long["E_v"] < short["E_v"]
 
 
 def test_unobservable_problem_has_infinite_bound():
     # One feature in three images: FnT Table 3.1 says infinitely many solutions.
-    b = bounds.protocol_bound("fnt", 1, 0, n_images=3)
+    b = protocol_bound("fnt", 1, 0, n_images=3)
     assert np.isinf(b["E_scale_pct"]) or b["E_scale_pct"] > 1e4

@@ -3,15 +3,15 @@
 * ``vinkit closed-form solve DIR --t0 SEC --duration SEC [--json]``: solve one window of an
   EuRoC-layout folder with ``mav0/features.csv`` (the simulator's layout).
 * ``vinkit closed-form mc --protocol fnt|icra --features 1,2,5 --trials N [--json]``: FnT Table 3.2
-  / ICRA Sec. VI.B protocols (:mod:`vinkit.init.protocols`) through :mod:`vinkit.sim.montecarlo`,
-  with a figure like FnT Fig. 3.1.
+  / ICRA Sec. VI.B protocols (:mod:`vinkit.studies.closed_form_protocols`) through
+  :mod:`vinkit.sim.montecarlo`, with a figure like FnT Fig. 3.1 (:mod:`vinkit.studies.closed_form_mc`).
 """
 
 from __future__ import annotations
 
 import argparse
 
-ERROR_KEYS = ("E_v", "E_scale_pct", "E_roll_deg", "E_pitch_deg")
+from vinkit.cli._inputs import add_recording_arguments
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,6 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         description="Solve one window of an EuRoC-layout folder that has "
                         "mav0/features.csv (e.g. written by 'vinkit simulate').")
     s.add_argument("dataset", help="dataset folder (mav0/imu0, mav0/cam0/sensor.yaml, mav0/features.csv)")
+    add_recording_arguments(s, topics=False)
     s.add_argument("--t0", required=True, help="window start [s]: from the first IMU sample, or absolute (as in "
                    "the CSV / 1e9) when at least the first timestamp")
     s.add_argument("--duration", type=float, required=True, help="window length [s]")
@@ -51,8 +52,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.set_defaults(func=run_solve)
 
     m = cmds.add_parser("mc", help="Monte Carlo of FnT Table 3.2 / ICRA Sec. VI.B",
-                        description="Run the papers' Monte Carlo protocols (vinkit.init.protocols) and "
-                        "print the mean errors per number of features.")
+                        description="Run the papers' Monte Carlo protocols "
+                        "(vinkit.studies.closed_form_protocols) and print the mean errors per number of features.")
     m.add_argument("--protocol", choices=("fnt", "icra"), default="fnt")
     m.add_argument("--features", default="1,2,5", help="comma-separated numbers of features (default 1,2,5)")
     m.add_argument("--trials", type=int, default=100, help="trials per number of features")
@@ -96,13 +97,14 @@ def run_solve(args: argparse.Namespace) -> int:
     import numpy as np
 
     from vinkit.cli._common import emit_json, parse_time
-    from vinkit.datasets import load_euroc
+    from vinkit.cli._inputs import recording_options
     from vinkit.datasets.inspect import check_imu_holes
+    from vinkit.datasets.recording import open_recording
     from vinkit.errors import VinkitError
     from vinkit.init import ClosedFormSolver, InfiniteSolutionsError, roll_pitch_from_rotation
     from vinkit.init.windows import track_window
 
-    data = load_euroc(args.dataset, load_features=True)
+    data = open_recording(args.dataset, recording_options(args))
     if data.features is None:
         raise VinkitError("no mav0/features.csv: 'solve' needs feature tracks", source=args.dataset)
     if not data.cameras:
@@ -187,50 +189,14 @@ def run_solve(args: argparse.Namespace) -> int:
     return 0
 
 
-def mc_results(table, feature_counts: list[int], extra: tuple[str, ...] = ()) -> dict:
-    """``{"results": {"N_f": {E_v, E_scale_pct, E_roll_deg, E_pitch_deg, trials, failed}}}`` (means
-    over the successful trials) from a trials table; ``extra`` adds more mean columns."""
-    import numpy as np
-
-    out = {}
-    for nf in feature_counts:
-        rows = table[table["n_features"] == nf]
-        failed = rows["error"].notna() | (rows["failed"] == 1)
-        ok = rows[~failed]
-        entry = {k: float(np.nanmean(ok[k])) if len(ok) else None for k in ERROR_KEYS + tuple(extra)}
-        entry |= {"trials": int(len(rows)), "failed": int(failed.sum())}
-        out[str(nf)] = entry
-    return {"results": out}
-
-
-def mc_figure(table, feature_counts: list[int], path: str) -> None:
-    """Per-trial errors, one row of panels per number of features (like FnT Fig. 3.1)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(len(feature_counts), 4, figsize=(14, 2.6 * len(feature_counts)), squeeze=False)
-    labels = ("E_v [m/s]", "E_scale [%]", "|E_roll| [deg]", "|E_pitch| [deg]")
-    for r, nf in enumerate(feature_counts):
-        rows = table[(table["n_features"] == nf) & table["error"].isna()]
-        for c, (key, lab) in enumerate(zip(ERROR_KEYS, labels, strict=True)):
-            ax = axes[r, c]
-            ax.plot(rows["seed"].to_numpy(), rows[key].to_numpy(), ".", ms=2)
-            ax.set_title(f"N_f = {nf}: {lab}", fontsize=9)
-            ax.set_xlabel("trial", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
 def run_mc(args: argparse.Namespace) -> int:
     from functools import partial
 
     from vinkit.cli._common import emit_json
     from vinkit.errors import VinkitError
-    from vinkit.init.protocols import run_trial
     from vinkit.sim.montecarlo import run_trials
+    from vinkit.studies.closed_form_mc import bound_means, mc_figure, mc_results
+    from vinkit.studies.closed_form_protocols import run_trial
 
     try:
         counts = [int(v) for v in args.features.split(",")]
@@ -248,10 +214,10 @@ def run_mc(args: argparse.Namespace) -> int:
     result = run_trials(partial(run_trial, refine=not args.no_refine, n_images=args.images), params=grid, **common)
     doc = mc_results(result.table, counts)
     if args.bound:
-        from vinkit.init.bounds import protocol_bound
+        from vinkit.studies.closed_form_bounds import protocol_bound
 
         bound = run_trials(partial(protocol_bound, n_images=args.images), params=grid, **common)
-        doc["cramer_rao_bound"] = _bound_means(bound.table, counts)
+        doc["cramer_rao_bound"] = bound_means(bound.table, counts)
     if args.figure:
         mc_figure(result.table, counts, args.figure)
     if args.json:
@@ -270,16 +236,3 @@ def run_mc(args: argparse.Namespace) -> int:
             print(f"{'CRB':>4} {f(b['E_v'], 10, 4)} {f(b['E_scale_pct'], 10, 3)} {f(b['E_roll_deg'], 11, 4)} "
                   f"{f(b['E_pitch_deg'], 12, 4)} {b['unobservable']:>7}  (bound; last column: unobservable)")
     return 0
-
-
-def _bound_means(table, feature_counts: list[int]) -> dict:
-    """Mean Cramer-Rao bounds per number of features over the trials whose problem is observable."""
-    import numpy as np
-
-    out = {}
-    for nf in feature_counts:
-        rows = table[(table["n_features"] == nf) & table["error"].isna()]
-        finite = rows[np.isfinite(rows["E_scale_pct"])]
-        out[str(nf)] = {k: float(finite[k].mean()) if len(finite) else None for k in ERROR_KEYS}
-        out[str(nf)]["unobservable"] = int(len(rows) - len(finite))
-    return out

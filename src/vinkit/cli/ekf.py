@@ -50,14 +50,14 @@ def _compare(args: argparse.Namespace) -> int:
 
     from vinkit.cli._common import emit_json
     from vinkit.estimation.ekf import EkfInputWarning
-    from vinkit.estimation.ekf.studies import compare
+    from vinkit.studies.ekf_studies import compare
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", EkfInputWarning)  # counted in the summary instead
         summary, runs, info = compare(args.protocol, args.trials, args.seed, args.duration, args.init,
                                       quiet=args.json or args.quiet)
     if args.plot:
-        from vinkit.estimation.ekf.plots import plot_compare
+        from vinkit.studies.ekf_plots import plot_compare
 
         plot_compare(runs, args.plot)
     if args.json:
@@ -86,7 +86,7 @@ def _init_study(args: argparse.Namespace) -> int:
 
     from vinkit.cli._common import emit_json
     from vinkit.estimation.ekf import EkfInputWarning
-    from vinkit.estimation.ekf.studies import CONVERGED_REL, DIVERGED_REL, init_study
+    from vinkit.studies.ekf_studies import CONVERGED_REL, DIVERGED_REL, init_study
 
     scales = _float_list(args.scale_error, "--scale-error")
     attitudes = _float_list(args.attitude_error, "--attitude-error")
@@ -95,7 +95,7 @@ def _init_study(args: argparse.Namespace) -> int:
         summary, runs, info = init_study(scales, attitudes, args.trials, args.seed, args.duration,
                                          args.window, quiet=args.json or args.quiet)
     if args.plot:
-        from vinkit.estimation.ekf.plots import plot_init_study
+        from vinkit.studies.ekf_plots import plot_init_study
 
         plot_init_study(runs, summary, args.plot)
     if args.json:

@@ -12,6 +12,7 @@ so the Fisher information is ``J^T J / sigma^2`` with ``J`` the Jacobian of the 
 :mod:`vinkit.init.refine` (chordal residual; its radial row is zero). Errors of derived
 quantities ``q(theta)`` have variance ``grad q^T I^-1 grad q`` (delta method); the mean absolute
 error of a Gaussian is ``sigma sqrt(2 / pi)``, which is what FnT Table 3.2 averages.
+:func:`vinkit.studies.closed_form_bounds.protocol_bound` evaluates it on the papers' protocols.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vinkit.geometry.so3 import Array
-from vinkit.init.closed_form import imu_terms, roll_pitch_from_gravity
+from vinkit.init.closed_form import roll_pitch_from_gravity
 from vinkit.init.refine import bearing_jacobian, bearing_residual
 from vinkit.init.system import ImuTerms, tangent_basis
 
@@ -123,18 +124,3 @@ def cramer_rao(terms: ImuTerms, T_BS: Array, G: Array, V: Array, F: Array, sigma
         E_roll_deg=float(np.degrees(_MEAN_ABS * std(angle(0)))),
         E_pitch_deg=float(np.degrees(_MEAN_ABS * std(angle(1)))),
     )
-
-
-def protocol_bound(protocol: str, n_features: int, seed: int, n_images: int | None = None) -> dict:
-    """Cramer-Rao bound of one Monte Carlo trial of ``vinkit.init.protocols`` (same seed = same
-    trajectory and features), with an exact IMU and exact extrinsics (module docstring)."""
-    from vinkit.init import protocols
-    from vinkit.sensors import ImuNoise
-    from vinkit.sim import simulate_imu
-
-    traj, f_W, *_, t_images, _ = protocols.trial_world(protocol, n_features, seed, n_images)
-    truth = protocols.trial_truth(traj, t_images, f_W, protocols.bearings_from_trajectory(traj, t_images, f_W, np.eye(4)))
-    exact, _, _ = simulate_imu(traj, 1000.0, ImuNoise(0.0, 0.0, 0.0, 0.0), random_walk=False, seed=0)
-    terms = imu_terms(exact.t, exact.gyro, exact.accel, t_images)
-    sigma = np.deg2rad(protocols.SPECS[protocol].bearing_sigma_deg)
-    return cramer_rao(terms, np.eye(4), truth["G"], truth["V"], truth["features"], sigma).as_dict()

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from vinkit.datasets import ImuData
-from vinkit.estimation.ekf.scenarios import Scenario
 from vinkit.geometry import GRAVITY
 from vinkit.sensors import ImuNoise
+from vinkit.studies.ekf_scenarios import Scenario
 
 #: Near-zero noise densities the filters assume on noise-free data (keeps P positive definite).
 TINY_NOISE = ImuNoise(1e-7, 1e-6, 1e-9, 1e-8)
@@ -18,7 +18,7 @@ def readings(traj, rate_hz: float = 100.0):
     """Noise-free, unbiased IMU readings of ``traj`` just after each sample time.
 
     The papers' inputs are piecewise constant over each 100 Hz step; the reading of step ``k`` is
-    the right limit at ``t_k`` (see ``vinkit.estimation.ekf.scenarios._RightLimit``).
+    the right limit at ``t_k``.
     """
     t = traj.sample_times(rate_hz)
     st = traj.state(np.minimum(t + 1e-9, traj.t_end))

@@ -7,8 +7,8 @@ import pytest
 from scipy.stats import chi2
 
 from vinkit.estimation.ekf import FullStateEkf, ObservableModeEkf
-from vinkit.estimation.ekf.scenarios import fnt_scenario, icra_scenario
-from vinkit.estimation.ekf.studies import run_filter
+from vinkit.studies.ekf_scenarios import fnt_scenario, icra_scenario
+from vinkit.studies.ekf_studies import run_filter
 
 # The feature leaves the field of view in some runs: those frames are skipped with a warning.
 pytestmark = pytest.mark.filterwarnings("ignore::vinkit.estimation.ekf.EkfInputWarning")
@@ -65,7 +65,7 @@ def test_nees_in_the_95_percent_band(protocol, runs, duration):
 def test_both_filters_estimate_the_same_observable_modes():
     """From the same start, the two parametrizations (ICRA Sec. II vs Sec. V) agree on the
     observable modes up to linearization effects: their difference is far below their error."""
-    from vinkit.estimation.ekf.studies import compare_trial, errors
+    from vinkit.studies.ekf_studies import compare_trial, errors
 
     trial = compare_trial("icra", 7, 8.0)
     ef, eo = errors(trial.full, trial.scenario), errors(trial.observable, trial.scenario)

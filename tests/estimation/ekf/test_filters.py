@@ -17,11 +17,11 @@ from vinkit.estimation.ekf import (
     ObservableModes,
 )
 from vinkit.estimation.ekf.modes import gravity_direction
-from vinkit.estimation.ekf.scenarios import _look_at
-from vinkit.estimation.ekf.studies import errors, run_filter
 from vinkit.geometry import GRAVITY, Exp, Log
 from vinkit.sensors import ImuNoise
 from vinkit.sim import RandomMotionTrajectory
+from vinkit.studies.ekf_scenarios import _look_at
+from vinkit.studies.ekf_studies import errors, run_filter
 
 TINY = ImuNoise(1e-7, 1e-6, 1e-9, 1e-8)
 

@@ -89,8 +89,8 @@ def test_closed_form_start_on_exact_data_is_the_truth(make_scenario):
     """The real solver (``vinkit.init``) on noise-free FnT-like data starts both filters at the truth,
     up to its preintegration error (CPI Model 1 holds the body-frame acceleration constant while
     this motion holds the world-frame one: ~0.3 % in scale)."""
-    from vinkit.estimation.ekf.studies import closed_form
     from vinkit.sim import RandomMotionTrajectory
+    from vinkit.studies.ekf_studies import closed_form
 
     traj = RandomMotionTrajectory.fnt(duration=1.0, seed=4)
     sc = make_scenario(traj, FEATS_W[:2])

@@ -8,9 +8,10 @@ closed-form initialization study (FnT 2013 Sec. 3.4).
 * both expose ``propagate(dt, gyro, accel)`` (one held IMU reading), ``update(ids, obs, sigma_rad)``
   (normalized pinhole coordinates (K, 2) or unit bearings (K, 3)), ``observable_modes()``,
   ``nees(truth)``, ``P`` and ``rejected`` (skipped-input counters);
-* :mod:`~vinkit.estimation.ekf.initialize`: starts from ``vinkit.init``'s closed form or from a prior;
-* :mod:`~vinkit.estimation.ekf.scenarios` / :mod:`~vinkit.estimation.ekf.studies` /
-  :mod:`~vinkit.estimation.ekf.plots`: the papers' experiments behind ``vinkit ekf``.
+* :mod:`~vinkit.estimation.ekf.initialize`: starts from ``vinkit.init``'s closed form or from a prior.
+
+The papers' experiments behind ``vinkit ekf`` (scenarios, studies, figures) are in
+:mod:`vinkit.studies` (``ekf_scenarios``, ``ekf_studies``, ``ekf_plots``).
 """
 
 from vinkit.estimation.ekf._common import CovarianceError, EkfInputWarning

@@ -8,7 +8,7 @@ n_features, seed)`` so :func:`vinkit.sim.montecarlo.run_trials` can farm it out.
 Choices the papers leave open (stated here and in the CLI output):
 
 * FnT: ``n_i = 31`` images at 10 Hz (3 s; the paper states no window for Table 3.2, Sec. 3.4
-  uses "the first 6 camera observations", which :mod:`vinkit.init.bounds` shows cannot fix the
+  uses "the first 6 camera observations", which :mod:`vinkit.studies.closed_form_bounds` shows cannot fix the
   scale with this motion), bearings omnidirectional (the features fill a 1 m box around the start, some
   behind the camera), the solver assumes ``T_BS = I`` while the true camera pose is
   ``FNT_EXTRINSIC_ERROR``; Xsens MTx noise and constant biases uncorrected. The scale error is
@@ -30,6 +30,8 @@ from vinkit.geometry.so3 import Array
 from vinkit.init.closed_form import ClosedFormSolver, imu_terms, roll_pitch_from_rotation
 from vinkit.init.system import tangent_basis
 from vinkit.sensors import ImuNoise
+from vinkit.sim import RandomMotionTrajectory, simulate_imu
+from vinkit.sim.presets import FNT_EXTRINSIC_ERROR, XSENS_MTX_BA, XSENS_MTX_BG, XSENS_MTX_NOISE
 
 PROTOCOLS = ("fnt", "icra")
 
@@ -67,9 +69,6 @@ def bearings_from_trajectory(traj, t_images: Array, f_W: Array, T_BS: Array) -> 
 
 
 def _fnt_setup(n_features: int, rng: np.random.Generator, seed: int, n_images: int):
-    from vinkit.sim import RandomMotionTrajectory
-    from vinkit.sim.presets import FNT_EXTRINSIC_ERROR, XSENS_MTX_BA, XSENS_MTX_BG, XSENS_MTX_NOISE
-
     spec = SPECS["fnt"]
     duration = spec.cam_period * (n_images - 1) + 0.02
     traj = RandomMotionTrajectory.fnt(duration=duration, seed=seed)
@@ -82,8 +81,6 @@ ICRA_NOISE = ImuNoise(float(np.deg2rad(1.0)) * 0.1, 0.1 * 0.1, 0.0, 0.0)
 
 
 def _icra_setup(n_features: int, rng: np.random.Generator, seed: int, n_images: int):
-    from vinkit.sim import RandomMotionTrajectory
-
     spec = SPECS["icra"]
     duration = spec.cam_period * (n_images - 1) + 0.02
     direction = rng.standard_normal(3)
@@ -103,7 +100,7 @@ def trial_world(protocol: str, n_features: int, seed: int, n_images: int | None 
     """The random world of one trial: ``(traj, f_W, noise, bg, ba, T_BS_true, t_images, rng)``.
 
     ``rng`` is the trial's generator, already advanced past the trajectory and features, so that
-    :func:`simulate_trial` and :mod:`vinkit.init.bounds` see the same world for the same seed.
+    :func:`simulate_trial` and :mod:`vinkit.studies.closed_form_bounds` see the same world for the same seed.
     """
     if protocol not in PROTOCOLS:
         raise VinkitError(f"protocol must be one of {PROTOCOLS}, got {protocol!r}")
@@ -127,8 +124,6 @@ def simulate_trial(protocol: str, n_features: int, seed: int, n_images: int | No
     ``truth`` has ``V``, ``G`` (IMU frame at the first image), ``roll``, ``pitch`` [rad],
     ``lambdas`` (n_i, N_f) ranges [m] and ``features`` (N_f, 3) in the IMU frame.
     """
-    from vinkit.sim import simulate_imu
-
     traj, f_W, noise, bg, ba, T_BS_true, t_images, rng = trial_world(protocol, n_features, seed, n_images)
     spec = SPECS[protocol]
     imu, _, _ = simulate_imu(traj, spec.imu_rate_hz, noise, bg0=bg, ba0=ba, random_walk=False, seed=rng)
@@ -206,7 +201,6 @@ def outlier_trial(fraction: float, seed: int, n_features: int = 50, n_images: in
         histogram_vote,
         single_feature_values,
     )
-    from vinkit.sim import simulate_imu
 
     if not 0.0 <= fraction < 1.0:
         raise VinkitError(f"fraction must be in [0, 1), got {fraction!r}")

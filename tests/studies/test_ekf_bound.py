@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from vinkit.estimation.ekf.studies import compare, errors
+from vinkit.studies.ekf_studies import compare, errors
 
 
 def test_bound_matches_the_monte_carlo_errors_while_the_problem_is_near_linear():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vinkit.init.protocols import outlier_trial, run_trial, simulate_trial
+from vinkit.studies.closed_form_protocols import outlier_trial, run_trial, simulate_trial
 
 
 def test_fnt_trial_truth_is_consistent():

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vinkit.estimation.ekf.studies import CompareTrial, InitTrial, errors, slope
+from vinkit.studies.ekf_studies import CompareTrial, InitTrial, errors, slope
 
 
 def _figure(size: tuple[float, float]):

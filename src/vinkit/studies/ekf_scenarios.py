@@ -29,6 +29,9 @@ from vinkit.estimation.ekf.modes import ObservableModes, gravity_direction
 from vinkit.geometry import GRAVITY, Exp
 from vinkit.geometry.so3 import Array
 from vinkit.sensors import ImuNoise
+from vinkit.sim.imu import simulate_imu
+from vinkit.sim.presets import FNT_EXTRINSIC_ERROR, XSENS_MTX_BA, XSENS_MTX_BG, XSENS_MTX_NOISE
+from vinkit.sim.random_motion import RandomMotionTrajectory
 
 #: ICRA Sec. VI.A IMU noise per 100 Hz sample (1 deg/s, 0.1 m/s^2) as continuous densities.
 ICRA_IMU_NOISE = ImuNoise(
@@ -123,9 +126,6 @@ def _frames(rate_hz: float, duration: float) -> Array:
 
 def icra_scenario(seed: int, duration: float = 30.0, gravity: float = GRAVITY) -> Scenario:
     """ICRA 2011 Sec. VI.A scenario (module docstring); ``duration`` [s]."""
-    from vinkit.sim.imu import simulate_imu
-    from vinkit.sim.random_motion import RandomMotionTrajectory
-
     rng = np.random.default_rng(seed)
     u = rng.standard_normal(3)
     p0 = -rng.uniform(3.0, 6.0) * u / np.linalg.norm(u)
@@ -146,10 +146,6 @@ def icra_scenario(seed: int, duration: float = 30.0, gravity: float = GRAVITY) -
 def fnt_scenario(seed: int, duration: float = 10.0, gravity: float = GRAVITY,
                  extrinsic_error: bool = True) -> Scenario:
     """FnT 2013 Sec. 3.3.1-3.3.2 / 3.4.1 scenario with two features (module docstring)."""
-    from vinkit.sim.imu import simulate_imu
-    from vinkit.sim.presets import FNT_EXTRINSIC_ERROR, XSENS_MTX_BA, XSENS_MTX_BG, XSENS_MTX_NOISE
-    from vinkit.sim.random_motion import RandomMotionTrajectory
-
     rng = np.random.default_rng(seed)
     traj = RandomMotionTrajectory.fnt(duration=duration, seed=int(rng.integers(2**31)))
     imu, _, _ = simulate_imu(traj, IMU_RATE_HZ, XSENS_MTX_NOISE, bg0=XSENS_MTX_BG, ba0=XSENS_MTX_BA,

@@ -30,9 +30,9 @@ from vinkit.estimation.ekf.initialize import (
 )
 from vinkit.estimation.ekf.modes import ObservableModes, gravity_direction
 from vinkit.estimation.ekf.observable import ObservableModeEkf
-from vinkit.estimation.ekf.scenarios import Scenario, scenario
 from vinkit.geometry import Exp, Log, skew
 from vinkit.geometry.so3 import Array
+from vinkit.studies.ekf_scenarios import Scenario, scenario
 
 #: Closed-form window: 6 images (ICRA: 1 s at 5 Hz, unique with one feature; FnT Sec. 3.4.1
 #: uses the first camera observations of ``[0, 0.6]`` s: 7 images at 10 Hz).
