@@ -4,23 +4,28 @@ from __future__ import annotations
 
 import argparse
 
+from vinkit.cli._inputs import add_recording_arguments
+
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("info", help="summarize an EuRoC-layout dataset (rates, gaps, rest, warnings)",
-                       description="Summarize an EuRoC-layout dataset: sensors found, rates "
+    p = sub.add_parser("info", help="summarize an EuRoC-layout dataset or ROS bag (rates, gaps, rest, warnings)",
+                       description="Summarize an EuRoC-layout dataset or a ROS1/ROS2 bag: sensors found, rates "
                        "(median and worst gaps), duration, frames, IMU/camera overlap, ground truth, "
                        "static and moving intervals, and warnings.")
-    p.add_argument("dataset", help="EuRoC folder (containing mav0/ or imu0/)")
+    p.add_argument("dataset", help="EuRoC folder (containing mav0/ or imu0/) or ROS bag (.bag, ROS2 folder)")
+    add_recording_arguments(p)
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from vinkit.cli._common import emit_json
-    from vinkit.datasets import load_euroc
+    from vinkit.cli._inputs import recording_options
     from vinkit.datasets.inspect import inspect_dataset
+    from vinkit.datasets.recording import open_recording
 
-    report = inspect_dataset(load_euroc(args.dataset, load_features=True)).to_dict()
+    ds = open_recording(args.dataset, recording_options(args), require_calibration=False)
+    report = inspect_dataset(ds).to_dict()
     if args.json:
         emit_json(report)
         return 0

@@ -51,6 +51,12 @@ _FILE_OUTPUTS = ("out", "plot", "timing", "rerun", "landmarks_out")
 _DIR_OUTPUTS = {("simulate", "out"), ("demo", "out_dir"), ("track", "png"), ("render", "out")}
 
 
+def _is_bag(path: str) -> bool:
+    from vinkit.datasets.rosbag import is_bag  # a bag converts into a folder
+
+    return is_bag(path)
+
+
 def _prepare_outputs(args: argparse.Namespace) -> None:
     """Check every output path before any work starts (a file where a folder is expected or the
     other way round, a place that cannot be written) and create the missing folders."""
@@ -61,7 +67,7 @@ def _prepare_outputs(args: argparse.Namespace) -> None:
             continue
         option = "--" + attr.replace("_", "-")
         path = Path(value)
-        folder = (command, attr) in _DIR_OUTPUTS
+        folder = (command, attr) in _DIR_OUTPUTS or (command, attr) == ("convert", "out") and _is_bag(args.source)
         if folder and path.exists() and not path.is_dir():
             raise VinkitError(f"{option} {value}: names a file, a folder is expected")
         if not folder and path.is_dir():

@@ -5,15 +5,18 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from vinkit.cli._inputs import add_recording_arguments
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "run", help="run the sliding-window VIO and write a TUM trajectory",
         description="Tightly-coupled sliding-window VIO (CPI factors, inverse-depth features, "
-        "marginalization) on an EuRoC folder with mav0/features.csv (real or simulated, stereo "
-        "unless --mono) or a feature-track CSV such as eqvio_processed_30s.csv. Initializes from the "
+        "marginalization) on an EuRoC folder (its mav0/features.csv, else the stereo front end on its "
+        "images; stereo unless --mono), a ROS1 .bag or ROS2 bag (with --calib), or a feature-track "
+        "CSV such as eqvio_processed_30s.csv. Initializes from the "
         "rest interval at the start; ground truth in the dataset is never used.")
-    p.add_argument("dataset", nargs="?", help="EuRoC folder (with mav0/features.csv) or a tracks CSV file")
+    p.add_argument("dataset", nargs="?", help="EuRoC folder, ROS bag (.bag, ROS2 folder) or a tracks CSV file")
     p.add_argument("--out", help="output TUM trajectory (IMU/body frame, absolute s); required unless "
                    "--dump-config")
     p.add_argument("--config", metavar="VIO.yaml",
@@ -34,10 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--accel-bias", metavar="BX,BY,BZ", type=_vector3,
                    help="known accelerometer bias [m/s^2, IMU frame], e.g. final_bias of a run with "
                    "motion on the same IMU (at rest it is indistinguishable from tilt)")
-    p.add_argument("--calib", metavar="CAMCHAIN.yaml",
-                   help="Kalibr camchain.yaml: its cameras (intrinsics, distortion, T_cam_imu) replace the "
-                   "folder's sensor.yaml for the front end and the VIO; its timeshift_cam_imu is applied")
-    p.add_argument("--imu-calib", metavar="IMU.yaml", help="Kalibr imu.yaml: its noise densities replace the folder's")
+    add_recording_arguments(p)
     p.add_argument("--timing", help="write per-frame timing CSV here")
     p.add_argument("--rerun", metavar="FILE.rrd",
                    help="also write a Rerun recording of the poses and landmarks (needs vinkit[viz])")
@@ -74,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from vinkit.cli._common import emit_json
+    from vinkit.cli._inputs import recording_options
     from vinkit.datasets import write_tum
     from vinkit.errors import VinkitError
     from vinkit.estimation.vio.pipeline import TIMING_KEYS, load_input, run_vio
@@ -88,19 +89,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.dataset is None or args.out is None:
         raise VinkitError("the DATASET argument and --out are required (unless --dump-config)")
-    calibs, shift = None, 0.0
-    if args.calib:
-        from vinkit.datasets.kalibr import read_camchain
-
-        calibs, shifts = read_camchain(args.calib)
-        shift = shifts[0]
-    inp = load_input(args.dataset, mono=args.mono, calibs=calibs, time_shift_s=shift)
-    if args.imu_calib:
-        import dataclasses
-
-        from vinkit.datasets.kalibr import read_kalibr_imu
-
-        inp = dataclasses.replace(inp, noise=read_kalibr_imu(args.imu_calib)[0])
+    inp = load_input(args.dataset, mono=args.mono, options=recording_options(args))
     bar = tqdm(total=len(inp.features.timestamps_ns), disable=args.quiet or None, desc="vio", unit="frame")
     res = run_vio(inp, cfg, on_frame=lambda i, n: bar.update(1), init=args.init)
     bar.close()

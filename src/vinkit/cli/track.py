@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from vinkit.cli._inputs import add_recording_arguments
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -12,7 +14,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "stereo tracking with forward-backward and epipolar checks, gyro-aided 2-point RANSAC) on "
         "an EuRoC-layout folder. Writes features.csv rows (timestamp_ns,cam_id,feature_id,u,v,"
         "x_norm,y_norm; a stereo match has the same feature_id in cam 0 and cam 1).")
-    p.add_argument("dataset", help="EuRoC folder (containing mav0/ or imu0/)")
+    p.add_argument("dataset", help="EuRoC folder (containing mav0/ or imu0/) or ROS bag (with --calib)")
+    add_recording_arguments(p)
     p.add_argument("--start", default="0", help="start [s]: after the first cam0 frame, or absolute (as in the "
                    "CSV / 1e9) when at least its timestamp (default 0)")
     p.add_argument("--duration", type=float, default=None, help="length [s] (default: to the end)")
@@ -34,7 +37,9 @@ def run(args: argparse.Namespace) -> int:
     import cv2
 
     from vinkit.cli._common import emit_json, parse_time
-    from vinkit.datasets import load_euroc, write_features_csv
+    from vinkit.cli._inputs import recording_options
+    from vinkit.datasets import write_features_csv
+    from vinkit.datasets.recording import open_recording
     from vinkit.errors import VinkitError
     from vinkit.vision.frontend import draw_tracks, track_euroc
     from vinkit.vision.tracker import TrackerConfig
@@ -43,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
         raise VinkitError(f"--duration must be > 0 s, got {args.duration}")
     if args.features < 1:
         raise VinkitError(f"--features must be >= 1, got {args.features}")
-    ds = load_euroc(args.dataset, load_features=False)
+    ds = open_recording(args.dataset, recording_options(args), load_features=False)
     if not ds.cameras or not len(ds.cameras[0]):
         raise VinkitError("no cam0 frames to track", source=args.dataset)
     start_s, start_abs = parse_time(args.start, int(ds.cameras[0].t_ns[0]), "--start")

@@ -150,7 +150,7 @@ class CameraStream:
 
     name: str
     folder: Path
-    calib: CameraCalibration
+    calib: CameraCalibration | None  # None only from ``load_euroc(require_calibration=False)``
     t_ns: np.ndarray
     t: Array
     filenames: list[str]
@@ -171,6 +171,8 @@ class CameraStream:
         img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE) if path.is_file() else None
         if img is None:
             raise VinkitError("image missing or unreadable (expected a PNG listed in data.csv)", path)
+        if self.calib is None:
+            return img
         w, h = self.calib.resolution
         if img.shape != (h, w):
             raise VinkitError(
@@ -266,13 +268,15 @@ def _mav0(path: Path) -> Path:
 
 def load_euroc(
     path: str | Path, load_features: bool = True, missing_images: str = "trim",
-    load_ground_truth: bool = True,
+    load_ground_truth: bool = True, require_calibration: bool = True,
 ) -> EurocDataset:
     """Load an EuRoC ASL folder: IMU, cameras (images lazily), ground truth and features if present.
 
     ``missing_images`` is passed to :func:`read_camera_csv`; what was trimmed is listed in
     ``EurocDataset.warnings``. ``load_ground_truth=False`` does not read (or check) the ground
     truth, for a caller that never uses it (``ground_truth`` is then None).
+    ``require_calibration=False`` accepts cameras without ``sensor.yaml`` (``calib`` is then None),
+    for a caller that only looks at times (``vinkit info`` on a ROS bag).
     """
     mav0 = _mav0(Path(path))
     imu = read_imu_csv(mav0 / "imu0" / "data.csv")
@@ -285,7 +289,8 @@ def load_euroc(
     warnings: list[str] = []
     for cam_dir in sorted(mav0.glob("cam[0-9]")):
         t_ns, names = read_camera_csv(cam_dir, missing_images, warnings)
-        calib = read_camera_yaml(cam_dir / "sensor.yaml")
+        yaml_path = cam_dir / "sensor.yaml"
+        calib = read_camera_yaml(yaml_path) if require_calibration or yaml_path.is_file() else None
         cameras.append(CameraStream(cam_dir.name, cam_dir, calib, t_ns, ns_to_s(t_ns, origin), names))
     gt_csv = mav0 / "state_groundtruth_estimate0" / "data.csv"
     gt = read_groundtruth_csv(gt_csv, origin) if load_ground_truth and gt_csv.is_file() else None

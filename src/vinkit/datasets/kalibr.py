@@ -84,3 +84,36 @@ def read_kalibr_imu(path: str | Path) -> tuple[ImuNoise, float]:
         raise VinkitError(f"noise densities must be >= 0, got {dict(zip(keys, vals, strict=True))}", source=path)
     rate = float(_numbers(node.get("update_rate", 200.0), 1, "update_rate", path)[0])
     return ImuNoise(*vals), rate
+
+
+_KALIBR_MODELS = {"radial-tangential": "radtan", "equidistant": "equidistant", "none": "none"}
+
+
+def write_camchain(path: str | Path, calibs: list[CameraCalibration], timeshifts_s: list[float] | None = None,
+                   topics: list[str] | None = None) -> None:
+    """Write a Kalibr ``camchain.yaml`` that :func:`read_camchain` reads back exactly
+    (``T_cam_imu = T_BS^-1``; ``timeshift_cam_imu`` [s] per camera, default 0)."""
+    import yaml
+
+    data = {}
+    for i, c in enumerate(calibs):
+        cam = {"camera_model": "pinhole", "intrinsics": [float(x) for x in c.intrinsics],
+               "distortion_model": _KALIBR_MODELS[c.distortion_model],
+               "distortion_coeffs": [float(x) for x in c.distortion],
+               "resolution": [int(x) for x in c.resolution],
+               "T_cam_imu": [[float(x) for x in row] for row in np.linalg.inv(c.T_BS)],
+               "timeshift_cam_imu": float(timeshifts_s[i]) if timeshifts_s else 0.0}
+        if topics:
+            cam["rostopic"] = topics[i]
+        data[f"cam{i}"] = cam
+    Path(path).write_text(yaml.safe_dump(data, sort_keys=False))
+
+
+def write_kalibr_imu(path: str | Path, noise: ImuNoise, rate_hz: float, topic: str = "/imu0") -> None:
+    """Write a Kalibr ``imu.yaml`` (noise densities, ``update_rate`` [Hz]) for :func:`read_kalibr_imu`."""
+    import yaml
+
+    node = {"accelerometer_noise_density": float(noise.sigma_a), "accelerometer_random_walk": float(noise.sigma_ba),
+            "gyroscope_noise_density": float(noise.sigma_g), "gyroscope_random_walk": float(noise.sigma_bg),
+            "rostopic": topic, "update_rate": float(rate_hz)}
+    Path(path).write_text(yaml.safe_dump({"imu0": node}, sort_keys=False))

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vinkit.datasets.recording import RecordingOptions
+from vinkit.datasets.rosbag import is_bag
 from vinkit.datasets.types import FeatureTracks, ImuData, PoseTrajectory, ns_to_s
 from vinkit.errors import DegenerateProblemError, VinkitError
 from vinkit.estimation.vio.config import VioConfig
@@ -42,6 +44,7 @@ class VioInput:
     calibs: list[CameraCalibration]
     t_origin_ns: int
     source: str
+    warnings: list[str] = field(default_factory=list)  # the reader's (trimmed images, default noise ...)
 
 
 @dataclass
@@ -102,39 +105,32 @@ class VioResult:
         }
 
 
-def load_input(path: str | Path, mono: bool = False, calibs: list[CameraCalibration] | None = None,
-               time_shift_s: float = 0.0) -> VioInput:
-    """Load an EuRoC folder or a real-tracks CSV file.
+def load_input(path: str | Path, mono: bool = False, options: RecordingOptions | None = None) -> VioInput:
+    """Load an EuRoC folder, a ROS bag or a real-tracks CSV file.
 
-    An EuRoC folder's tracks come from ``mav0/features.csv`` when present (simulated data, or a
+    A folder's or bag's tracks come from ``mav0/features.csv`` when present (simulated data, or a
     previous ``vinkit track``), else from the front end (``vinkit.vision.frontend.track_euroc``,
     stereo KLT with IMU-aided RANSAC) run on its images.
-    ``mono`` keeps only camera 0. ``calibs`` (e.g. a Kalibr ``camchain.yaml``,
-    :func:`vinkit.datasets.kalibr.read_camchain`) replace the folder's camera calibrations for the
-    front end and the VIO (a ``features.csv``'s normalized coordinates are kept as written);
-    ``time_shift_s`` (Kalibr's ``timeshift_cam_imu``) moves the camera times onto the IMU clock.
-    Raises :class:`VinkitError` naming the path when neither fits.
+    ``mono`` keeps only camera 0. ``options`` (:class:`vinkit.datasets.recording.RecordingOptions`)
+    carry a replacement calibration (e.g. a Kalibr ``camchain.yaml``; a ``features.csv``'s
+    normalized coordinates are kept as written), the camera-IMU time shift, the IMU noise and a
+    bag's topics. Raises :class:`VinkitError` naming the path when nothing fits.
     """
-    from vinkit.datasets import load_euroc, load_tracks_csv
+    from vinkit.datasets import load_tracks_csv
+    from vinkit.datasets.recording import open_recording
 
-    path = Path(path)
-    if path.is_file():
+    path, opts = Path(path), options or RecordingOptions()
+    if path.is_file() and not is_bag(path):
         rec = load_tracks_csv(path)
         feats = rec.features
-        if time_shift_s:
-            feats = dataclasses.replace(feats, t_ns=feats.t_ns + int(round(time_shift_s * 1e9)))
-        return VioInput(rec.imu, EUROC_IMU_NOISE, feats, [rec.calib] if calibs is None else calibs[:1],
-                        rec.t_origin_ns, str(path))
+        if opts.time_shift_s:
+            feats = dataclasses.replace(feats, t_ns=feats.t_ns + int(round(opts.time_shift_s * 1e9)))
+        return VioInput(rec.imu, opts.imu_noise or EUROC_IMU_NOISE, feats,
+                        [rec.calib] if opts.calibs is None else opts.calibs[:1], rec.t_origin_ns, str(path))
     if path.is_dir() and not (path / "mav0").is_dir() and any(path.glob("*.csv")):
         csvs = sorted(path.glob("*processed*.csv")) or sorted(path.glob("*.csv"))
-        return load_input(csvs[0], mono, calibs, time_shift_s)
-    ds = load_euroc(path, load_ground_truth=False)  # never used here, so never a reason to fail
-    if calibs is not None:
-        if len(calibs) < len(ds.cameras[:1 if mono else None]):
-            raise VinkitError(f"the calibration has {len(calibs)} camera(s), the recording {len(ds.cameras)}",
-                              source=path)
-        ds.cameras = [dataclasses.replace(c, calib=calibs[i]) for i, c in enumerate(ds.cameras)
-                      if i < len(calibs)]
+        return load_input(csvs[0], mono, opts)
+    ds = open_recording(path, opts, load_ground_truth=False)  # never used here, so never a reason to fail
     feats = ds.features
     if feats is None:
         if not ds.cameras or len(ds.cameras[0]) == 0 or not ds.cameras[0].image_path(0).is_file():
@@ -147,9 +143,7 @@ def load_input(path: str | Path, mono: bool = False, calibs: list[CameraCalibrat
     calibs = [c.calib for c in ds.cameras[:n_cams]]
     if not calibs:
         raise VinkitError("no camera folders (cam0/sensor.yaml) found", source=path)
-    if time_shift_s:
-        feats = dataclasses.replace(feats, t_ns=feats.t_ns + int(round(time_shift_s * 1e9)))
-    return VioInput(ds.imu, ds.imu_noise, feats, calibs, ds.t_origin_ns, str(path))
+    return VioInput(ds.imu, ds.imu_noise, feats, calibs, ds.t_origin_ns, str(path), ds.warnings)
 
 
 def run_vio(
@@ -181,7 +175,7 @@ def run_vio(
         raise VinkitError("the feature tracks hold no observation (a features.csv with only its header?)",
                           source=inp.source)
     n_input = len(frames)
-    warnings: list[str] = []
+    warnings = list(inp.warnings)
     t_all = ns_to_s(np.array([t_ns for t_ns, _ in frames]), inp.t_origin_ns)
     imu = _hold_to_cover(imu, t_all, warnings)
     inside = (t_all >= imu.t[0]) & (t_all <= imu.t[-1])
