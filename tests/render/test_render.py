@@ -12,10 +12,11 @@ import yaml
 from vinkit.errors import VinkitError
 from vinkit.geometry import skew
 from vinkit.render import Quad, Renderer, Scene, TextureAtlas, load_scene, make_scene
+from vinkit.render.renderer import CameraRays
 from vinkit.render.scene import scene_to_dict
 from vinkit.render.sequence import RenderConfig, prepare
 from vinkit.sim.analytic import constant_velocity
-from vinkit.sim.presets import EUROC_CAM0, EUROC_CAM1
+from vinkit.sim.presets import EUROC_CAM0, EUROC_CAM1, FISHEYE_CAM0
 from vinkit.vision.camera import CameraModel, relative_pose
 
 SQUARE = 64  # checker square [texels]
@@ -159,3 +160,10 @@ def test_images_at_rest_are_identical_up_to_the_added_noise(shared_dir):
     # Motion blur at rest changes nothing.
     blurred = dataclasses.replace(quiet, config=dataclasses.replace(quiet.config, blur=True))
     np.testing.assert_allclose(blurred.radiance(3, 0), quiet.radiance(3, 0), atol=1e-6)
+
+
+def test_a_lens_seeing_past_90_degrees_is_refused():
+    """The ray table stores normalized coordinates, which do not exist 90 deg off the axis."""
+    wide = dataclasses.replace(FISHEYE_CAM0, intrinsics=(150.0, 150.0, 255.0, 255.0))
+    with pytest.raises(VinkitError, match="90 deg"):
+        CameraRays.of(wide)

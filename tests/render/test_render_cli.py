@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from vinkit.cli.main import main
-from vinkit.datasets import load_euroc, read_features_csv
+from vinkit.datasets import load_euroc, read_camera_yaml, read_features_csv
 from vinkit.render.sequence import load_rendered
 from vinkit.render.truth import score_tracks
 from vinkit.sim.presets import EUROC_CAM0
@@ -108,18 +108,23 @@ def test_path_leaving_the_scene_and_unwritable_out(tmp_path, capsys, shared_dir)
 
 
 @pytest.mark.slow
-def test_pixels_to_trajectory_with_no_ground_truth(tmp_path, capsys, shared_dir):
-    """Rendered images -> front end -> VIO with its own initialization: a sane ATE."""
+@pytest.mark.parametrize("cameras", ["euroc", "fisheye"])
+def test_pixels_to_trajectory_with_no_ground_truth(tmp_path, capsys, shared_dir, cameras):
+    """Rendered images -> front end -> VIO with its own initialization, radial-tangential and
+    equidistant (fisheye) lenses end to end: millimetre ATE (1.8 / 3.8 mm when written)."""
     out = tmp_path / "v1"
     assert main(["render", "--trajectory", "euroc_V1_01_easy", "--t-offset", "20", "--duration", "10",
-                 "--cam-rate", "10", "--out", str(out), "--json"]) == 0
+                 "--cam-rate", "10", "--cameras", cameras, "--out", str(out), "--json"]) == 0
     traj = tmp_path / "traj.txt"
     assert main(["run", str(out), "--out", str(traj), "--json"]) == 0
     capsys.readouterr()
     gt = out / "mav0" / "state_groundtruth_estimate0" / "data.csv"
     assert main(["eval", str(traj), str(gt), "--align", "posyaw", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
-    assert report["ate"]["rmse_m"] < 0.1, report["ate"]
+    assert report["ate"]["rmse_m"] < 0.02, report["ate"]
+    if cameras == "fisheye":
+        calib = read_camera_yaml(out / "mav0" / "cam0" / "sensor.yaml")
+        assert calib.distortion_model == "equidistant" and calib.resolution == (512, 512)
 
 
 @pytest.mark.parametrize("scene", ["corridor", "boxes"])

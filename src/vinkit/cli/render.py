@@ -6,7 +6,7 @@ import argparse
 
 #: CLI option -> RenderConfig field.
 _FIELDS = ("trajectory", "duration", "t_offset", "cam_rate", "imu_rate", "noise", "scene", "texture_dir",
-           "stereo", "sensor_noise", "exposure_noise", "blur", "exposure_s", "seed")
+           "cameras", "stereo", "sensor_noise", "exposure_noise", "blur", "exposure_s", "seed")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -14,7 +14,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "render", help="render stereo images + IMU + ground truth along a trajectory (EuRoC layout)",
         description="Render a textured scene (a room, corridor or boxes sized to the path, or a scene "
         "YAML) with the real EuRoC VI-Sensor calibration (752x480, radial-tangential distortion, the "
-        "real T_BS) along a trajectory, and write DIR/mav0/cam0|cam1 PNGs, imu0 (the simulator's IMU, "
+        "real T_BS) or a fisheye rig (equidistant 512x512, --cameras fisheye) along a trajectory, and write DIR/mav0/cam0|cam1 PNGs, imu0 (the simulator's IMU, "
         "the same samples as 'vinkit simulate' with the same settings), the ground truth, scene.yaml "
         "and render.yaml. 'vinkit track' and 'vinkit run' read the result like a real recording.")
     p.add_argument("--trajectory", default="euroc_V1_01_easy",
@@ -27,6 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--noise", default="euroc", help="IMU noise preset: euroc (default), xsens or none")
     p.add_argument("--scene", default="room", help="room (default), corridor, boxes or a scene YAML file")
     p.add_argument("--texture-dir", help="texture the scene with the images of this folder")
+    p.add_argument("--cameras", default="euroc", choices=["euroc", "fisheye"],
+                   help="camera rig: euroc (VI-Sensor cam0/cam1, default) or fisheye (equidistant 512x512, "
+                   "105 deg across / 150 deg diagonal field of view, on the VI-Sensor's extrinsics)")
     p.add_argument("--stereo", action=argparse.BooleanOptionalAction, default=True,
                    help="cam0 + cam1 (default) or cam0 only (--no-stereo)")
     p.add_argument("--sensor-noise", type=float, default=1.8,

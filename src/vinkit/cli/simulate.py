@@ -41,7 +41,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="bias random walk (default on)")
     p.add_argument("--gravity", type=float, help="gravity magnitude [m/s^2]")
     p.add_argument("--seed", type=int, help="root random seed")
-    p.add_argument("--cameras", help="camera rig: euroc (VI-Sensor cam0/cam1) or body (camera = IMU frame)")
+    p.add_argument("--cameras", help="camera rig: euroc (VI-Sensor cam0/cam1), fisheye (equidistant 512x512 "
+                   "cam0/cam1) or body (camera = IMU frame)")
     p.add_argument("--stereo", action=argparse.BooleanOptionalAction, default=None,
                    help="EuRoC cam0 + cam1 (default) or cam0 only (--no-stereo)")
     p.add_argument("--features", type=int, help="features per frame")

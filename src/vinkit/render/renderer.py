@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from vinkit.errors import VinkitError
 from vinkit.geometry.so3 import Array
 from vinkit.render import raster
 from vinkit.render.scene import Scene
@@ -56,6 +57,12 @@ class CameraRays:
         w, h = model.resolution
         u, v = np.meshgrid(np.arange(w, dtype=float), np.arange(h, dtype=float))
         xy, J = model.undistort(np.column_stack([u.ravel(), v.ravel()]), jacobian=True)
+        bad = np.flatnonzero(~np.isfinite(xy).all(axis=1))
+        if bad.size:
+            k = int(bad[0])
+            raise VinkitError(f"pixel ({k % w}, {k // w}) looks 90 deg or more off the optical axis; the ray "
+                              "table holds normalized coordinates, so the renderer needs a lens narrower than "
+                              "that over the whole image", source="camera calibration")
         wpx = np.sqrt(np.abs(np.linalg.det(J)))
         xs, ys = xy[:, 0].reshape(h, w), xy[:, 1].reshape(h, w)
         span = np.array([xs.max() - xs.min(), ys.max() - ys.min()])

@@ -69,9 +69,22 @@ BODY_CAMERA = CameraCalibration(
     T_BS=np.eye(4), rate_hz=10.0,
 )
 
-#: Camera rigs by name: ``euroc`` (cam0, cam1) and ``body`` (one camera at the IMU frame).
+#: A fisheye stereo rig: equidistant (Kannala-Brandt) 512x512 lenses (the size and lens model of the
+#: TUM-VI cameras) of 280 px focal length, so that even the image corners look less than 90 deg off
+#: the axis (about 105 deg field of view across, 150 deg along the diagonal), mounted with the EuRoC
+#: VI-Sensor's extrinsics (11 cm baseline).
+FISHEYE_CAM0, FISHEYE_CAM1 = (
+    CameraCalibration(intrinsics=(280.0, 280.0, 254.5 + dx, 256.5), distortion_model="equidistant",
+                      distortion=(0.0035, 0.0007, -0.0021, 0.0002), resolution=(512, 512), T_BS=c.T_BS,
+                      rate_hz=20.0)
+    for dx, c in ((0.0, EUROC_CAM0), (1.5, EUROC_CAM1))
+)
+
+#: Camera rigs by name: ``euroc`` (cam0, cam1), ``fisheye`` (equidistant cam0, cam1) and ``body``
+#: (one camera at the IMU frame).
 CAMERA_PRESETS: dict[str, tuple[CameraCalibration, ...]] = {
     "euroc": (EUROC_CAM0, EUROC_CAM1),
+    "fisheye": (FISHEYE_CAM0, FISHEYE_CAM1),
     "body": (BODY_CAMERA,),
 }
 
@@ -92,7 +105,7 @@ def imu_noise_preset(name: str) -> ImuNoise | None:
 
 
 def camera_preset(name: str) -> tuple[CameraCalibration, ...]:
-    """Camera rig preset by name (``euroc``, ``body``)."""
+    """Camera rig preset by name (``euroc``, ``fisheye``, ``body``)."""
     try:
         return CAMERA_PRESETS[name]
     except KeyError:
@@ -105,6 +118,8 @@ __all__ = [
     "CAMERA_PRESETS",
     "EUROC_CAM0",
     "EUROC_CAM1",
+    "FISHEYE_CAM0",
+    "FISHEYE_CAM1",
     "EUROC_IMU_NOISE",
     "FNT_EXTRINSIC_ERROR",
     "IMU_NOISE_PRESETS",

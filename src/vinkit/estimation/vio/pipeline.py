@@ -131,19 +131,19 @@ def load_input(path: str | Path, mono: bool = False, options: RecordingOptions |
         csvs = sorted(path.glob("*processed*.csv")) or sorted(path.glob("*.csv"))
         return load_input(csvs[0], mono, opts)
     ds = open_recording(path, opts, load_ground_truth=False)  # never used here, so never a reason to fail
-    feats = ds.features
+    feats, warnings = ds.features, []  # the reader's warnings are about images: moot with features.csv
     if feats is None:
         if not ds.cameras or len(ds.cameras[0]) == 0 or not ds.cameras[0].image_path(0).is_file():
             raise VinkitError("neither mav0/features.csv nor cam0 images: nothing to track", source=path)
         from vinkit.vision.frontend import track_euroc
 
-        feats = track_euroc(ds, use_imu=True).tracks
+        feats, warnings = track_euroc(ds, use_imu=True).tracks, ds.warnings
     n_cams = 1 if mono else max(1, len(ds.cameras))
     feats = feats.select(feats.cam_id < n_cams)
     calibs = [c.calib for c in ds.cameras[:n_cams]]
     if not calibs:
         raise VinkitError("no camera folders (cam0/sensor.yaml) found", source=path)
-    return VioInput(ds.imu, ds.imu_noise, feats, calibs, ds.t_origin_ns, str(path), ds.warnings)
+    return VioInput(ds.imu, ds.imu_noise, feats, calibs, ds.t_origin_ns, str(path), warnings)
 
 
 def run_vio(
