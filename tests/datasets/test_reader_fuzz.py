@@ -165,3 +165,63 @@ def test_scene_yaml(work):
             "planes:\n  - {origin: [0, 0, 1], u: [1, 0, 0], v: [0, 1, 0], size: [1, 1]}\ntexel_size: 0.005\n")
     p_W = np.zeros((1, 3))
     _fuzz(text, work / "scene.yaml", lambda p: load_scene(p, p_W))
+
+
+@st.composite
+def corrupted_bytes(draw, data: bytes) -> bytes:
+    """1-4 byte-level edits of a binary file: bytes overwritten, a slice deleted, truncation."""
+    for _ in range(draw(st.integers(1, 4))):
+        n = len(data)
+        a = draw(st.integers(0, n))
+        op = draw(st.sampled_from(["overwrite", "delete", "truncate"]))
+        if op == "overwrite":
+            data = data[:a] + draw(st.binary(min_size=1, max_size=8)) + data[a + 8:]
+        elif op == "delete":
+            data = data[:a] + data[min(n, a + draw(st.integers(1, 64))):]
+        else:
+            data = data[:a]
+    return data
+
+
+@pytest.mark.parametrize("ros1", [True, False], ids=["ros1", "ros2"])
+def test_ros_bag(euroc_start, work, ros1):
+    """A small bag (20 IMU messages, 2 tiny images) with its bytes corrupted."""
+    pytest.importorskip("rosbags")
+    import shutil
+
+    from _bags import _typestore, image_msg, imu_msg
+
+    from vinkit.datasets.rosbag import load_bag
+
+    ts = _typestore(ros1)
+    imu = read_imu_csv(euroc_start / "mav0" / "imu0" / "data.csv")
+    src = work / ("seed.bag" if ros1 else "seed2")
+    shutil.rmtree(src, ignore_errors=True)
+    if ros1:
+        from rosbags.rosbag1 import Writer
+        writer, kw, ser = Writer(src), {}, ts.serialize_ros1
+    else:
+        from rosbags.rosbag2 import Writer
+        writer, kw, ser = Writer(src, version=8), {"serialization_format": "cdr"}, ts.serialize_cdr
+    with writer as w:
+        ci = w.add_connection("/imu0", "sensor_msgs/msg/Imu", typestore=ts, **kw)
+        cc = w.add_connection("/cam0/image_raw", "sensor_msgs/msg/Image", typestore=ts, **kw)
+        for k in range(20):
+            t = int(imu.t_ns[k])
+            w.write(ci, t, ser(imu_msg(ts, t, imu.gyro[k], imu.accel[k]), "sensor_msgs/msg/Imu"))
+            if k % 10 == 0:
+                img = np.arange(12 * 16, dtype=np.uint8).reshape(12, 16)
+                w.write(cc, t, ser(image_msg(ts, t, img), "sensor_msgs/msg/Image"))
+    seed_file = src if ros1 else next(src.glob("*.db3"))
+    seed = seed_file.read_bytes()
+    load_bag(src, require_calibration=False)  # the uncorrupted bag reads
+
+    @settings(max_examples=FUZZ_EXAMPLES, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    @given(corrupted_bytes(seed))
+    def run(content):
+        seed_file.write_bytes(content)
+        with contextlib.suppress(VinkitError):
+            load_bag(src, require_calibration=False)
+
+    run()

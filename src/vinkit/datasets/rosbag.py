@@ -125,6 +125,26 @@ def select_topics(topics: list[BagTopic], imu_topic: str | None, cam_topics: lis
     return imu_topic, list(cam_topics)
 
 
+def _messages(reader, connections, source: Path):
+    """``(connection, bag time [ns], message)`` in bag-time order; a corrupt record or message is a
+    :class:`VinkitError` (rosbags raises a different error class for every kind of damage)."""
+    it = reader.messages(connections=connections)
+    while True:
+        try:
+            conn, t_bag, raw = next(it)
+        except StopIteration:
+            return
+        except Exception as exc:
+            raise VinkitError(f"corrupt bag record: {exc}", source=source) from exc
+        try:
+            msg = reader.deserialize(raw, conn.msgtype)
+            _stamp_ns(msg)
+        except Exception as exc:
+            raise VinkitError(f"{conn.topic}: corrupt {conn.msgtype} message at bag time {t_bag} ns: {exc}",
+                              source=source) from exc
+        yield conn, t_bag, msg
+
+
 def _stamp_ns(msg) -> int:
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
@@ -187,8 +207,7 @@ def bag_to_euroc(
         sizes: list[set] = [set() for _ in cam_topics]
         unstamped = set()
         wanted = [c for c in reader.connections if c.topic in (imu_topic, *cam_topics)]
-        for conn, t_bag, raw in reader.messages(connections=wanted):
-            msg = reader.deserialize(raw, conn.msgtype)
+        for conn, t_bag, msg in _messages(reader, wanted, path):
             t_ns = _stamp_ns(msg)
             if t_ns == 0:  # a driver that never fills the header
                 t_ns = t_bag
