@@ -31,6 +31,16 @@ def test_unicycle_gps_unknown_speed_extended_state():
     assert last.independent == ["L^0 h_x", "L^0 h_y", "L^1_{0} h_x", "L^1_{0} h_y"]
 
 
+def test_bearing_2d_rotation_about_the_landmark():
+    # own known answer (derivation in the YAML file): the bearing atan2(y, x) - theta with known
+    # speed leaves only the rotation about the landmark, w = [-y, x, 1]
+    system = load_catalog("bearing-2d")
+    x, y, _ = system.state
+    res = analyze(system)
+    assert res.rank == 2 and len(res.symmetries) == 1 and _parallel(res.symmetries[0], [-y, x, 1])
+    assert res.checks == {"range": True, "log_range": True, "relative_heading": True, "x": False, "theta": False}
+
+
 def test_icra2011_single_yaw_symmetry_and_observable_modes():
     system = load_catalog("icra2011")
     res = analyze(system)

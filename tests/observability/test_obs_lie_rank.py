@@ -6,7 +6,6 @@ from fractions import Fraction
 
 import numpy as np
 import sympy as sp
-from sympy.ntheory import sqrt_mod
 
 from vinkit.observability import analyze, from_sympy, lie_derivative
 from vinkit.observability._jet import NonGenericPointError
@@ -27,10 +26,12 @@ FIELDS = [[v * sp.cos(th), v * sp.sin(th), 0, 0], [0, 0, 1, 0], [x * y, 1 / (1 +
 OUTPUTS = [x / (y + th), x**2 + sp.sin(th) * y]
 
 
-def _mod_value(expr: sp.Expr, point) -> int:
+def _mod_value(expr: sp.Expr, point, ev: LieEvaluator) -> int:
     """Exact value of ``expr`` at the evaluator's point: sin/cos/sqrt replaced by their residues."""
-    c0, s0 = point.trig[2]
-    root = int(sqrt_mod(int(point.values[0]), P))
+    atoms = {a.kind: value for a, value in zip(ev.atoms.atoms, point.atoms, strict=True)}
+    c0, s0 = atoms["angle"]  # (cos, sin) of theta
+    (root,) = atoms["root"]  # sqrt(x)
+    assert root * root % P == point.values[0]
     C, S, R = sp.symbols("C S R")
     e = sp.together(expr.subs({sp.cos(th): C, sp.sin(th): S}))
     e = e.replace(lambda a: a.is_Pow and a.base == x and a.exp.q == 2, lambda a: R ** a.exp.p)
@@ -63,7 +64,7 @@ def test_jet_gradients_equal_symbolic_lie_derivatives():
     for s in [(), (0,), (2,), (0, 1), (1, 0), (2, 2), (0, 2)]:
         for j, h in enumerate(OUTPUTS):
             L = lie_derivative(h, FIELDS, STATE, s)
-            assert [int(g) for g in grads[s][j]] == [_mod_value(sp.diff(L, z), point) for z in STATE], (s, j)
+            assert [int(g) for g in grads[s][j]] == [_mod_value(sp.diff(L, z), point, ev) for z in STATE], (s, j)
 
 
 def test_lie_derivative_order_convention():

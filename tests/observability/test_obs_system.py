@@ -88,11 +88,12 @@ def test_error_carries_the_yaml_line(tmp_path):
     assert err.value.line == 4 and f"{path}:4:" in str(err.value)
 
 
-def test_unsupported_function_is_rejected_when_analyzed():
+def test_unsupported_function_is_rejected_naming_it():
     x, u = sp.symbols("x u")
-    system = from_sympy([x], {x: sp.exp(x) * u}, [x + 1], known_inputs=[u])
-    with pytest.raises(VinkitError, match="unsupported operation exp"):
-        analyze(system)
+    for expr, name in ((sp.floor(x), "floor"), (sp.Piecewise((x, x > 0), (0, True)), "Piecewise"),
+                       (sp.Function("f")(x), "f")):
+        with pytest.raises(VinkitError, match=f"dynamics.x: unsupported function {name} in .*; accepted: exp, log"):
+            from_sympy([x], {x: expr * u}, [x + 1], known_inputs=[u])
 
 
 def test_python_api_errors():

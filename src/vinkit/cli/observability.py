@@ -5,6 +5,20 @@ from __future__ import annotations
 import argparse
 
 
+class _Help(argparse.Action):
+    """``-h``: the help with the accepted functions, looked up only then (the engine loads sympy)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from vinkit.observability._elementary import ACCEPTED_TEXT
+
+        parser.epilog = f"Expressions (YAML files and --check) may use: {ACCEPTED_TEXT}."
+        parser.print_help()
+        parser.exit()
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "observability", help="nonlinear observability: rank, continuous symmetries, observable modes",
@@ -12,11 +26,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "Lie-derivative rank criterion, continuous symmetries as vector fields, observable-mode "
         "checks, extended criterion for unknown inputs.  SYSTEM is a catalog name (see --list) or a "
         "YAML file (layout: vinkit.observability.system).  Ranks are exact at random points of "
-        "GF(p); the failure probability bound is printed.")
+        "GF(p), elementary functions included (as auxiliary Pfaffian states); the failure "
+        "probability bound is printed.", add_help=False)
+    p.add_argument("-h", "--help", action=_Help, help="show this help message and exit")
     p.add_argument("system", nargs="?", help="catalog name or YAML file")
     p.add_argument("--list", action="store_true", help="list the catalog systems and exit")
     p.add_argument("--check", action="append", default=[], metavar="EXPR",
-                   help="function of the state to test as an observable mode (repeatable)")
+                   help="function of the state to test as an observable mode (repeatable; the "
+                   "functions accepted are listed below)")
     p.add_argument("--max-order", type=int, metavar="K",
                    help="highest Lie-derivative order (default: the system's, else n-1 / 4 with unknown inputs)")
     p.add_argument("--points", type=int, default=3, help="independent random points (default 3)")

@@ -5,31 +5,33 @@ whose coefficients ``c_S = (value, gradient)`` are dual numbers in the ``n`` sta
 (first order only).  Stored as an ``int64`` array of shape ``(2**d, n + 1)``: column 0 the value,
 columns 1..n the gradient with respect to the initial state.
 
-Sympy expressions are compiled once into a straight-line program (:func:`compile_exprs`) and then run
-on jets.  Supported: rational constants, ``+``, ``*``, integer and half-integer powers, and
-``sin``/``cos`` of a single state variable (evaluated at points where both are rational, i.e. on the
-circle ``c**2 + s**2 = 1`` over GF(p)).  Anything else is rejected at compile time.
+Sympy expressions are rewritten as rational functions of the state and the atoms of
+:mod:`vinkit.observability._elementary` (exp, sin/cos, log, atan2, roots, pi), compiled once into a
+straight-line program (:func:`compile_exprs`) and then run on jets.  An atom's jet is its Taylor
+series around its value at the point, composed with the jet of its argument: with ``e`` the part of
+the argument that vanishes at the point, ``exp(a0 + e) = u0 exp(e)``,
+``log(a0 + e) = u0 + log(1 + e/a0)``, ``(a0 + e)^(1/q) = u0 (1 + e/a0)^(1/q)``, sine and cosine by
+the addition theorem, and ``atan2(y, x) = u0 + atan((x0 y - y0 x)/(x0 x + y0 y))``; the series stop
+at the nilpotency order.  The values ``u0`` are part of the random :class:`Point`.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cache
 from math import factorial
 
 import numpy as np
 import sympy as sp
-from sympy.ntheory import sqrt_mod
+from sympy.ntheory import nthroot_mod
 
+from vinkit.observability._elementary import Atoms, UnsupportedExpressionError
 from vinkit.observability.rank import P, inv_mod, to_mod
 
 
 class NonGenericPointError(ArithmeticError):
-    """The random point hit a pole (zero denominator) or a non-square radicand: draw another one."""
-
-
-class UnsupportedExpressionError(ValueError):
-    """An expression uses an operation the exact evaluator cannot handle."""
+    """The random point hit a pole (zero denominator) or a radicand without a root: draw another one."""
 
 
 @cache
@@ -131,44 +133,77 @@ class Algebra:
                 base = self.mul(base, base)
         return result
 
-    def sqrt(self, x):
-        p = self.p
-        a0 = x if isinstance(x, int) else int(x[0, 0, 0])
-        root = sqrt_mod(a0 % p, p) if a0 % p else None
-        if root is None:
-            raise NonGenericPointError("radicand is not a nonzero square")
-        if isinstance(x, int):
-            return int(root)
-        # sqrt(a0 + e) = r * sum_k binom(1/2, k) (e/a0)^k
+    def _offset(self, x: np.ndarray) -> np.ndarray:
+        """The part of a jet that vanishes at the point (its value set to zero)."""
         e = x.copy()
         e[:, 0, 0] = 0
-        t = self.mul(e, inv_mod(a0, p))
-        coeffs = [to_mod(_binom_half(k), p) for k in range(self._order() + 1)]
-        return self.mul(self._series(t, coeffs), int(root))
+        return e
 
-    def sincos(self, x, c0: int, s0: int, theta0: int):
-        """``(sin x, cos x)`` for the jet of a state angle with value ``theta0``, ``cos/sin = c0/s0``."""
+    def _coeffs(self, kind: str, q: int = 1) -> list[int]:
+        return _series_coeffs(kind, self._order() + 1, q, self.p)
+
+    def elementary(self, kind: str, args: list, base: tuple[int, ...], order: int):
+        """The jet of an atom (:mod:`vinkit.observability._elementary`) from the jets of its
+        arguments and its value(s) ``base`` at the point; plain ints give the value."""
+        if kind == "atan2":
+            return self.atan2(args[0], args[1], base[0])
+        if kind == "const" or isinstance(args[0], int):
+            return base if kind == "angle" else base[0]
+        x, p = args[0], self.p
+        if kind == "angle":
+            return self.sincos(x, *base)
+        if kind == "exp":
+            return self.mul(self._series(self._offset(x), self._coeffs("exp")), base[0])
+        a0 = int(x[0, 0, 0])
+        if a0 == 0:
+            raise NonGenericPointError(f"{kind} of zero")
+        t = self.mul(self._offset(x), inv_mod(a0, p))
+        if kind == "log":
+            return self.add(self._series(t, self._coeffs("log")), base[0])
+        return self.mul(self._series(t, self._coeffs("root", order)), base[0])  # root
+
+    def atan2(self, y, x, a0: int):
+        """``atan2(y, x)`` with value ``a0`` at the point: ``a0 + atan((x0 y - y0 x)/(x0 x + y0 y))``."""
         p = self.p
-        e = x.copy()
-        e[:, 0, 0] = (e[:, 0, 0] - theta0) % p
-        order = self._order() + 1
-        sin_e = self._series(e, [_trig_coeff(k, True) for k in range(order)])
-        cos_e = self._series(e, [_trig_coeff(k, False) for k in range(order)])
+        if isinstance(x, int) and isinstance(y, int):
+            return a0
+        x0 = x if isinstance(x, int) else int(x[0, 0, 0])
+        y0 = y if isinstance(y, int) else int(y[0, 0, 0])
+        if (x0 * x0 + y0 * y0) % p == 0:
+            raise NonGenericPointError("atan2 at x^2 + y^2 = 0")
+        num = self.add(self.mul(y, x0), self.mul(x, (-y0) % p))  # zero at the point
+        t = self.mul(num, self.inv(self.add(self.mul(x, x0), self.mul(y, y0))))
+        return self.add(self._series(t, self._coeffs("atan")), a0)
+
+    def sincos(self, x, c0: int, s0: int):
+        """``(cos x, sin x)`` for a jet whose value has cosine ``c0`` and sine ``s0``."""
+        p = self.p
+        e = self._offset(x)
+        sin_e = self._series(e, self._coeffs("sin"))
+        cos_e = self._series(e, self._coeffs("cos"))
         s = self.add(self.mul(sin_e, c0), self.mul(cos_e, s0))
         c = self.add(self.mul(cos_e, c0), self.mul(sin_e, (-s0) % p))
-        return s, c
+        return c, s
 
 
-def _binom_half(k: int) -> sp.Rational:
-    return sp.binomial(sp.Rational(1, 2), k)
+@cache
+def _series_coeffs(kind: str, length: int, q: int, p: int) -> list[int]:
+    """Taylor coefficients of ``x**0 .. x**(length-1)`` over GF(p): ``exp``, ``sin``, ``cos``,
+    ``log`` (of ``1 + x``), ``atan``, ``root`` (``(1 + x)**(1/q)``)."""
+    def coeff(k: int) -> sp.Rational:
+        if kind == "exp":
+            return sp.Rational(1, factorial(k))
+        if kind in ("sin", "cos"):
+            if (k % 2 == 1) != (kind == "sin"):
+                return sp.Integer(0)
+            return sp.Rational(-1 if (k // 2) % 2 else 1, factorial(k))
+        if kind == "log":
+            return sp.Rational((-1) ** (k + 1), k) if k else sp.Integer(0)
+        if kind == "atan":
+            return sp.Rational((-1) ** (k // 2), k) if k % 2 else sp.Integer(0)
+        return sp.binomial(sp.Rational(1, q), k)
 
-
-def _trig_coeff(k: int, sine: bool) -> int:
-    """Taylor coefficient of ``x**k`` in ``sin x`` (``sine``) or ``cos x``, as an element of GF(p)."""
-    if (k % 2 == 1) != sine:
-        return 0
-    sign = -1 if (k // 2) % 2 else 1
-    return to_mod(sp.Rational(sign, factorial(k)))
+    return [to_mod(coeff(k), p) for k in range(length)]
 
 
 @dataclass(frozen=True)
@@ -180,84 +215,124 @@ class Program:
     n_vars: int
 
 
-def compile_exprs(exprs: list[sp.Expr], variables: list[sp.Symbol], where: list[str]) -> Program:
-    """Compile ``exprs`` (over ``variables``) into a :class:`Program`; ``where`` names each expr."""
+def compile_exprs(exprs: list[sp.Expr], variables: list[sp.Symbol], where: list[str], atoms: Atoms,
+                  p: int = P) -> Program:
+    """Compile ``exprs`` (over ``variables``) into a :class:`Program`; ``where`` names each expr.
+
+    ``atoms`` rewrites them as rational functions of the variables and its atoms (it must have been
+    built from these expressions or from a superset of their atoms); constants are taken mod ``p``.
+    """
     index = {v: i for i, v in enumerate(variables)}
     instructions: list[tuple] = []
     memo: dict[sp.Expr, int] = {}
+    atom_regs: dict[int, int] = {}
 
     def emit(ins: tuple) -> int:
         instructions.append(ins)
         return len(instructions) - 1
 
+    def atom(k: int, label: str) -> int:
+        if k not in atom_regs:
+            a = atoms.atoms[k]
+            atom_regs[k] = emit(("atom", k, a.kind, tuple(visit(x, label) for x in a.args), a.order))
+        return atom_regs[k]
+
     def visit(e: sp.Expr, label: str) -> int:
         if e in memo:
             return memo[e]
         if e.is_Symbol:
-            if e not in index:
+            owner = atoms.owner(e)
+            if owner is not None:
+                k, part = owner
+                reg = atom(k, label)
+                if atoms.atoms[k].kind == "angle":
+                    reg = emit(("part", reg, part))
+            elif e in index:
+                reg = emit(("var", index[e]))
+            else:
                 raise UnsupportedExpressionError(f"{label}: unknown symbol {e}")
-            reg = emit(("var", index[e]))
         elif e.is_Rational:
-            reg = emit(("const", to_mod(sp.Rational(e))))
+            reg = emit(("const", to_mod(sp.Rational(e), p)))
         elif e.is_Add:
             reg = emit(("add", tuple(visit(a, label) for a in e.args)))
         elif e.is_Mul:
             reg = emit(("mul", tuple(visit(a, label) for a in e.args)))
-        elif e.is_Pow:
-            base, ex = e.args
-            if ex.is_Integer:
-                reg = emit(("pow", visit(base, label), int(ex)))
-            elif ex.is_Rational and ex.q == 2:
-                root = emit(("sqrt", visit(base, label)))
-                reg = emit(("pow", root, int(ex.p)))
-            else:
-                raise UnsupportedExpressionError(f"{label}: only integer and half-integer powers are supported, got {e}")
-        elif isinstance(e, sp.sin | sp.cos):
-            arg = e.args[0]
-            if arg not in index:
-                raise UnsupportedExpressionError(f"{label}: sin/cos need a single state variable as argument, got {e}")
-            reg = emit(("sin" if isinstance(e, sp.sin) else "cos", index[arg]))
-        else:
+        elif e.is_Pow and e.exp.is_Integer:
+            reg = emit(("pow", visit(e.base, label), int(e.exp)))
+        else:  # not produced by Atoms.translate
             raise UnsupportedExpressionError(f"{label}: unsupported operation {type(e).__name__} in {e}")
         memo[e] = reg
         return reg
 
-    outputs = tuple(visit(sp.sympify(e), label) for e, label in zip(exprs, where, strict=True))
+    def translate(e: sp.Expr, label: str) -> sp.Expr:
+        try:
+            return atoms.translate(e)
+        except UnsupportedExpressionError as exc:
+            raise UnsupportedExpressionError(f"{label}: {exc}") from None
+
+    outputs = tuple(visit(translate(e, label), label) for e, label in zip(exprs, where, strict=True))
     return Program(tuple(instructions), outputs, len(variables))
 
 
-def trig_variables(program: Program) -> set[int]:
-    """Indices of the variables that appear inside ``sin``/``cos``."""
-    return {ins[1] for ins in program.instructions if ins[0] in ("sin", "cos")}
+def prime_for(atoms: Atoms) -> int:
+    """The largest prime ``p <= P`` in which every rational constant under a root (``sqrt(3)``, from
+    ``cos(pi/6)`` say) has a root: the exact engine needs that algebraic number in GF(p).  ``P``
+    itself when there is none (a prime is found within a few hundred below ``P``)."""
+    constants = [(sp.Rational(a.args[0]), a.order) for a in atoms.atoms
+                 if a.kind == "root" and a.args[0].is_Rational]
+    p = P
+    while any(nthroot_mod(to_mod(c, p), q, p) is None for c, q in constants):
+        p = sp.prevprime(p)
+    return p
 
 
 @dataclass
 class Point:
-    """A random point of GF(p)^n plus the (cos, sin) values of the angle variables."""
+    """A random point of GF(p)^n plus the value of every atom there (``(cos, sin)`` for angles)."""
 
     values: np.ndarray  # (n,) int64
-    trig: dict[int, tuple[int, int]]  # var index -> (cos, sin), c**2 + s**2 = 1
+    atoms: list[tuple[int, ...]]
 
 
-def random_point(n: int, angles: set[int], rng: np.random.Generator, p: int = P) -> Point:
-    """Uniform point of GF(p)^n; each angle gets a uniform rational point of the circle."""
-    values = rng.integers(1, p, size=n, dtype=np.int64)
-    trig = {}
-    for k in angles:
-        while True:
-            t = int(rng.integers(0, p))
-            den = (1 + t * t) % p
-            if den:
-                break
-        iden = inv_mod(den, p)
-        trig[k] = ((1 - t * t) % p * iden % p, 2 * t % p * iden % p)
-    return Point(values, trig)
+def random_point(n: int, atoms: Atoms, radicands: dict[int, Program], rng: np.random.Generator,
+                 p: int = P) -> Point:
+    """Uniform point of GF(p)^n with its atom values (see :mod:`vinkit.observability._elementary`).
+
+    Free atoms get uniform values (angles a uniform rational point of the circle); a root takes a
+    q-th root of its radicand (``radicands[k]`` computes it), and where there is none the whole point
+    is drawn again, up to ``32 * prod(q)`` times (each root exists with probability about ``1/q``).
+    """
+    alg = Algebra(0, 0, p)
+    tries = 32 * math.prod(a.order for a in atoms.atoms if a.kind == "root")
+    for _ in range(tries):
+        point = Point(rng.integers(1, p, size=n, dtype=np.int64), [])
+        for k, a in enumerate(atoms.atoms):
+            if a.kind == "root":
+                try:
+                    value = run(radicands[k], alg, [int(v) for v in point.values], point)[0] % p
+                except NonGenericPointError:
+                    break
+                root = nthroot_mod(value, a.order, p) if value else None
+                if root is None:
+                    break
+                point.atoms.append((int(root),))
+            elif a.kind == "angle":
+                t = int(rng.integers(0, p))
+                den = (1 + t * t) % p
+                if not den:
+                    break
+                iden = inv_mod(den, p)
+                point.atoms.append(((1 - t * t) % p * iden % p, 2 * t % p * iden % p))
+            else:
+                point.atoms.append((int(rng.integers(1 if a.kind == "exp" else 0, p)),))
+        else:
+            return point
+    raise NonGenericPointError(f"{a.label} has no value modulo p at {tries} random points")
 
 
 def run(program: Program, alg: Algebra, inputs: list, point: Point) -> list:
     """Evaluate ``program`` on jets ``inputs`` (one per variable); returns the output jets/ints."""
     regs: list = []
-    sincos_cache: dict[int, tuple] = {}
     for ins in program.instructions:
         op = ins[0]
         if op == "var":
@@ -274,14 +349,11 @@ def run(program: Program, alg: Algebra, inputs: list, point: Point) -> list:
                 val = alg.mul(val, regs[r])
         elif op == "pow":
             val = alg.pow(regs[ins[1]], ins[2])
-        elif op == "sqrt":
-            val = alg.sqrt(regs[ins[1]])
-        else:  # sin / cos
-            k = ins[1]
-            if k not in sincos_cache:
-                c0, s0 = point.trig[k]
-                sincos_cache[k] = alg.sincos(inputs[k], c0, s0, int(point.values[k]))
-            val = sincos_cache[k][0 if op == "sin" else 1]
+        elif op == "atom":
+            _, k, kind, args, order = ins
+            val = alg.elementary(kind, [regs[r] for r in args], point.atoms[k], order)
+        else:  # part: cos or sin of an angle
+            val = regs[ins[1]][ins[2]]
         regs.append(val)
     return [regs[r] for r in program.outputs]
 

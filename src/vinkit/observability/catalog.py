@@ -8,6 +8,7 @@ unicycle-gps-unknown-v   FnT Sec. 2.5.2, eq. 2.17 (linear speed unknown)
 icra2011                 ICRA 2011 eq. 1-3 (camera + IMU, one feature): symmetry eq. 4
 fnt-thm1 ... fnt-thm5    FnT Theorems 1-5 (biases, g, extrinsics; 1-2 accelerometers, no gyro)
 range-2d                 not from the papers: unicycle with a range to a beacon at the origin
+bearing-2d               not from the papers: unicycle with the bearing (atan2) of a landmark
 ======================== ===================================================================
 """
 

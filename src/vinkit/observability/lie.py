@@ -9,18 +9,20 @@ The numeric evaluator never builds the (huge) symbolic Lie derivatives: ``L_sigm
 coefficient of ``s_1 ... s_k`` in ``h(y_1)`` with ``y_k = x0 + s_k f_{i_k}(x0)`` and
 ``y_j = y_{j+1} + s_j f_{i_j}(y_{j+1})`` (nested first-order flows, ``s_j**2 = 0``), and its
 gradient rides along as a dual part.  Sequences share their tails, so the flows are evaluated once per
-node of a suffix tree.
+node of a suffix tree.  Elementary functions (exp, sin, atan2, ...) are atoms whose jets are composed
+with the jets of their arguments (:mod:`vinkit.observability._elementary`): the flows stay in the
+original state space and every gradient is with respect to the original state.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 import sympy as sp
 
 from vinkit.observability import _jet
-from vinkit.observability.rank import P
+from vinkit.observability._elementary import Atoms
 
 Seq = tuple[int, ...]
 
@@ -45,27 +47,37 @@ def sequences(n_fields: Iterable[int], order: int) -> list[Seq]:
 
 
 class LieEvaluator:
-    """Exact values and gradients of ``L_sigma h`` at points of GF(p)^n for compiled fields/outputs."""
+    """Exact values and gradients of ``L_sigma h`` at points of GF(p)^n for compiled fields/outputs.
+
+    ``extra`` names further expressions that will be evaluated at the same points (observable-mode
+    checks, :meth:`compile`): the elementary functions of all of them share one table of atoms
+    (:class:`vinkit.observability._elementary.Atoms`).  The modulus ``p`` defaults to
+    :func:`vinkit.observability._jet.prime_for` the atoms (``P`` unless a constant root needs another).
+    """
 
     def __init__(self, state: Sequence[sp.Symbol], fields: Sequence[Sequence[sp.Expr]],
                  outputs: Sequence[sp.Expr], field_names: Sequence[str], output_names: Sequence[str],
-                 p: int = P):
+                 p: int | None = None, extra: Mapping[str, sp.Expr] | None = None):
         self.state = list(state)
         self.n = len(self.state)
-        self.p = p
-        self.fields = [
-            _jet.compile_exprs(list(f), self.state, [f"{name}[{x}]" for x in self.state])
-            for f, name in zip(fields, field_names, strict=True)
-        ]
-        self.outputs = _jet.compile_exprs(list(outputs), self.state, list(output_names))
-        angles = _jet.trig_variables(self.outputs)
-        for prog in self.fields:
-            angles |= _jet.trig_variables(prog)
-        self.angles = angles
+        extra = extra or {}
+        self.atoms = Atoms([c for f in fields for c in f] + list(outputs) + list(extra.values()), self.state,
+                           [f"{name}[{x}]" for name in field_names for x in self.state] + list(output_names)
+                           + [f"check {name}" for name in extra])
+        self.p = _jet.prime_for(self.atoms) if p is None else p
+        self.fields = [self.compile(list(f), [f"{name}[{x}]" for x in self.state])
+                       for f, name in zip(fields, field_names, strict=True)]
+        self.outputs = self.compile(list(outputs), list(output_names))
+        self._radicands = {k: self.compile([a.args[0]], [a.label])
+                           for k, a in enumerate(self.atoms.atoms) if a.kind == "root"}
+
+    def compile(self, exprs: Sequence[sp.Expr], where: Sequence[str]) -> _jet.Program:
+        """A program for ``exprs`` (the evaluator's fields, outputs or ``extra``) over the state."""
+        return _jet.compile_exprs(list(exprs), self.state, list(where), self.atoms, self.p)
 
     def random_point(self, rng: np.random.Generator) -> _jet.Point:
-        """A uniform random point (angles on the rational circle)."""
-        return _jet.random_point(self.n, self.angles, rng, self.p)
+        """A uniform random point with the values of the atoms there (angles on the rational circle)."""
+        return _jet.random_point(self.n, self.atoms, self._radicands, rng, self.p)
 
     def field_values(self, point: _jet.Point, i: int) -> np.ndarray:
         """``f_i(x0)`` as an ``(n,)`` array over GF(p)."""

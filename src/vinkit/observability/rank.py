@@ -12,7 +12,9 @@ coefficients.)  A *full* rank found at any point is certain.
 
 All arrays are ``int64`` with entries in ``[0, P)``.  ``P`` is the largest prime below ``2**23`` so
 that the jet arithmetic (:mod:`vinkit.observability._jet`) can run its subset convolutions as exact
-float64 matrix products (BLAS); the smaller field is compensated by more random points.
+float64 matrix products (BLAS); the smaller field is compensated by more random points.  A system
+with a rational constant under a root (``sqrt(3)``) uses the next smaller prime in which that root
+exists (:func:`vinkit.observability._jet.prime_for`).
 """
 
 from __future__ import annotations

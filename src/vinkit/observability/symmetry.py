@@ -20,6 +20,11 @@
    quadratic fields), then verified at fresh points.
 4. *Observable modes* (Prop. 1–2): ``g(x)`` is observable iff its gradient is orthogonal to all
    symmetries.
+
+Fields, outputs and checks may use elementary functions (exp, log, atan2, Abs, tanh, ...): they are
+auxiliary Pfaffian states of the exact engine (:mod:`vinkit.observability._elementary`), so every
+rank and symmetry above is one of the original state.  A random point where some expression is
+undefined is replaced by another one, :data:`_TRIES` times at most.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ import sympy as sp
 
 from vinkit.errors import VinkitError
 from vinkit.observability import _jet
+from vinkit.observability._elementary import UnsupportedExpressionError
 from vinkit.observability.lie import LieEvaluator, Seq
 from vinkit.observability.rank import (
     P,
@@ -168,26 +174,59 @@ def _scan(ev: LieEvaluator, ext: Extension, point: _jet.Point, cap: int, known_o
     return _Scan(qp.rank, qp.phi, qp.accepted, [min(u, k_done) for u in usable], levels, k_done, tests)
 
 
-def _evaluator(ext: Extension) -> LieEvaluator:
+def _evaluator(ext: Extension, checks: dict[str, sp.Expr]) -> LieEvaluator:
     extra = [f for _, comp, f in ext.unknown_dirs if comp is None]
     try:
         ev = LieEvaluator(ext.state, ext.fields + extra, ext.outputs,
                           ext.field_names + [f"f[{w}]" for w, c, _ in ext.unknown_dirs if c is None],
-                          ext.output_names)
-    except _jet.UnsupportedExpressionError as exc:
+                          ext.output_names, extra=checks)
+    except UnsupportedExpressionError as exc:
         raise VinkitError(str(exc)) from None
     return ev
 
 
-def _draw(ev: LieEvaluator, rng: np.random.Generator, fn, tries: int = 20):
-    """Run ``fn(point)`` at fresh random points until it avoids every pole."""
-    for _ in range(tries):
-        point = ev.random_point(rng)
+_TRIES = 5
+"""Random points tried for one evaluation before giving up.  A generic point fails (hits a pole)
+with probability about ``degree / p`` (below 1e-4), so five failures mean that an expression is
+undefined almost everywhere modulo p."""
+
+
+def _draw(ev: LieEvaluator, rng: np.random.Generator, fn):
+    """Run ``fn(point)`` at fresh random points (up to :data:`_TRIES`) until it avoids every pole."""
+    reason = ""
+    for _ in range(_TRIES):
         try:
+            point = ev.random_point(rng)
             return point, fn(point)
-        except _jet.NonGenericPointError:
-            continue
-    raise VinkitError("could not find a regular random point (every draw hit a pole)")
+        except _jet.NonGenericPointError as exc:
+            reason = str(exc)
+    raise VinkitError(f"no regular random point in {_TRIES} tries (last one: {reason}): an expression of "
+                      "the system is undefined at generic points modulo p")
+
+
+def _check_independent(ev: LieEvaluator, rng: np.random.Generator) -> None:
+    """Reject log-like atoms that are not algebraically independent (:meth:`Atoms.logarithmic`).
+
+    Their gradients are evaluated at ``m // n + 2`` random points; a constant linear relation among
+    them at all of these is a relation of the functions (one-sided: independent functions pass
+    except with probability about ``degree / p``).
+    """
+    members = ev.atoms.logarithmic()
+    if len(members) < 2:
+        return
+    prog = ev.compile([ev.atoms.atoms[k].symbols[0] for k in members], [ev.atoms.atoms[k].label for k in members])
+    alg = _jet.Algebra(0, ev.n, ev.p)
+
+    def gradients(point):
+        outs = _jet.run(prog, alg, _jet.state_jets(alg, point), point)
+        return np.stack([_jet.as_jet(alg, o, 1)[0, 0, 1:] for o in outs], axis=1)
+
+    null = nullspace_mod(np.concatenate([_draw(ev, rng, gradients)[1] for _ in range(len(members) // ev.n + 2)]), ev.p)
+    if null.shape[1]:
+        names = ", ".join(ev.atoms.atoms[members[i]].label for i in np.nonzero(null[:, 0])[0])
+        raise VinkitError(f"{names} are functionally dependent (a combination of them with constant "
+                          "coefficients is constant); the exact engine needs independent functions: "
+                          "write the system with fewer of them")
 
 
 @dataclass
@@ -253,39 +292,37 @@ def _label_str(ext: Extension, label: Label) -> str:
     return f"L^{len(s)}_{{{','.join(str(i) for i in s)}}} {ext.output_names[j]}" if s else f"L^0 {ext.output_names[j]}"
 
 
-def _degree_bound(ext: Extension, order: int, rank: int) -> int:
+def _degree_bound(ev: LieEvaluator, ext: Extension, order: int, rank: int) -> int:
     """Total-degree bound of a maximal minor's numerator (for the Schwartz–Zippel bound).
 
     With ``h = N/D`` (degrees ``a``, ``b``) and fields over a common denominator ``E`` (numerator
     degree ``c``, ``deg E = e``), ``L^k h`` has numerator degree at most ``a + k (b + c + e)`` over
-    ``D^(k+1) E^(2k)``; a gradient row adds ``b + e``.  Each ``sin``/``cos``/``sqrt`` atom counts as a
-    variable and doubles the bound (degree of the curve it lives on).
+    ``D^(k+1) E^(2k)``; a gradient row adds ``b + e``.  Elementary functions count through the
+    auxiliary-state extension: their atoms are variables, their time derivatives extra field
+    components (:meth:`Atoms.extension`), and the bound is multiplied by the degree of the variety
+    their values are drawn on (:meth:`Atoms.degree_factor`).
     """
-    atoms: dict[sp.Expr, sp.Symbol] = {}
+    table = ev.atoms
 
     def degs(e: sp.Expr) -> tuple[int, int]:
-        e = sp.sympify(e)
-        e = e.xreplace({a: atoms.setdefault(a, sp.Dummy()) for a in e.atoms(sp.sin, sp.cos)})
-        e = e.replace(lambda x: x.is_Pow and x.exp.is_Rational and not x.exp.is_Integer,
-                      lambda x: atoms.setdefault(sp.sqrt(x.base), sp.Dummy()) ** (2 * x.exp))
         gens = sorted(e.free_symbols, key=str) or [sp.Dummy()]
         if e.is_polynomial(*gens):  # the common case; together() is slow on large polynomials
             return sp.Poly(e, *gens).total_degree(), 0
         num, den = sp.fraction(sp.together(e))
         return sp.Poly(num, *gens).total_degree(), sp.Poly(den, *gens).total_degree()
 
-    out = [degs(h) for h in ext.outputs]
+    out = [degs(table.translate(h)) for h in ext.outputs]
     a, b = max(d[0] for d in out), max(d[1] for d in out)
     c, dens = 0, set()
     for f in ext.fields + [f for _, comp, f in ext.unknown_dirs if comp is None]:
-        for comp in f:
+        for comp in [table.translate(x) for x in f] + table.extension(f):
             num_deg, den_deg = degs(comp)
             c = max(c, num_deg)
             if den_deg:
                 dens.add(sp.fraction(sp.together(comp))[1])
     e = sum(degs(d)[0] for d in dens)
     row = a + order * (b + c + e) + b + e
-    return max(1, rank) * max(1, row) * 2 ** len(atoms)
+    return max(1, rank) * max(1, row) * table.degree_factor()
 
 
 _MAX_STEPS = 64
@@ -316,12 +353,13 @@ def analyze(system: ControlSystem, max_order: int | None = None, checks: dict[st
     decisions = 0
     for _ in range(_MAX_STEPS):
         ext = build_extension(system, counts)
-        ev = _evaluator(ext)
-        _add_check_angles(ev, all_checks)
+        ev = _evaluator(ext, all_checks)
+        if not steps:
+            _check_independent(ev, rng)
         order_cap = cap if cap is not None else (4 if has_unknown else max(len(ext.state) - 1, 1))
         best, scans, pts = _scan_points(ev, ext, rng, order_cap, points, known_only=not has_unknown)
         n_o = system.n
-        sym_dim = max(rank_mod(s.phi[:n_o]) for s in scans) if best.phi.shape[1] else 0
+        sym_dim = max(rank_mod(s.phi[:n_o], ev.p) for s in scans) if best.phi.shape[1] else 0
         decisions += best.tests
         steps.append(Step([str(s) for s in ext.state], list(ext.field_names), dict(zip(ext.output_names, best.usable, strict=True)),
                           best.rank, [_label_str(ext, lab) for lab in best.independent], sym_dim))
@@ -334,7 +372,7 @@ def analyze(system: ControlSystem, max_order: int | None = None, checks: dict[st
         for j, lvl in blocking.items():
             if lvl == low:
                 counts[system.unknown_inputs[j]] += 1
-    bound = schwartz_zippel_bound(_degree_bound(ext, best.orders, best.rank), points)
+    bound = schwartz_zippel_bound(_degree_bound(ev, ext, best.orders, best.rank), points, ev.p)
     check_results = {name: _is_observable(ev, ext, best, sp.sympify(g), pts, scans, rng)
                      for name, g in all_checks.items()}
     decisions += len(check_results)
@@ -348,16 +386,6 @@ def analyze(system: ControlSystem, max_order: int | None = None, checks: dict[st
         closed_form=len(fields) == sym_dim, checks=check_results, steps=steps,
         failure_probability=min(1.0, decisions * bound), seconds=time.perf_counter() - t0,
         sufficient_only=has_unknown)
-
-
-def _add_check_angles(ev: LieEvaluator, checks: dict[str, sp.Expr]) -> None:
-    """Angles that only a check uses must also be drawn on the rational circle."""
-    for name, g in checks.items():
-        try:
-            prog = _jet.compile_exprs([sp.sympify(g)], ev.state, [f"check {name}"])
-        except _jet.UnsupportedExpressionError as exc:
-            raise VinkitError(str(exc)) from None
-        ev.angles |= _jet.trig_variables(prog)
 
 
 def _scan_points(ev, ext, rng, cap, points, known_only):
@@ -382,7 +410,7 @@ def _scan_points(ev, ext, rng, cap, points, known_only):
 
 
 def _gradient_at(ev: LieEvaluator, g: sp.Expr, point: _jet.Point, n_orig: int) -> np.ndarray:
-    prog = _jet.compile_exprs([g], ev.state, ["check"])
+    prog = ev.compile([g], ["check"])
     alg = _jet.Algebra(0, ev.n, ev.p)
     val = _jet.as_jet(alg, _jet.run(prog, alg, _jet.state_jets(alg, point), point)[0], 1)
     return val[0, 0, 1 : n_orig + 1]
@@ -391,8 +419,8 @@ def _gradient_at(ev: LieEvaluator, g: sp.Expr, point: _jet.Point, n_orig: int) -
 def _is_observable(ev, ext, best, g, pts, scans, rng) -> bool:
     """Prop. 1/2: ``grad g`` orthogonal to the (projected) symmetries at generic points.
 
-    Uses the scan points; where ``g`` is undefined there (a pole, or a radicand that is not a square
-    mod p) a fresh point is drawn and the null space recomputed from the independent derivatives.
+    Uses the scan points; where ``g`` is undefined there (a pole mod p) a fresh point is drawn and
+    the null space recomputed from the independent derivatives.
     """
     n_o = ext.n_orig
     for pt, sc in zip(pts, scans, strict=True):
@@ -458,12 +486,12 @@ def _symmetry_fields(ev, system, ext, best, scans, pts, dim, rng, checks: int) -
     return []
 
 
-def _mono_values(point: _jet.Point, monos) -> np.ndarray:
+def _mono_values(point: _jet.Point, monos, p: int) -> np.ndarray:
     vals = []
     for m in monos:
         v = 1
         for i in m:
-            v = v * int(point.values[i]) % P
+            v = v * int(point.values[i]) % p
         vals.append(v)
     return np.array(vals, dtype=np.int64)
 
@@ -473,7 +501,7 @@ def _fit(pool, support, monos, p) -> np.ndarray:
     eqs = []
     for pt, phi in pool:
         ann = _annihilator(phi, p)[:, support]  # rows orthogonal to the symmetries, support part
-        mv = _mono_values(pt, monos)
+        mv = _mono_values(pt, monos, p)
         eqs.append((ann[:, :, None] * mv[None, None, :] % p).reshape(len(ann), -1))
     return nullspace_mod(np.concatenate(eqs), p)
 
@@ -497,7 +525,7 @@ def _pick_fields(coeff, support, monos, system, point, dim, p) -> list[list[sp.E
     chosen, vecs = [], []
     for w in sorted(candidates, key=lambda w: max(sp.Poly(c, *system.state).total_degree() if c != 0 else 0 for c in w)):
         v = _field_at(w, system, point, p)
-        if rank_mod(np.array(vecs + [v])) > len(vecs):
+        if rank_mod(np.array(vecs + [v]), p) > len(vecs):
             chosen.append(_normalize(w, system.state))
             vecs.append(v)
         if len(chosen) == dim:
@@ -507,7 +535,7 @@ def _pick_fields(coeff, support, monos, system, point, dim, p) -> list[list[sp.E
 
 def _field_at(w, system, point, p) -> list[int]:
     subs = {s: int(v) for s, v in zip(system.state, point.values[: system.n], strict=True)}
-    return [to_mod(sp.Rational(sp.sympify(c).xreplace(subs))) % p for c in w]
+    return [to_mod(sp.Rational(sp.sympify(c).xreplace(subs)), p) for c in w]
 
 
 def _normalize(w: list[sp.Expr], state) -> list[sp.Expr]:

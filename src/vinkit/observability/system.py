@@ -18,8 +18,11 @@ YAML layout (every expression is a string parsed by sympy; ``^`` means power)::
     checks: {heading: theta}          # optional functions to test for observability
     max_order: 3                      # optional default for the Lie-derivative order
 
-Expressions may use ``+ - * / ^ **``, numbers, ``sin``, ``cos``, ``sqrt`` and ``pi``; they are
-parsed with sympy (which evaluates Python), so only load files you trust.  Outputs may depend on
+Expressions may use ``+ - * / ^ **`` (any exponent), numbers, ``pi``, ``E`` and the elementary
+functions of :data:`vinkit.observability._elementary.ACCEPTED` (``exp``, ``log``, ``sqrt``, the
+trigonometric and hyperbolic functions and their inverses, ``atan2``, ``Abs``, ``sign``); anything
+else (``floor``, ``Piecewise``, an undefined function) is an error naming it.  They are parsed with
+sympy (which evaluates Python), so only load files you trust.  Outputs may depend on
 known inputs (e.g. a camera velocity that contains the gyro rate, FnT eq.
 2.25); the analysis then treats those inputs as measured states.  They may not depend on unknown
 inputs.
@@ -38,8 +41,8 @@ import sympy as sp
 from sympy.parsing.sympy_parser import convert_xor, parse_expr, standard_transformations
 
 from vinkit.errors import VinkitError
+from vinkit.observability._elementary import ACCEPTED, UnsupportedExpressionError, check_supported
 
-_FUNCTIONS = {"sin": sp.sin, "cos": sp.cos, "sqrt": sp.sqrt, "pi": sp.pi}
 _TRANSFORMS = standard_transformations + (convert_xor,)
 
 
@@ -91,10 +94,18 @@ class ControlSystem:
         """Parse a user expression over this system's state (e.g. a ``--check`` argument)."""
         namespace = {str(s): s for s in self.state}
         expr = _parse(text, namespace, what)
+        _supported(expr, what)
         extra = expr.free_symbols - set(self.state)
         if extra:
             raise VinkitError(f"{what}: unknown symbol(s) {_names(extra)}; the state is {_names(self.state)}")
         return expr
+
+
+def _supported(expr: sp.Expr, label: str) -> None:
+    try:
+        check_supported(expr, label)
+    except UnsupportedExpressionError as exc:
+        raise VinkitError(str(exc)) from None
 
 
 def _names(symbols) -> str:
@@ -108,8 +119,9 @@ def _parse(text: Any, namespace: dict[str, Any], what: str) -> sp.Expr:
     if "__" in str(text) or any(word in str(text).split() for word in ("lambda", "import")):
         # parse_expr evaluates Python; keep it to arithmetic on declared names
         raise VinkitError(f"{what}: {text!r} is not an arithmetic expression")
-    globals_ = {"__builtins__": {}, "Symbol": sp.Symbol, "Integer": sp.Integer,
-                "Float": sp.Float, "Rational": sp.Rational, **_FUNCTIONS}
+    # Function: other names called like functions parse as undefined ones, rejected by name later
+    globals_ = {"__builtins__": {}, "Symbol": sp.Symbol, "Integer": sp.Integer, "Function": sp.Function,
+                "Float": sp.Float, "Rational": sp.Rational, **ACCEPTED}
     try:
         expr = parse_expr(str(text), local_dict=dict(namespace), global_dict=globals_,
                           transformations=_TRANSFORMS)
@@ -171,16 +183,19 @@ def from_sympy(state: Sequence[sp.Symbol], dynamics: Mapping[sp.Symbol, sp.Expr]
         raise VinkitError(f"{where}outputs: at least one output is required")
     allowed = set(state) | set(known) | set(unknown)
     for s, e in zip(state, dyn, strict=True):
+        _supported(e, f"{where}dynamics.{s}")
         _check_symbols(e, allowed, f"{where}dynamics.{s}", state, known, unknown)
         _check_affine(e, known + unknown, f"{where}dynamics.{s}")
     for i, (nm, e) in enumerate(zip(out_names, outs, strict=True)):
         label = f"{where}outputs[{i}] ({nm})"
+        _supported(e, label)
         _check_symbols(e, allowed, label, state, known, unknown)
         bad = e.free_symbols & set(unknown)
         if bad:
             raise VinkitError(f"{label}: an output cannot depend on the unknown input(s) {_names(bad)}")
     check_items = tuple((str(k), sp.sympify(v)) for k, v in (checks or {}).items())
     for nm, e in check_items:
+        _supported(e, f"{where}checks.{nm}")
         _check_symbols(e, set(state), f"{where}checks.{nm}", state, (), ())
     if max_order is not None and (not isinstance(max_order, int) or max_order < 0):
         raise VinkitError(f"{where}max_order: expected a non-negative integer, got {max_order!r}")
