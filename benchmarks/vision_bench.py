@@ -48,7 +48,7 @@ def bench_tracker(path: str, repeats: int) -> None:
     cam0, cam1 = CameraModel.from_calibration(c0.calib), CameraModel.from_calibration(c1.calib)
     bias = np.column_stack([np.interp(c0.t[frames], ds.ground_truth.t, ds.ground_truth.bg[:, i])
                             for i in range(3)])
-    rots = gyro_camera_rotations(ds, c0.t[frames], bias, cam0.T_BC)
+    rots = gyro_camera_rotations(ds.imu, c0.t[frames], bias, cam0.T_BC)
     ours, base = [], []
     for _ in range(repeats):
         tracker = StereoTracker(cam0, cam1)

@@ -96,7 +96,7 @@ def ransac_study(seq: RenderedSequence, folder: Path, tracks, pairs: int, gap: i
         err = np.where(seen, np.linalg.norm(uv_b - true_b, axis=1), np.inf)
         inlier, outlier = err < 1.0, err > 3.0
         xa, xb = cam.undistort(uv_a), cam.undistort(uv_b)
-        R_ba = gyro_camera_rotations(ds, np.array([ta, tb]), None, cam.T_BC)[1]
+        R_ba = gyro_camera_rotations(ds.imu, np.array([ta, tb]), None, cam.T_BC)[1]
         R_WC_b, _ = seq.camera_pose(0, tb)
         up = R_WC_b.T @ np.array([0.0, 0.0, 1.0])
         results = {"2pt (IMU)": ransac_2pt(xa, xb, R_ba, thr, seed=seed),

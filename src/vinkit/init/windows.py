@@ -4,6 +4,7 @@ images)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,11 +37,13 @@ def track_window(
     max_images: int | None = None,
     max_features: int | None = None,
     cam_id: int = 0,
+    feature_filter: Callable[[TrackWindow], np.ndarray] | None = None,
 ) -> TrackWindow:
     """Frames of ``cam_id`` in ``[t0, t0 + duration]`` [s] and the features tracked through all of them.
 
-    ``max_images`` keeps that many frames evenly spread (first and last included); ``max_features``
-    keeps the longest-lived tracks. Raises :class:`VinkitError` naming the window when fewer than
+    ``max_images`` keeps that many frames evenly spread (first and last included);
+    ``feature_filter`` (a window of every complete track -> (N,) bool keep mask, e.g. an IMU-aided
+    RANSAC) removes tracks first, then ``max_features`` keeps the longest-lived of the rest. Raises :class:`VinkitError` naming the window when fewer than
     two frames or no complete track remain.
     """
     if not (np.isfinite(t0) and np.isfinite(duration) and duration > 0.0):
@@ -66,14 +69,19 @@ def track_window(
             f"no feature of cam{cam_id} is tracked through all {frames.size} frames of "
             f"[{t0:.3f}, {t0 + duration:.3f}] s; shorten the window or lower the number of images"
         )
-    if max_features is not None and complete.size > max_features:
-        life = np.array([np.sum(ids == f) for f in complete])
-        complete = complete[np.argsort(-life, kind="stable")[:max_features]]
-        complete.sort()
     out = np.empty((frames.size, complete.size, 2))
     for j, tf in enumerate(frames):
         m = in_window & (np.abs(t_obs - tf) < 1e-9)
         order = {f: k for k, f in enumerate(ids[m])}
         rows = np.flatnonzero(m)
         out[j] = xy[rows[[order[f] for f in complete]]]
-    return TrackWindow(frames, out, complete)
+    keep = np.ones(complete.size, bool)
+    if feature_filter is not None:
+        keep = np.asarray(feature_filter(TrackWindow(frames, out, complete)), bool)
+        if not keep.any():
+            raise VinkitError(f"none of the {complete.size} complete tracks of [{t0:.3f}, {t0 + duration:.3f}] s "
+                              "passes the feature filter (outlier test)")
+    if max_features is not None and keep.sum() > max_features:
+        life = np.array([np.sum(ids == f) for f in complete[keep]])
+        keep[np.flatnonzero(keep)[np.argsort(-life, kind="stable")[max_features:]]] = False
+    return TrackWindow(frames, out[:, keep], complete[keep])

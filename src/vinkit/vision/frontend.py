@@ -10,11 +10,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import cv2
 import numpy as np
 
-from vinkit.datasets import EurocDataset, FeatureTracks
+from vinkit.datasets import EurocDataset, FeatureTracks, ImuData
 from vinkit.datasets.inspect import rest_at
 from vinkit.errors import VinkitError
 from vinkit.geometry.so3 import Array
@@ -87,23 +88,22 @@ def stereo_epipolar_errors(tracks: FeatureTracks, cam0: CameraModel, cam1: Camer
     return epipolar_distance(E, tracks.xy[left][idx], tracks.xy[right]) * cam1.focal
 
 
-def gyro_camera_rotations(dataset: EurocDataset, t: Array, bias: Array | None,
-                          T_BC: Array) -> list[Array | None]:
+def gyro_camera_rotations(imu: ImuData, t: Array, bias: Array | None, T_BC: Array,
+                          source: str | Path | None = None) -> list[Array | None]:
     """``R_{C_k C_{k-1}}`` for consecutive frame times ``t`` [s] (None for the first frame).
 
-    Uses :func:`vinkit.imu.preintegrate` (its ``dR = R_{B_{k-1} B_k}``) over each interval;
-    ``bias`` (len(t), 3) is the gyroscope bias [rad/s] at each frame (zero if None); the bias at
-    the start of an interval is used for it.
+    Uses :func:`vinkit.imu.preintegrate` (its ``dR = R_{B_{k-1} B_k}``) over each interval of
+    ``imu``; ``bias`` (len(t), 3) is the gyroscope bias [rad/s] at each frame (zero if None); the
+    bias at the start of an interval is used for it. ``source`` names the IMU in errors.
     """
     from vinkit.imu import preintegrate, window_slice
 
-    imu = dataset.imu
     out: list[Array | None] = [None]
     for k in range(1, len(t)):
         t0, t1 = float(t[k - 1]), float(t[k])
         if t0 < imu.t[0] or t1 > imu.t[-1]:
             raise VinkitError(f"IMU data ({imu.t[0]:.3f}-{imu.t[-1]:.3f} s) does not cover the "
-                              f"frame interval {t0:.3f}-{t1:.3f} s", dataset.root / "imu0")
+                              f"frame interval {t0:.3f}-{t1:.3f} s", source)
         sl = window_slice(imu.t, t0, t1)
         bg = np.zeros(3) if bias is None else bias[k - 1]
         pim = preintegrate(imu.t[sl], imu.gyro[sl], imu.accel[sl], t0, t1, bg=bg)
@@ -153,7 +153,7 @@ def track_euroc(dataset: EurocDataset, start: float = 0.0, duration: float | Non
         if rest is not None:
             bias = np.tile(rest.gyro_mean, (len(frames), 1))
             bias_name = f"rest interval {rest.t0:.2f}-{rest.t1:.2f} s"
-        rotations = gyro_camera_rotations(dataset, c0.t[frames], bias, cam0.T_BC)
+        rotations = gyro_camera_rotations(dataset.imu, c0.t[frames], bias, cam0.T_BC, dataset.root / "imu0")
     tracker = StereoTracker(cam0, cam1, config)
     stats: list[FrameStats] = []
     for i, k in enumerate(frames):

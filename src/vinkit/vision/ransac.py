@@ -312,3 +312,28 @@ def camera_rotation(dR: ArrayLike, T_BC: ArrayLike) -> Array:
     """
     R_BC = np.asarray(T_BC, dtype=float)[:3, :3]
     return R_BC.T @ np.asarray(dR, dtype=float).T @ R_BC
+
+
+def consistent_tracks(xy: ArrayLike, R_next_prev: list[Array], threshold: float, seed: int | None = 0) -> np.ndarray:
+    """Tracks consistent with the gyroscope's rotations over a window of images (FnT Sec. 4.3.2).
+
+    Args:
+        xy: (n_i, N, 2) undistorted normalized coordinates of N tracks in n_i images.
+        R_next_prev: the n_i - 1 camera rotations ``R_{C_{j+1} C_j}`` (e.g. from
+            :func:`vinkit.vision.frontend.gyro_camera_rotations`).
+        threshold: Sampson distance limit [normalized units = pixels / focal length].
+
+    Returns:
+        (N,) bool: tracks that are 2-point-RANSAC inliers (:func:`ransac_2pt`) in every
+        consecutive pair of images; one wrong association anywhere removes the track.
+    """
+    xy = np.asarray(xy, dtype=float)
+    if xy.ndim != 3 or xy.shape[2] != 2 or len(R_next_prev) != xy.shape[0] - 1:
+        raise VinkitError(f"expected (n_i, N, 2) tracks and n_i - 1 rotations, got {xy.shape} and "
+                          f"{len(R_next_prev)}")
+    keep = np.ones(xy.shape[1], bool)
+    if xy.shape[1] < 2:
+        return keep
+    for j, R in enumerate(R_next_prev):
+        keep &= ransac_2pt(xy[j], xy[j + 1], R, threshold, seed=seed).inliers
+    return keep

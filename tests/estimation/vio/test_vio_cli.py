@@ -108,7 +108,7 @@ def test_imu_gap_inside_the_camera_stream_restarts_after_it(sim_dir: Path, share
         run_vio(inp, VioConfig(max_restarts=0))
     short = load_input(sim_dir, mono=True)
     ts = short.imu.t
-    cut = (ts < ts[0] + 0.8) | (ts > ts[0] + 1.2)
+    cut = (ts < ts[0] + 0.8) | (ts > ts[0] + 1.75)  # 3 frames left after it: no closed-form window
     short = VioInput(ImuData(ts[cut], short.imu.gyro[cut], short.imu.accel[cut], short.imu.t_origin_ns),
                      short.noise, short.features, short.calibs, short.t_origin_ns, "sim")
     res = run_vio(short, VioConfig())

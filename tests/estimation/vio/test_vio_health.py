@@ -8,10 +8,12 @@ import dataclasses
 import numpy as np
 import pytest
 
+from vinkit.datasets import groundtruth_to_tum
 from vinkit.errors import DegenerateProblemError
 from vinkit.estimation.vio.config import VioConfig
 from vinkit.estimation.vio.pipeline import VioInput, run_vio
 from vinkit.estimation.vio.window import NavState
+from vinkit.eval import associate, ate
 from vinkit.sensors import EUROC_IMU_NOISE
 from vinkit.sim import SimConfig, simulate_dataset
 
@@ -28,8 +30,11 @@ def _input(d, imu=None, tracks=None) -> VioInput:
 
 def test_clean_run_has_no_health_warning(v1):
     res = run_vio(_input(v1), VioConfig())
-    assert not [w for w in res.warnings if "miss their observations" in w or "no landmark" in w or "diverged" in w]
+    assert not [w for w in res.warnings if "miss their observations" in w or "no landmark" in w or "diverged" in w
+                or "prediction gate" in w]
     assert "restarts" not in res.init
+    gated = res.summary()["observations_gated"]
+    assert gated["dropped"] <= 1e-3 * gated["checked"] and gated["checked"] > 10_000
 
 
 def test_frozen_bearings_are_reported_as_a_misfit(v1):
@@ -44,7 +49,8 @@ def test_frozen_bearings_are_reported_as_a_misfit(v1):
     # The closed-form start refuses every window (none fits), and says why, window by window.
     with pytest.raises(DegenerateProblemError, match="failed on every window") as err:
         run_vio(frozen, VioConfig())
-    assert "chi-square" in str(err.value) and "[11.00, 12.00] s" in str(err.value)
+    msg = str(err.value)  # after the gyro-aided RANSAC, the few tracks left fit no motion
+    assert ("chi-square" in msg or "implausible solution" in msg) and "[11.00, 12.00] s" in msg
     assert "[12.00, 13.00] s" not in str(err.value)  # no window past the data
     gt = v1.ground_truth
     start = NavState(gt.R[0], gt.p[0], gt.v[0], gt.bg[0], gt.ba[0])
@@ -67,3 +73,19 @@ def test_divergence_restarts_from_the_last_good_state(v1):
     assert np.all(np.diff(res.t) > 0)
     with pytest.raises(Exception, match="diverged"):
         run_vio(_input(v1, imu=dataclasses.replace(imu, accel=acc)), VioConfig(max_restarts=0))
+
+
+def test_wrong_associations_are_gated_and_reported(shared_dir):
+    """20 % of the observations replaced by random pixels (wrong associations): once no start at
+    all. The gyro-aided RANSAC clears the closed-form window, the prediction gate keeps them out
+    of the sliding window, and the run says how many it dropped (measured: 0.051 m ATE vs 0.013 m
+    clean on this path; without the two tests every closed-form window fails)."""
+    d = simulate_dataset(SimConfig(trajectory=str(shared_dir / "data" / "trajectories" / "euroc_V1_01_easy.txt"),
+                                   t_offset=20.0, duration=12.0, n_features=60, seed=0, outlier_rate=0.2))
+    res = run_vio(_input(d), VioConfig())
+    assert res.init["method"] == "dynamic"
+    est, ref = associate(res.trajectory(), groundtruth_to_tum(d.ground_truth))
+    assert ate(est, ref, "posyaw").rmse_m < 0.15
+    gated = res.summary()["observations_gated"]
+    assert 0.1 < gated["dropped"] / gated["checked"] < 0.3  # about the 20 % put in
+    assert any("prediction gate dropped" in w for w in res.warnings)

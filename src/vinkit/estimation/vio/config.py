@@ -44,6 +44,8 @@ class VioConfig:
         min_track_frames: distinct frames a monocular track needs before it enters the window
             (a stereo-matched track needs 2).
         max_reproj_px: observations of an optimized landmark beyond this error [px] remove it.
+        gate_px: a new observation of a window landmark further than this [px] from where the
+            IMU-predicted pose puts it is dropped (its track goes on); ``None``: no gate.
         min_depth, max_depth: accepted landmark depth in its anchor camera [m].
         rho_prior_sigma: std [1/m] of a weak prior on each new landmark's inverse depth (keeps
             zero-parallax landmarks, e.g. while the rig is at rest, well posed).
@@ -66,6 +68,9 @@ class VioConfig:
         dynamic_sigma_tilt, dynamic_sigma_v, dynamic_sigma_bg: the same prior sigmas when the
             closed-form (in-motion) initialization gives the start.
         init_window_s: window of the closed-form initialization [s].
+        init_ransac_px: Sampson-distance limit [px] of the gyro-aided 2-point RANSAC that removes
+            wrong associations from the closed-form window before it is solved
+            (:func:`vinkit.vision.ransac.consistent_tracks`); ``None``: no test.
         init_attempts: closed-form windows tried one after the other (a start that is almost at
             rest, without detectable rest, has too little parallax and excitation: later windows
             with more motion solve).
@@ -90,6 +95,7 @@ class VioConfig:
     solver: str = "schur"
     min_track_frames: int = 3
     max_reproj_px: float = 10.0
+    gate_px: float | None = 40.0
     min_depth: float = 0.1
     max_depth: float = 80.0
     rho_prior_sigma: float = 5.0
@@ -106,6 +112,7 @@ class VioConfig:
     dynamic_sigma_v: float = 0.1
     dynamic_sigma_bg: float = 5e-3
     init_window_s: float = 1.0
+    init_ransac_px: float | None = 6.0
     init_attempts: int = 30
     gravity: float = 9.81
     max_speed: float = 50.0
@@ -138,6 +145,9 @@ class VioConfig:
                 raise VinkitError(f"{name} must be a finite number > 0, got {value!r}")
         if self.max_depth <= self.min_depth:
             raise VinkitError(f"max_depth must exceed min_depth, got {self.max_depth} <= {self.min_depth}")
+        for name in ("init_ransac_px", "gate_px"):
+            if getattr(self, name) is not None and not getattr(self, name) > 0:
+                raise VinkitError(f"{name} must be > 0 [px] or None, got {getattr(self, name)}")
         if self.init_attempts < 1:
             raise VinkitError(f"init_attempts must be >= 1, got {self.init_attempts}")
         if not (isinstance(self.max_restarts, int) and self.max_restarts >= 0):

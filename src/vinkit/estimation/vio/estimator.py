@@ -49,6 +49,7 @@ class FrameEstimate:
     cov: Array | None = None  # 6x6 covariance of [dtheta (right perturbation), p] when requested
     landmarks: tuple[np.ndarray, Array] | None = None  # in-window (ids (M,), p_W (M, 3) [m])
     reproj_median_px: float = float("nan")  # median over landmarks of their largest error [px]
+    gate: tuple[int, int] = (0, 0)  # observations of known landmarks (dropped by the gate, checked)
 
 
 class SlidingWindowVio:
@@ -82,6 +83,8 @@ class SlidingWindowVio:
         self.store = WindowStore()
         self._max_error = np.zeros(0)  # per landmark row, after the last optimization
         self._k = -1
+        self._gate_count = (0, 0)  # this frame's (dropped, checked) by :meth:`_gate`
+        self._gated_last = np.zeros(0, np.int64)  # features whose observation the gate dropped last frame
 
     # ------------------------------------------------------------------------------ outputs
     def state(self, k: int) -> NavState:
@@ -171,7 +174,7 @@ class SlidingWindowVio:
         fit = float(np.median(self._max_error)) * self.focal if len(self._max_error) else float("nan")
         est = FrameEstimate(t, t_ns, self.state(k), len(st.lm_feat), timing,
                             self.pose_covariance(k) if self.cfg.covariance else None,
-                            self.landmarks_world() if self.cfg.record_landmarks else None, fit)
+                            self.landmarks_world() if self.cfg.record_landmarks else None, fit, self._gate_count)
         tic = time.perf_counter()
         self._marginalize()
         timing["marginalization"] = time.perf_counter() - tic
@@ -219,6 +222,7 @@ class SlidingWindowVio:
         ids = np.asarray(ids, np.int64)
         xy = np.asarray(xy, float).reshape(-1, 2)
         ok = cams < self.ext.n_cams
+        ok[ok] = self._gate(k, cams[ok], ids[ok], xy[ok])
         cams, ids, xy = cams[ok], ids[ok], xy[ok]
         known = np.isin(ids, st.o_feat)
         if not known.all():
@@ -232,6 +236,46 @@ class SlidingWindowVio:
         st.add_observations(k, cams, ids, xy)
         touched = np.unique(ids)
         self._create_landmarks(touched[st.landmark_rows(touched) < 0])
+
+    def _gate(self, k: int, cams: np.ndarray, ids: np.ndarray, xy: Array) -> np.ndarray:
+        """Keep-mask of frame ``k``'s observations: one of a landmark already in the window is
+        dropped (its track goes on) when it lies more than ``gate_px`` from where the
+        IMU-predicted pose puts the landmark, or behind the camera. A wrong association (the
+        tracker jumped to another point) is caught here, before it can pull the window, rather
+        than after, when the whole landmark would have to go. The gate stands down for a frame
+        whose *median* prediction error exceeds half the threshold: then the prediction, not the
+        observations, is what is wrong."""
+        keep = np.ones(len(ids), bool)
+        self._gate_count = (0, 0)
+        if self.cfg.gate_px is None:
+            return keep
+        feats, p_W = self.landmarks_world()
+        if len(feats) == 0:
+            return keep
+        order = np.argsort(feats)
+        pos = np.minimum(np.searchsorted(feats[order], ids), len(feats) - 1)
+        has = feats[order][pos] == ids
+        if has.sum() < 5:
+            return keep
+        s = self.state(k)
+        p_B = (p_W[order][pos[has]] - s.p) @ s.R  # R_WB^T (p_W - p_WB), row-wise
+        c = cams[has]
+        p_C = np.einsum("nji,nj->ni", self.ext.R_BC[c], p_B - self.ext.p_BC[c])
+        z = p_C[:, 2]
+        err = np.hypot(*(p_C[:, :2] / np.where(z > 0, z, 1.0)[:, None] - xy[has]).T)
+        thr = self.cfg.gate_px * self.sigma / self.cfg.sigma_px
+        if np.median(err) > 0.5 * thr:
+            return keep
+        bad = (z <= 0) | (err > thr)
+        bad_feats = ids[has][bad]
+        # Off twice running: the track has moved to another point for good (a drifting or
+        # switched tracker), so its landmark goes and the track restarts here.
+        again = np.isin(bad_feats, self._gated_last)
+        self._restart_tracks(self.store.landmark_rows(np.unique(bad_feats[again])))
+        keep[np.flatnonzero(has)[bad][~again]] = False
+        self._gated_last = bad_feats[~again]
+        self._gate_count = (int(bad.sum()), int(has.sum()))
+        return keep
 
     def _create_landmarks(self, feats: np.ndarray) -> None:
         """Triangulate the features ``feats`` whose segments are long enough (a stereo-matched
@@ -265,18 +309,23 @@ class SlidingWindowVio:
         return lm if ok else None
 
     def _reject_landmarks(self) -> None:
-        """Remove landmarks behind/too close to a camera or with a gross reprojection error; their
-        tracks restart from the newest frame (the older observations are spent)."""
+        """Remove landmarks behind/too close to a camera or with a gross reprojection error."""
         st = self.store
         thr = self.cfg.max_reproj_px * self.sigma / self.cfg.sigma_px
         rho = st.lm_x[:, 2]
         bad = (rho < 0.5 / self.cfg.max_depth) | (rho > 1.0 / self.cfg.min_depth) | (self._max_error > thr)
-        rows = np.flatnonzero(bad)
+        self._restart_tracks(np.flatnonzero(bad))
+
+    def _restart_tracks(self, rows: np.ndarray) -> None:
+        """Remove the landmarks ``rows``; their tracks restart from frame ``k`` (the older
+        observations are spent)."""
         if len(rows) == 0:
             return
+        st = self.store
         feats = st.lm_feat[rows]
+        if len(self._max_error) == len(st.lm_feat):  # else stale (marginalized since), refreshed next solve
+            self._max_error = np.delete(self._max_error, rows)
         st.remove_landmarks(rows)
-        self._max_error = self._max_error[~bad]
         spent = np.isin(st.o_feat, feats) & (st.o_frame != self._k)
         st.keep_observations(~spent)
         st.trim_to_cam0_start(feats)

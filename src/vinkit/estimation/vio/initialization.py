@@ -117,6 +117,7 @@ def dynamic_initialization(
     accel_bias: Array | None = None,
     bearing_sigma: float | None = None,
     alpha: float = 1e-3,
+    ransac_threshold: float | None = None,
 ) -> DynamicInit:
     """Closed-form initialization on the first window at or after ``t_start`` that solves.
 
@@ -129,6 +130,10 @@ def dynamic_initialization(
         accel_bias: known accelerometer bias [m/s^2] the window is integrated with (None: zero).
         bearing_sigma: bearing noise [rad per axis] of the tracks; when given, a solution whose
             chi-square test fails at significance ``alpha`` is rejected.
+        ransac_threshold: when given [normalized units], tracks that fail the gyro-aided 2-point
+            RANSAC (FnT Sec. 4.3.2) between any two consecutive images of the window are removed
+            before the solve (:func:`vinkit.vision.ransac.consistent_tracks`, rotations from the
+            gyroscope with zero bias): one wrong association spoils the whole closed form.
 
     Raises:
         DegenerateProblemError: no window gave a plausible solution; the message lists why each
@@ -138,6 +143,14 @@ def dynamic_initialization(
     from vinkit.init.windows import track_window
 
     solver = ClosedFormSolver(gravity=gravity, T_BS=T_BS, model="cpi1", estimate_gyro_bias=True)
+    feature_filter = None
+    if ransac_threshold is not None:
+        from vinkit.vision.frontend import gyro_camera_rotations
+        from vinkit.vision.ransac import consistent_tracks
+
+        def feature_filter(win) -> np.ndarray:
+            rotations = gyro_camera_rotations(imu, win.t_images, None, T_BS)[1:]
+            return consistent_tracks(win.xy, rotations, ransac_threshold)
     attempts: list[str] = []
     t0 = t_start
     t_last = float(np.max(tracks.t_ns) - t_origin_ns) * 1e-9 if len(tracks) else t_start
@@ -145,7 +158,8 @@ def dynamic_initialization(
         if t0 >= t_last:  # no frame left to build a window of (never list windows past the data)
             break
         try:
-            win = track_window(tracks, t_origin_ns, t0, window_s, max_images, max_features)
+            win = track_window(tracks, t_origin_ns, t0, window_s, max_images, max_features,
+                               feature_filter=feature_filter)
         except VinkitError as exc:
             attempts.append(f"[{t0:.2f}, {t0 + window_s:.2f}] s: {exc}")
             t0 += window_s

@@ -74,6 +74,8 @@ class VioResult:
     n_input_frames: int
     init: dict
     warnings: list[str] = field(default_factory=list)
+    # per frame: observations of window landmarks dropped by the prediction gate, and checked
+    gated: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
 
     def trajectory(self) -> PoseTrajectory:
         """Poses with absolute times [s] (TUM convention)."""
@@ -101,6 +103,7 @@ class VioResult:
             "mean_landmarks": float(self.n_landmarks.mean()) if len(self.n_landmarks) else 0.0,
             "final_bias": {"gyro_rad_s": self.bg[-1].tolist(), "accel_m_s2": self.ba[-1].tolist()},
             "init": self.init,
+            "observations_gated": {"dropped": int(self.gated[:, 0].sum()), "checked": int(self.gated[:, 1].sum())},
             "warnings": self.warnings,
         }
 
@@ -261,6 +264,7 @@ def run_vio(
         n_input_frames=n_input,
         init=init_info,
         warnings=warnings,
+        gated=np.array([e.gate for e in est], dtype=np.int64).reshape(-1, 2),
     )
 
 
@@ -285,7 +289,9 @@ def _initialize(inp: VioInput, imu: ImuData, t_frames: Array, cfg: VioConfig, me
     dyn = dynamic_initialization(imu, inp.features, inp.t_origin_ns, inp.calibs[0].T_BS, float(t_frames[0]),
                                  cfg.gravity, cfg.init_window_s, max_attempts=cfg.init_attempts,
                                  accel_bias=cfg.accel_bias,
-                                 bearing_sigma=cfg.sigma_px / float(inp.calibs[0].intrinsics[0]))
+                                 bearing_sigma=cfg.sigma_px / float(inp.calibs[0].intrinsics[0]),
+                                 ransac_threshold=None if cfg.init_ransac_px is None
+                                 else cfg.init_ransac_px / float(inp.calibs[0].intrinsics[0]))
     i0 = int(np.argmin(np.abs(t_frames - dyn.t)))
     cfg = dataclasses.replace(cfg, init_sigma_tilt=cfg.dynamic_sigma_tilt, init_sigma_v=cfg.dynamic_sigma_v,
                               init_sigma_bg=cfg.dynamic_sigma_bg)
@@ -302,6 +308,9 @@ def _initialize(inp: VioInput, imu: ImuData, t_frames: Array, cfg: VioConfig, me
 _MISFIT_SIGMAS = 5.0
 #: Share of frames (after the first few) without any landmark, or misfit, above which to warn.
 _HEALTH_SHARE = 0.05
+#: Share of the checked observations dropped by the prediction gate above which to warn (a clean
+#: simulated run drops none: V1_01 and udel_gore, 1 px).
+_GATE_SHARE = 0.02
 
 
 def _health_warnings(est: list, n_lm: Array, cfg: VioConfig, warnings: list[str]) -> None:
@@ -318,6 +327,11 @@ def _health_warnings(est: list, n_lm: Array, cfg: VioConfig, warnings: list[str]
         first = est[int(np.argmax(blind))].t
         warnings.append(f"{100 * blind.mean():.0f} % of the frames ({int(blind.sum())}, the first at t = {first:.2f} s) "
                         "had no landmark in the window: IMU dead reckoning there")
+    dropped, checked = np.array([e.gate for e in est]).sum(axis=0)
+    if checked and dropped > _GATE_SHARE * checked:
+        warnings.append(f"the prediction gate dropped {100 * dropped / checked:.0f} % of the observations of "
+                        f"window landmarks ({dropped} of {checked}) as more than gate_px "
+                        f"({cfg.gate_px:g} px) from where the IMU put them: wrong associations in the tracks")
     fit = np.array([e.reproj_median_px for e in est])
     misfit = settled & (fit > _MISFIT_SIGMAS * cfg.sigma_px)
     if misfit.mean() > _HEALTH_SHARE:
