@@ -31,7 +31,7 @@ def _input(d, imu=None, tracks=None) -> VioInput:
 def test_clean_run_has_no_health_warning(v1):
     res = run_vio(_input(v1), VioConfig())
     assert not [w for w in res.warnings if "miss their observations" in w or "no landmark" in w or "diverged" in w
-                or "prediction gate" in w]
+                or "prediction gate" in w or "IMU factors" in w]
     assert "restarts" not in res.init
     gated = res.summary()["observations_gated"]
     assert gated["dropped"] <= 1e-3 * gated["checked"] and gated["checked"] > 10_000
@@ -89,3 +89,14 @@ def test_wrong_associations_are_gated_and_reported(shared_dir):
     gated = res.summary()["observations_gated"]
     assert 0.1 < gated["dropped"] / gated["checked"] < 0.3  # about the 20 % put in
     assert any("prediction gate dropped" in w for w in res.warnings)
+
+
+def test_bias_step_is_reported(v1):
+    """A step of 0.2 m/s^2 (accelerometer x) and 0.01 rad/s (gyroscope y) half-way: far outside the
+    bias random walk, so the window follows it only slowly (once a silent 16x ATE on udel_gore).
+    The IMU factors' cost exposes it; the clean run of the same data stays below the limit."""
+    imu = v1.imu
+    step = (imu.t > 0.5 * (imu.t[0] + imu.t[-1]))[:, None]
+    faulty = dataclasses.replace(imu, accel=imu.accel + step * [0.2, 0.0, 0.0], gyro=imu.gyro + step * [0.0, 0.01, 0.0])
+    res = run_vio(_input(v1, imu=faulty), VioConfig())
+    assert any("IMU factors do not fit the window" in w for w in res.warnings), res.warnings

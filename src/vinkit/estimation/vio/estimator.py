@@ -50,6 +50,7 @@ class FrameEstimate:
     landmarks: tuple[np.ndarray, Array] | None = None  # in-window (ids (M,), p_W (M, 3) [m])
     reproj_median_px: float = float("nan")  # median over landmarks of their largest error [px]
     gate: tuple[int, int] = (0, 0)  # observations of known landmarks (dropped by the gate, checked)
+    imu_cost: float = float("nan")  # the window's IMU factor cost after the optimization
 
 
 class SlidingWindowVio:
@@ -85,6 +86,7 @@ class SlidingWindowVio:
         self._k = -1
         self._gate_count = (0, 0)  # this frame's (dropped, checked) by :meth:`_gate`
         self._gated_last = np.zeros(0, np.int64)  # features whose observation the gate dropped last frame
+        self._imu_cost = float("nan")
 
     # ------------------------------------------------------------------------------ outputs
     def state(self, k: int) -> NavState:
@@ -174,7 +176,8 @@ class SlidingWindowVio:
         fit = float(np.median(self._max_error)) * self.focal if len(self._max_error) else float("nan")
         est = FrameEstimate(t, t_ns, self.state(k), len(st.lm_feat), timing,
                             self.pose_covariance(k) if self.cfg.covariance else None,
-                            self.landmarks_world() if self.cfg.record_landmarks else None, fit, self._gate_count)
+                            self.landmarks_world() if self.cfg.record_landmarks else None, fit, self._gate_count,
+                            self._imu_cost)
         tic = time.perf_counter()
         self._marginalize()
         timing["marginalization"] = time.perf_counter() - tic
@@ -346,6 +349,7 @@ class SlidingWindowVio:
         self.store.set_states(tuple(np.array(a) for a in states))
         self._max_error = np.zeros(len(self.store.lm_feat))
         self._max_error[prob.pack.rows] = err
+        self._imu_cost = prob.imu_cost(prob.states())
 
     # -------------------------------------------------------------------------- marginalization
     def _marginalize(self) -> None:

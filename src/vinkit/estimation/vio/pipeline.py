@@ -308,6 +308,11 @@ def _initialize(inp: VioInput, imu: ImuData, t_frames: Array, cfg: VioConfig, me
 _MISFIT_SIGMAS = 5.0
 #: Share of frames (after the first few) without any landmark, or misfit, above which to warn.
 _HEALTH_SHARE = 0.05
+#: The IMU factors' cost ``0.5 sum |r|^2`` (whitened) in an optimized window above which it does not
+#: fit its noise model. Measured on runs whose model holds, 30 s each: simulated V1_01 and
+#: udel_gore, stereo and mono, at most 1.3; the real 30 s tracks (--imu-noise-scale 3) at most
+#: 1.8. A 0.2 m/s^2 / 0.01 rad/s bias step: median 0.7-5.3, 90th percentile 3.3-14 after it.
+_IMU_COST_LIMIT = 3.0
 #: Share of the checked observations dropped by the prediction gate above which to warn (a clean
 #: simulated run drops none: V1_01 and udel_gore, 1 px).
 _GATE_SHARE = 0.02
@@ -332,6 +337,14 @@ def _health_warnings(est: list, n_lm: Array, cfg: VioConfig, warnings: list[str]
         warnings.append(f"the prediction gate dropped {100 * dropped / checked:.0f} % of the observations of "
                         f"window landmarks ({dropped} of {checked}) as more than gate_px "
                         f"({cfg.gate_px:g} px) from where the IMU put them: wrong associations in the tracks")
+    imu_cost = np.array([e.imu_cost for e in est])
+    off = settled & (imu_cost > _IMU_COST_LIMIT)
+    if off.mean() > _HEALTH_SHARE:
+        first = est[int(np.argmax(off))].t
+        warnings.append(f"in {100 * off.mean():.0f} % of the frames (the first at t = {first:.2f} s) the IMU factors "
+                        f"do not fit the window (their cost {np.nanmedian(imu_cost[off]):.1f}, above "
+                        f"{_IMU_COST_LIMIT:g}): a bias step or IMU fault, a camera-IMU time offset, or IMU noise "
+                        "densities too small for this sensor (--imu-noise-scale)")
     fit = np.array([e.reproj_median_px for e in est])
     misfit = settled & (fit > _MISFIT_SIGMAS * cfg.sigma_px)
     if misfit.mean() > _HEALTH_SHARE:

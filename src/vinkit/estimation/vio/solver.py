@@ -258,10 +258,13 @@ class WindowProblem:
 
     def cost(self, x: tuple) -> float:
         """Total cost ``0.5 sum |whitened r|^2`` (robust for the tracks) at states ``x``."""
-        Rs, ps, vs, bs, lms = x
-        empty = np.zeros((0, 0))
-        c = _imu_normal(self.imu_pk, self.imu_pos, Rs, ps, vs, bs, self.frame_off, empty, np.zeros(0), False)
-        return c + self._prior_terms(x)[0] + self.tracks.cost(x)
+        return self.imu_cost(x) + self._prior_terms(x)[0] + self.tracks.cost(x)
+
+    def imu_cost(self, x: tuple) -> float:
+        """The IMU factors' part of :meth:`cost` (CPI eq. 97 residuals, whitened)."""
+        Rs, ps, vs, bs, _ = x
+        return _imu_normal(self.imu_pk, self.imu_pos, Rs, ps, vs, bs, self.frame_off, np.zeros((0, 0)),
+                           np.zeros(0), False)
 
     def _prior_terms(self, x: tuple) -> tuple[float, Array]:
         """Prior cost and gradient ``b + H d`` at ``x``."""
