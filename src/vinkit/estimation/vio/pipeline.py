@@ -338,21 +338,22 @@ def _health_warnings(est: list, n_lm: Array, cfg: VioConfig, warnings: list[str]
                         f"window landmarks ({dropped} of {checked}) as more than gate_px "
                         f"({cfg.gate_px:g} px) from where the IMU put them: wrong associations in the tracks")
     imu_cost = np.array([e.imu_cost for e in est])
-    off = settled & (imu_cost > _IMU_COST_LIMIT)
+    _warn_share(est, settled & (imu_cost > _IMU_COST_LIMIT), warnings,
+                lambda off: f"the IMU factors do not fit the window (their cost {np.nanmedian(imu_cost[off]):.1f}, "
+                f"above {_IMU_COST_LIMIT:g}): a bias step or IMU fault, a camera-IMU time offset, or IMU noise "
+                "densities too small for this sensor (--imu-noise-scale)")
+    fit = np.array([e.reproj_median_px for e in est])
+    _warn_share(est, settled & (fit > _MISFIT_SIGMAS * cfg.sigma_px), warnings,
+                lambda off: f"the landmarks miss their observations by more than {_MISFIT_SIGMAS:g} x sigma_px "
+                f"({cfg.sigma_px:g} px; median {np.nanmedian(fit[off]):.1f} px): the estimate does not fit the "
+                "tracks (calibration, time offset, pixel noise or outliers)")
+
+
+def _warn_share(est: list, off: np.ndarray, warnings: list[str], what: Callable[[np.ndarray], str]) -> None:
+    """Warn ``what(off)`` when more than :data:`_HEALTH_SHARE` of the frames are ``off``."""
     if off.mean() > _HEALTH_SHARE:
         first = est[int(np.argmax(off))].t
-        warnings.append(f"in {100 * off.mean():.0f} % of the frames (the first at t = {first:.2f} s) the IMU factors "
-                        f"do not fit the window (their cost {np.nanmedian(imu_cost[off]):.1f}, above "
-                        f"{_IMU_COST_LIMIT:g}): a bias step or IMU fault, a camera-IMU time offset, or IMU noise "
-                        "densities too small for this sensor (--imu-noise-scale)")
-    fit = np.array([e.reproj_median_px for e in est])
-    misfit = settled & (fit > _MISFIT_SIGMAS * cfg.sigma_px)
-    if misfit.mean() > _HEALTH_SHARE:
-        first = est[int(np.argmax(misfit))].t
-        warnings.append(f"in {100 * misfit.mean():.0f} % of the frames (the first at t = {first:.2f} s) the landmarks "
-                        f"miss their observations by more than {_MISFIT_SIGMAS:g} x sigma_px ({cfg.sigma_px:g} px; "
-                        f"median {np.nanmedian(fit[misfit]):.1f} px): the estimate does not fit the tracks "
-                        "(calibration, time offset, pixel noise or outliers)")
+        warnings.append(f"in {100 * off.mean():.0f} % of the frames (the first at t = {first:.2f} s) {what(off)}")
 
 
 def _restart(inp: VioInput, imu: ImuData, t_all: Array, i: int, cfg: VioConfig, last: NavState, t_last: float,
