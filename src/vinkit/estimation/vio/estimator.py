@@ -298,11 +298,42 @@ class SlidingWindowVio:
         stereo = np.add.reduceat((st.o_cam[rows] != 0).astype(np.int64), start) > 0 if len(start) else n_frames > 0
         need = np.where(stereo, 2, self.cfg.min_track_frames)
         sigmas = np.array([1.0, 1.0, self.cfg.rho_prior_sigma])
+        spent = []
         for a, b in zip(cuts[:-1][n_frames >= need], cuts[1:][n_frames >= need], strict=True):
             r = rows[a:b]
             lm = self._triangulate(st.o_frame[r], st.o_cam[r], st.o_xy[r])
-            if lm is not None:
-                st.add_landmark(int(f[a]), lm, 1.0 / sigmas**2)
+            if lm is None:
+                continue
+            bad = self._segment_errors(r, lm) > self.cfg.max_reproj_px * self.sigma / self.cfg.sigma_px
+            if bad.any():
+                # A wrong association among the first observations: the landmark would be
+                # rejected after the solve and the track restarted. Drop just those observations;
+                # the track qualifies again once it has enough consistent ones.
+                spent.append(r[bad])
+                continue
+            st.add_landmark(int(f[a]), lm, 1.0 / sigmas**2)
+        if spent:
+            drop = np.concatenate(spent)
+            feats_hit = np.unique(st.o_feat[drop])
+            keep = np.ones(len(st.o_feat), bool)
+            keep[drop] = False
+            st.keep_observations(keep)
+            st.trim_to_cam0_start(feats_hit)
+
+    def _segment_errors(self, rows: np.ndarray, lm: Array) -> Array:
+        """``|Pi(p_C) - z|`` [normalized units] of the observations ``rows`` of one segment given its
+        triangulated landmark ``lm = [alpha, beta, rho]`` (eq. 108, anchored in camera 0 at the
+        first row's frame)."""
+        st = self.store
+        pos = st.o_frame[rows] - st.fid[0]
+        cams = st.o_cam[rows]
+        p_B = self.ext.R_BC[0] @ (np.array([lm[0], lm[1], 1.0]) / lm[2]) + self.ext.p_BC[0]
+        p_W = st.R[pos[0]] @ p_B + st.p[pos[0]]
+        p_Bk = np.einsum("nji,nj->ni", st.R[pos], p_W - st.p[pos])
+        p_C = np.einsum("nji,nj->ni", self.ext.R_BC[cams], p_Bk - self.ext.p_BC[cams])
+        z = p_C[:, 2]
+        err = np.hypot(*(p_C[:, :2] / np.where(z > 0, z, 1.0)[:, None] - st.o_xy[rows]).T)
+        return np.where(z > 0, err, np.inf)
 
     def _triangulate(self, frames: np.ndarray, cams: np.ndarray, xy: Array) -> Array | None:
         """Inverse depth of one feature from its observations (:func:`_triangulate_kernel`)."""
