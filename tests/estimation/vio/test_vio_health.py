@@ -99,4 +99,4 @@ def test_bias_step_is_reported(v1):
     step = (imu.t > 0.5 * (imu.t[0] + imu.t[-1]))[:, None]
     faulty = dataclasses.replace(imu, accel=imu.accel + step * [0.2, 0.0, 0.0], gyro=imu.gyro + step * [0.0, 0.01, 0.0])
     res = run_vio(_input(v1, imu=faulty), VioConfig())
-    assert any("IMU factors do not fit the window" in w for w in res.warnings), res.warnings
+    assert any("IMU factors stop fitting the window" in w for w in res.warnings), res.warnings

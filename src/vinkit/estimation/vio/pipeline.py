@@ -312,7 +312,10 @@ _HEALTH_SHARE = 0.05
 #: fit its noise model. Measured on runs whose model holds, 30 s each: simulated V1_01 and
 #: udel_gore, stereo and mono, at most 1.3; the real 30 s tracks (--imu-noise-scale 3) at most
 #: 1.8. A 0.2 m/s^2 / 0.01 rad/s bias step: median 0.7-5.3, 90th percentile 3.3-14 after it.
+#: But the level depends on the motion too (a monocular 1 cm hover: 6), hence also the rise over
+#: the run's median so far (0.2-0.4 before the step).
 _IMU_COST_LIMIT = 3.0
+_IMU_COST_RISE = 5.0
 #: Share of the checked observations dropped by the prediction gate above which to warn (a clean
 #: simulated run drops none: V1_01 and udel_gore, 1 px).
 _GATE_SHARE = 0.02
@@ -338,15 +341,27 @@ def _health_warnings(est: list, n_lm: Array, cfg: VioConfig, warnings: list[str]
                         f"window landmarks ({dropped} of {checked}) as more than gate_px "
                         f"({cfg.gate_px:g} px) from where the IMU put them: wrong associations in the tracks")
     imu_cost = np.array([e.imu_cost for e in est])
-    _warn_share(est, settled & (imu_cost > _IMU_COST_LIMIT), warnings,
-                lambda off: f"the IMU factors do not fit the window (their cost {np.nanmedian(imu_cost[off]):.1f}, "
-                f"above {_IMU_COST_LIMIT:g}): a bias step or IMU fault, a camera-IMU time offset, or IMU noise "
-                "densities too small for this sensor (--imu-noise-scale)")
+    _warn_share(est, _imu_cost_jumps(imu_cost, settled), warnings,
+                lambda off: f"the IMU factors stop fitting the window (their cost {np.nanmedian(imu_cost[off]):.1f}, "
+                f"above {_IMU_COST_LIMIT:g} and {_IMU_COST_RISE:g} x its median before): a bias step or IMU fault")
     fit = np.array([e.reproj_median_px for e in est])
     _warn_share(est, settled & (fit > _MISFIT_SIGMAS * cfg.sigma_px), warnings,
                 lambda off: f"the landmarks miss their observations by more than {_MISFIT_SIGMAS:g} x sigma_px "
                 f"({cfg.sigma_px:g} px; median {np.nanmedian(fit[off]):.1f} px): the estimate does not fit the "
                 "tracks (calibration, time offset, pixel noise or outliers)")
+
+
+def _imu_cost_jumps(imu_cost: Array, settled: np.ndarray) -> np.ndarray:
+    """Frames whose IMU factor cost exceeds both :data:`_IMU_COST_LIMIT` and
+    :data:`_IMU_COST_RISE` times the median of the settled frames before them: a change of the
+    IMU's behaviour, not a run-long level (that differs between motions: a monocular hover sits
+    at 6 with its model holding)."""
+    off = settled & (imu_cost > _IMU_COST_LIMIT)
+    seen = np.flatnonzero(settled)
+    for i in np.flatnonzero(off):
+        before = imu_cost[seen[seen < i]]
+        off[i] = before.size > 0 and imu_cost[i] > _IMU_COST_RISE * np.nanmedian(before)
+    return off
 
 
 def _warn_share(est: list, off: np.ndarray, warnings: list[str], what: Callable[[np.ndarray], str]) -> None:
