@@ -9,10 +9,12 @@ Public entry points (each also a ``vinkit`` command; see the README):
 * ``analyze`` and ``load_system`` (:mod:`vinkit.observability`): the rank criterion, continuous
   symmetries and unknown inputs of a control-affine system;
 * ``run_vio``, ``load_input`` and ``VioConfig`` (:mod:`vinkit.estimation.vio`): the sliding-window
-  VIO from an EuRoC folder or a tracks CSV;
+  VIO from an EuRoC folder, a ROS bag or a tracks CSV;
 * ``simulate_dataset`` / ``SimConfig`` (:mod:`vinkit.sim`) and ``render_dataset`` /
   ``RenderConfig`` (:mod:`vinkit.render.sequence`): simulated and rendered recordings with truth;
-* ``load_euroc`` (:mod:`vinkit.datasets`), ``ate`` and ``rpe_segments`` (:mod:`vinkit.eval`).
+* ``load_euroc`` (:mod:`vinkit.datasets`), ``open_recording`` / ``RecordingOptions`` (an EuRoC
+  folder or a ROS1/ROS2 bag with a Kalibr calibration, :mod:`vinkit.datasets.recording`),
+  ``ate`` and ``rpe_segments`` (:mod:`vinkit.eval`).
 
 They are loaded on first use (``import vinkit`` stays fast).
 """
@@ -41,6 +43,8 @@ _LAZY = {
     "render_dataset": "vinkit.render.sequence",
     "RenderConfig": "vinkit.render.sequence",
     "load_euroc": "vinkit.datasets",
+    "open_recording": "vinkit.datasets.recording",
+    "RecordingOptions": "vinkit.datasets.recording",
     "ate": "vinkit.eval",
     "rpe_segments": "vinkit.eval",
 }
