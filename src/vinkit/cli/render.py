@@ -6,10 +6,13 @@ import argparse
 
 #: CLI option -> RenderConfig field.
 _FIELDS = ("trajectory", "duration", "t_offset", "cam_rate", "imu_rate", "noise", "scene", "texture_dir",
-           "cameras", "stereo", "sensor_noise", "exposure_noise", "blur", "exposure_s", "seed")
+           "cameras", "stereo", "sensor_noise", "exposure_noise", "blur", "exposure_s", "calib_error",
+           "seed")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from vinkit.cli.simulate import calib_error_help
+
     p = sub.add_parser(
         "render", help="render stereo images + IMU + ground truth along a trajectory (EuRoC layout)",
         description="Render a textured scene (a room, corridor or boxes sized to the path, or a scene "
@@ -38,6 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--blur", action="store_true", help="motion blur from the true motion during the exposure")
     p.add_argument("--exposure-s", type=float, default=0.005, help="exposure time for --blur [s] (default 0.005)")
     p.add_argument("--seed", type=int, default=0, help="root random seed (default 0)")
+    p.add_argument("--calib-error", metavar="SPEC", help=calib_error_help())
     p.add_argument("--depth", action="store_true",
                    help="also write depth maps: mav0/camN/depth/<t_ns>.png, uint16 millimetres (0: none)")
     p.add_argument("--landmarks-out", help="CSV of the true projections of the scene's corners in every frame")

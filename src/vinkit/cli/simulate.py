@@ -18,8 +18,24 @@ _FIELDS = {
     "features": "n_features", "track_length": "max_track_length", "track_loss": "track_loss_rate", "pixel_noise": "pixel_noise",
     "angular_noise": "angular_noise_deg", "outlier_rate": "outlier_rate", "landmarks": "landmarks",
     "n_landmarks": "n_landmarks", "cameras": "cameras", "extrinsic_error": "extrinsic_error", "gravity": "gravity",
-    "random_walk": "random_walk",
+    "random_walk": "random_walk", "calib_error": "calib_error",
 }
+
+
+#: ``vinkit.sim.calib_error.CALIB_ERROR_GRAMMAR``, spelled out so that ``--help`` does not import the
+#: simulator (a test keeps the two equal).
+CALIB_ERROR_GRAMMAR = (
+    "comma-separated KEY=VALUE items, any subset of: rot=ANGLE (deg, rad or mrad), "
+    "trans=LENGTH (m, cm or mm), focal=FRACTION (1% or 0.01: focal lengths scaled by 1 +/- it), "
+    "center=PIXELS (px: principal point shift), td=TIME (s, ms or us, may be negative: "
+    "t_true = t_written + td); e.g. 'rot=2deg,trans=3cm,focal=1%,td=8ms'")
+
+
+def calib_error_help() -> str:
+    """``--calib-error``'s help, shared by ``vinkit simulate`` and ``vinkit render``."""
+    return ("generate the data with the true calibration but write a perturbed one (sensor.yaml, and "
+            "camera timestamps t_written = t_true - td), drawn from --seed; the truth goes to "
+            "mav0/calib_truth.yaml and mav0/camchain_truth.yaml. SPEC: " + CALIB_ERROR_GRAMMAR.replace("%", "%%"))
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -55,6 +71,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--n-landmarks", type=int, help="landmarks of the walls/box layouts")
     p.add_argument("--extrinsic-error", action=argparse.BooleanOptionalAction, default=None,
                    help="simulate the FnT Sec. 3.3.2 camera-IMU calibration error")
+    p.add_argument("--calib-error", metavar="SPEC", help=calib_error_help())
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--trials", type=int, help="run a Monte Carlo of this many seeds instead")
     p.add_argument("--workers", type=int, default=2, help="local processes for --trials")

@@ -8,6 +8,11 @@ Written under ``DIR``, readable by every ``vinkit`` command that takes an EuRoC 
     DIR/mav0/state_groundtruth_estimate0/data.csv               true state at every IMU sample
     DIR/scene.yaml                                              the scene (``--scene`` format)
     DIR/render.yaml                                             every RenderConfig field + what was made
+    DIR/mav0/calib_truth.yaml, camchain_truth.yaml              with ``calib_error``: the true calibration
+
+With ``calib_error`` the images are rendered with the true calibration and the files report a
+perturbed one (:mod:`vinkit.sim.calib_error`): ``sensor.yaml``, and frame timestamps (``data.csv``,
+image names, ``--landmarks-out``) ``t_written = t_true - td``.
 
 No ``features.csv`` is written: ``vinkit track`` / ``vinkit run`` get their tracks from the images.
 The trajectory and the IMU samples are those of ``vinkit simulate`` with the same trajectory,
@@ -44,6 +49,12 @@ from vinkit.render.renderer import Renderer
 from vinkit.render.scene import SCENE_NAMES, Scene, load_scene, make_scene, scene_to_dict
 from vinkit.render.texture import TextureAtlas, default_textures
 from vinkit.sensors import CameraCalibration
+from vinkit.sim.calib_error import (
+    AppliedCalibError,
+    draw_calib_error,
+    parse_calib_error,
+    write_calib_truth,
+)
 from vinkit.sim.dataset import (
     SimConfig,
     config_section,
@@ -78,6 +89,9 @@ class RenderConfig:
             the real static EuRoC V1_01 start differ by (std of the difference / sqrt 2, cam0
             frames 10 and 11); ``exposure_noise``: gain changes between frames;
             ``blur``: motion blur over ``exposure_s`` [s] from ``blur_samples`` poses.
+        calib_error: a :func:`~vinkit.sim.calib_error.parse_calib_error` spec
+            (``"rot=2deg,trans=3cm,focal=1%,td=8ms"``) of the error of the calibration written vs
+            the one rendered with (None: none); the same seed draws the same error as ``vinkit simulate``.
         seed: root seed of every random draw (trajectory, IMU, scene looks, image noise).
     """
 
@@ -98,6 +112,7 @@ class RenderConfig:
     blur: bool = False
     exposure_s: float = 0.005
     blur_samples: int = 5
+    calib_error: str | None = None
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -116,6 +131,8 @@ class RenderConfig:
                               "scene YAML file", source="--scene")
         if self.texture_dir is not None and not Path(self.texture_dir).is_dir():
             raise VinkitError("not a folder", source=f"--texture-dir {self.texture_dir}")
+        if self.calib_error is not None:
+            parse_calib_error(self.calib_error, source="calib_error")
 
     def sim_config(self) -> SimConfig:
         """The :class:`~vinkit.sim.SimConfig` whose trajectory and IMU samples this recording shares."""
@@ -147,8 +164,9 @@ class RenderedSequence:
         trajectory: true motion (times relative to ``trajectory.t_origin_ns``).
         imu, ground_truth: the simulated IMU and the true state at its samples.
         scene, renderer: the scene and its renderer for ``calibs``.
-        frame_t: (K,) frame times [s] (middle of the exposure).
+        frame_t: (K,) true frame times [s] (middle of the exposure).
         gains: (K, C) exposure gain of every frame and camera.
+        calib_error: the calibration error of the files (None: they report ``calibs``, the true one).
     """
 
     config: RenderConfig
@@ -160,11 +178,18 @@ class RenderedSequence:
     calibs: list[CameraCalibration]
     frame_t: Array
     gains: Array
+    calib_error: AppliedCalibError | None = None
 
     @property
     def frame_ns(self) -> np.ndarray:
-        """Absolute frame timestamps [ns]."""
-        return s_to_ns(self.frame_t, self.trajectory.t_origin_ns)
+        """Absolute frame timestamps as written [ns] (the true ones minus ``calib_error``'s td)."""
+        td_ns = 0 if self.calib_error is None else self.calib_error.td_ns
+        return s_to_ns(self.frame_t, self.trajectory.t_origin_ns) - np.int64(td_ns)
+
+    @property
+    def reported_calibs(self) -> list[CameraCalibration]:
+        """The calibrations written to ``sensor.yaml`` (``calibs`` perturbed by ``calib_error``)."""
+        return self.calibs if self.calib_error is None else self.calib_error.reported(self.calibs)
 
     def camera_pose(self, cam: int, t: float) -> tuple[Array, Array]:
         """True ``(R_WC, p_WC)`` of camera ``cam`` at time ``t`` [s]."""
@@ -228,7 +253,9 @@ def prepare(config: RenderConfig, scene_file: str | Path | None = None) -> Rende
             log_g = (1.0 - _GAIN_PULL) * log_g + _GAIN_STEP * rng.standard_normal(len(calibs))
             gains[k] = np.exp(log_g)
     renderer = Renderer(scene, TextureAtlas.build(textures), calibs)
-    return RenderedSequence(config, traj, imu, gt, scene, renderer, calibs, frame_t, gains)
+    applied = (None if config.calib_error is None
+               else draw_calib_error(config.calib_error, len(calibs), config.seed))
+    return RenderedSequence(config, traj, imu, gt, scene, renderer, calibs, frame_t, gains, applied)
 
 
 def load_rendered(folder: str | Path) -> RenderedSequence:
@@ -262,7 +289,9 @@ def render_dataset(config: RenderConfig, out_dir: str | Path, landmarks_out: str
     mav0 = out / "mav0"
     write_inertial(mav0, seq.imu, seq.ground_truth, config.noise, config.imu_rate)
     frame_ns = seq.frame_ns
-    for c, calib in enumerate(seq.calibs):
+    if seq.calib_error is not None:
+        write_calib_truth(mav0, seq.calibs, seq.calib_error)
+    for c, calib in enumerate(seq.reported_calibs):
         cam = mav0 / f"cam{c}"
         (cam / "data").mkdir(parents=True, exist_ok=True)
         if depth:

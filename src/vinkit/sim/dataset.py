@@ -8,6 +8,11 @@ Written in the EuRoC ASL layout that :func:`vinkit.datasets.load_euroc` reads::
     DIR/mav0/features.csv                           timestamp_ns,cam_id,feature_id,u,v,x_norm,y_norm
     DIR/mav0/landmarks.csv                          feature_id,x,y,z: true world point of each track [m]
     DIR/sim.yaml                                    every SimConfig field (seed included) + what was made
+    DIR/mav0/calib_truth.yaml, camchain_truth.yaml  with ``calib_error``: the true calibration and the error
+
+With ``calib_error`` the data are generated with the true calibration and the files report a
+perturbed one (:mod:`vinkit.sim.calib_error`: ``sensor.yaml``, and camera and feature times
+``t_written = t_true - td``).
 
 ``SimConfig.from_yaml(DIR / "sim.yaml")`` reproduces a run bit for bit. Random streams for the
 trajectory, the IMU and the features are independent children of ``seed`` (``numpy.random.SeedSequence``),
@@ -42,7 +47,13 @@ from vinkit.geometry import GRAVITY
 from vinkit.geometry.so3 import Array
 from vinkit.sensors import ZERO_IMU_NOISE, CameraCalibration
 from vinkit.sim.analytic import circle, constant_acceleration, constant_velocity, figure_eight
-from vinkit.sim.camera import simulate_features
+from vinkit.sim.calib_error import (
+    AppliedCalibError,
+    draw_calib_error,
+    parse_calib_error,
+    write_calib_truth,
+)
+from vinkit.sim.camera import simulate_features, undistort
 from vinkit.sim.imu import simulate_imu
 from vinkit.sim.landmarks import LANDMARK_GENERATORS
 from vinkit.sim.presets import (
@@ -82,6 +93,10 @@ class SimConfig:
         min_depth, max_depth: visibility limits [m].
         extrinsic_error: simulate the cameras at ``T_BS @ FNT_EXTRINSIC_ERROR`` (FnT Sec. 3.3.2)
             while the written ``sensor.yaml`` keeps the nominal ``T_BS``.
+        calib_error: a :func:`~vinkit.sim.calib_error.parse_calib_error` spec
+            (``"rot=2deg,trans=3cm,focal=1%,td=8ms"``): simulate with the rig's calibration, write
+            one perturbed by it (drawn from ``seed``) and the truth (:mod:`vinkit.sim.calib_error`);
+            None: none. Not with ``extrinsic_error``.
         seed: root seed of every random draw.
     """
 
@@ -111,6 +126,7 @@ class SimConfig:
     min_depth: float = 0.2
     max_depth: float = 40.0
     extrinsic_error: bool = False
+    calib_error: str | None = None
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -123,6 +139,10 @@ class SimConfig:
                               f"{sorted(LANDMARK_GENERATORS)}", source="landmarks")
         if int(self.seed) != self.seed:
             raise VinkitError(f"expected an integer seed, got {self.seed!r}", source="seed")
+        if self.calib_error is not None:
+            parse_calib_error(self.calib_error, source="calib_error")
+            if self.extrinsic_error:
+                raise VinkitError("give calib_error or extrinsic_error, not both", source="calib_error")
 
     def to_dict(self) -> dict:
         """Plain-Python dict of every field (tuples as lists), as written to ``sim.yaml``."""
@@ -183,7 +203,11 @@ def config_section(path: str | Path, label: str) -> dict:
 
 @dataclass
 class SimulatedDataset:
-    """Everything one simulation produced (times relative to ``trajectory.t_origin_ns``)."""
+    """Everything one simulation produced (times relative to ``trajectory.t_origin_ns``).
+
+    ``calibs`` and ``tracks`` are what is written (the reported calibration and, with a
+    ``calib_error``, camera times ``t_true - td``); ``true_calibs`` made the data.
+    """
 
     config: SimConfig
     trajectory: Trajectory
@@ -194,6 +218,7 @@ class SimulatedDataset:
     outliers: Array
     calibs: list[CameraCalibration]
     true_calibs: list[CameraCalibration] = field(default_factory=list)
+    calib_error: AppliedCalibError | None = None
 
 
 def make_trajectory(config: SimConfig, seed: np.random.SeedSequence | int | None = None) -> Trajectory:
@@ -278,10 +303,28 @@ def simulate_dataset(config: SimConfig, out_dir: str | Path | None = None,
         min_depth=config.min_depth,
         max_depth=config.max_depth, outlier_rate=config.outlier_rate,
         seed=np.random.default_rng(feat_seed), return_outliers=True)
-    data = SimulatedDataset(config, traj, imu, gt, tracks, landmarks, outliers, calibs, true_calibs)
+    applied = None
+    if config.calib_error is not None:
+        applied = draw_calib_error(config.calib_error, len(calibs), config.seed)
+        calibs = applied.reported(true_calibs)
+        tracks = reported_tracks(tracks, calibs, applied)
+    data = SimulatedDataset(config, traj, imu, gt, tracks, landmarks, outliers, calibs, true_calibs, applied)
     if out_dir is not None:
         write_dataset(data, out_dir)
     return data
+
+
+def reported_tracks(tracks: FeatureTracks, calibs: list[CameraCalibration],
+                    applied: AppliedCalibError) -> FeatureTracks:
+    """``tracks`` (true pixels) as a user of the reported ``calibs`` sees them: times ``t - td``
+    and, when the intrinsics are perturbed, normalized coordinates undistorted with ``calibs``."""
+    xy = tracks.xy
+    if applied.error.intrinsic:
+        xy = np.array(xy, dtype=float)
+        for c, calib in enumerate(calibs):
+            sel = tracks.cam_id == c
+            xy[sel] = undistort(calib, tracks.uv[sel])
+    return dataclasses.replace(tracks, t_ns=tracks.t_ns - np.int64(applied.td_ns), xy=xy)
 
 
 def write_inertial(mav0: Path, imu: ImuData, gt: GroundTruth, noise: str, imu_rate: float) -> None:
@@ -301,6 +344,9 @@ def write_dataset(data: SimulatedDataset, out_dir: str | Path) -> Path:
     cfg = data.config
     write_inertial(mav0, data.imu, data.ground_truth, cfg.noise, cfg.imu_rate)
     frame_ns = s_to_ns(data.trajectory.sample_times(cfg.cam_rate), data.trajectory.t_origin_ns)
+    if data.calib_error is not None:
+        frame_ns = frame_ns - np.int64(data.calib_error.td_ns)
+        write_calib_truth(mav0, data.true_calibs, data.calib_error)
     for c, calib in enumerate(data.calibs):
         cam = mav0 / f"cam{c}"
         cam.mkdir(parents=True, exist_ok=True)
