@@ -260,16 +260,12 @@ class SlidingWindowVio:
         has = feats[order][pos] == ids
         if has.sum() < 5:
             return keep
-        s = self.state(k)
-        p_B = (p_W[order][pos[has]] - s.p) @ s.R  # R_WB^T (p_W - p_WB), row-wise
-        c = cams[has]
-        p_C = np.einsum("nji,nj->ni", self.ext.R_BC[c], p_B - self.ext.p_BC[c])
-        z = p_C[:, 2]
-        err = np.hypot(*(p_C[:, :2] / np.where(z > 0, z, 1.0)[:, None] - xy[has]).T)
+        n = int(has.sum())
+        err = self._errors_at(p_W[order][pos[has]], np.full(n, self.store.pos(k)), cams[has], xy[has])
         thr = self.cfg.gate_px * self.sigma / self.cfg.sigma_px
         if np.median(err) > 0.5 * thr:
             return keep
-        bad = (z <= 0) | (err > thr)
+        bad = err > thr
         bad_feats = ids[has][bad]
         # Off twice running: the track has moved to another point for good (a drifting or
         # switched tracker), so its landmark goes and the track restarts here.
@@ -298,41 +294,54 @@ class SlidingWindowVio:
         stereo = np.add.reduceat((st.o_cam[rows] != 0).astype(np.int64), start) > 0 if len(start) else n_frames > 0
         need = np.where(stereo, 2, self.cfg.min_track_frames)
         sigmas = np.array([1.0, 1.0, self.cfg.rho_prior_sigma])
-        spent = []
+        segs, lms = [], []
         for a, b in zip(cuts[:-1][n_frames >= need], cuts[1:][n_frames >= need], strict=True):
             r = rows[a:b]
             lm = self._triangulate(st.o_frame[r], st.o_cam[r], st.o_xy[r])
-            if lm is None:
-                continue
-            bad = self._segment_errors(r, lm) > self.cfg.max_reproj_px * self.sigma / self.cfg.sigma_px
-            if bad.any():
-                # A wrong association among the first observations: the landmark would be
-                # rejected after the solve and the track restarted. Drop just those observations;
-                # the track qualifies again once it has enough consistent ones.
-                spent.append(r[bad])
-                continue
-            st.add_landmark(int(f[a]), lm, 1.0 / sigmas**2)
-        if spent:
-            drop = np.concatenate(spent)
-            feats_hit = np.unique(st.o_feat[drop])
+            if lm is not None:
+                segs.append(r)
+                lms.append(lm)
+        if not segs:
+            return
+        # A new landmark that misses one of its own observations (a wrong association among a
+        # track's first ones) would be rejected after the solve and its track restarted: drop just
+        # those observations; the track qualifies again once it has enough consistent ones.
+        obs = np.concatenate(segs)
+        lm = np.array(lms)
+        p_B = (np.column_stack([lm[:, 0], lm[:, 1], np.ones(len(lm))]) / lm[:, 2:3]) @ self.ext.R_BC[0].T \
+            + self.ext.p_BC[0]
+        anchor = st.o_frame[[r[0] for r in segs]] - st.fid[0]
+        p_W = np.einsum("nij,nj->ni", st.R[anchor], p_B) + st.p[anchor]
+        sizes = np.array([len(r) for r in segs])
+        bad = self._reprojection_errors(np.repeat(p_W, sizes, axis=0), obs) > \
+            self.cfg.max_reproj_px * self.sigma / self.cfg.sigma_px
+        seg_bad = np.maximum.reduceat(bad, np.r_[0, np.cumsum(sizes)[:-1]])
+        for r, x, b in zip(segs, lm, seg_bad, strict=True):
+            if not b:
+                st.add_landmark(int(st.o_feat[r[0]]), x, 1.0 / sigmas**2)
+        if seg_bad.any():
+            drop = obs[bad]
             keep = np.ones(len(st.o_feat), bool)
             keep[drop] = False
+            feats_hit = np.unique(st.o_feat[drop])
             st.keep_observations(keep)
             st.trim_to_cam0_start(feats_hit)
 
-    def _segment_errors(self, rows: np.ndarray, lm: Array) -> Array:
-        """``|Pi(p_C) - z|`` [normalized units] of the observations ``rows`` of one segment given its
-        triangulated landmark ``lm = [alpha, beta, rho]`` (eq. 108, anchored in camera 0 at the
-        first row's frame)."""
+    def _reprojection_errors(self, p_W: Array, rows: np.ndarray) -> Array:
+        """``|Pi(p_C) - z|`` [normalized units] of the store's observations ``rows`` of the world
+        points ``p_W`` (one per row) at the current window poses; inf behind the camera."""
         st = self.store
         pos = st.o_frame[rows] - st.fid[0]
-        cams = st.o_cam[rows]
-        p_B = self.ext.R_BC[0] @ (np.array([lm[0], lm[1], 1.0]) / lm[2]) + self.ext.p_BC[0]
-        p_W = st.R[pos[0]] @ p_B + st.p[pos[0]]
-        p_Bk = np.einsum("nji,nj->ni", st.R[pos], p_W - st.p[pos])
-        p_C = np.einsum("nji,nj->ni", self.ext.R_BC[cams], p_Bk - self.ext.p_BC[cams])
+        return self._errors_at(p_W, pos, st.o_cam[rows], st.o_xy[rows])
+
+    def _errors_at(self, p_W: Array, pos: np.ndarray, cams: np.ndarray, xy: Array) -> Array:
+        """``|Pi(p_C) - xy|`` of points ``p_W`` seen by cameras ``cams`` at window positions ``pos``
+        (``p_C = R_BC^T (R_WB^T (p_W - p_WB) - p_BC)``); inf behind the camera."""
+        st = self.store
+        p_B = np.einsum("nji,nj->ni", st.R[pos], p_W - st.p[pos])
+        p_C = np.einsum("nji,nj->ni", self.ext.R_BC[cams], p_B - self.ext.p_BC[cams])
         z = p_C[:, 2]
-        err = np.hypot(*(p_C[:, :2] / np.where(z > 0, z, 1.0)[:, None] - st.o_xy[rows]).T)
+        err = np.hypot(*(p_C[:, :2] / np.where(z > 0, z, 1.0)[:, None] - xy).T)
         return np.where(z > 0, err, np.inf)
 
     def _triangulate(self, frames: np.ndarray, cams: np.ndarray, xy: Array) -> Array | None:
