@@ -155,3 +155,58 @@ def test_fnt_section_2_4_2_quasi_projection_steps():
     e = np.zeros((1, 24), dtype=np.int64)
     e[0, state.index("q_t")] = 1
     assert matmul_mod(e, qp.phi).any()
+
+
+def _same_span(ws: list[list[sp.Expr]], refs: list[list[sp.Expr]], state, seed: int = 3) -> bool:
+    """The fields ``ws`` and ``refs`` span the same space at a random rational point of ``state``."""
+    import random
+
+    rnd = random.Random(seed)
+    at = {s: sp.Rational(rnd.randint(-97, 97), rnd.randint(1, 29)) for s in state}
+    a = sp.Matrix([[sp.sympify(c).subs(at) for c in w] for w in ws])
+    b = sp.Matrix([[sp.sympify(c).subs(at) for c in w] for w in refs])
+    return a.rank() == b.rank() == a.col_join(b).rank()
+
+
+def _vi_fields(system, scale: bool) -> list[list[sp.Expr]]:
+    """Global translations, yaw (and the scaling of p, l, p_BC) on the vi-extrinsics states."""
+    s = {str(x): x for x in system.state}
+    zero = [sp.Integer(0)] * system.n
+    names = list(s)
+
+    def field(parts: dict[str, sp.Expr]) -> list[sp.Expr]:
+        w = list(zero)
+        for k, c in parts.items():
+            if k in s:
+                w[names.index(k)] = sp.sympify(c)
+        return w
+
+    fields = [field({f"p_{a}": 1, f"l_{a}": 1}) for a in "xyz"]
+    fields.append(field({"p_x": -s["p_y"], "p_y": s["p_x"], "v_x": -s.get("v_y", 0), "v_y": s.get("v_x", 0),
+                         "q_t": -s["q_z"] / 2, "q_x": -s["q_y"] / 2, "q_y": s["q_x"] / 2, "q_z": s["q_t"] / 2,
+                         "l_x": -s["l_y"], "l_y": s["l_x"]}))
+    if scale:
+        fields.append(field({k: s[k] for k in names if k[:2] in ("p_", "l_", "pc")}))
+    return fields
+
+
+def test_vi_extrinsics_general_motion_translation_and_yaw():
+    # Mirzaei-Roumeliotis 2008 / Kelly-Sukhatme 2011: with generic A, Omega the extrinsics p_BC, qc
+    # are observable; only the global translation (3) and the yaw about gravity (1) are not.
+    system = load_catalog("vi-extrinsics")
+    res = analyze(system)
+    assert res.state_dim == 20 and res.rank == 16 and len(res.symmetries) == 4
+    assert _same_span(res.symmetries, _vi_fields(system, scale=False), system.state)
+    unobservable = {"tan_yaw", "p_x", "dl_x"}
+    assert all(v == (k not in unobservable) for k, v in res.checks.items()), res.checks
+
+
+def test_vi_extrinsics_pure_rotation_adds_scale():
+    # pure rotation about the IMU origin (v = 0, accelerometer = R^T g): a fifth symmetry, the joint
+    # scaling of p, l, p_BC; |p_BC| is lost, its direction and qc stay observable.
+    system = load_catalog("vi-extrinsics-rotation")
+    res = analyze(system)
+    assert res.state_dim == 17 and res.rank == 12 and len(res.symmetries) == 5
+    assert _same_span(res.symmetries, _vi_fields(system, scale=True), system.state)
+    unobservable = {"pc_x", "pc_y", "pc_z", "pc_norm", "dl_z", "range", "tan_yaw", "p_x", "dl_x"}
+    assert all(v == (k not in unobservable) for k, v in res.checks.items()), res.checks
