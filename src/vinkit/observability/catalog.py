@@ -9,6 +9,9 @@ icra2011                 ICRA 2011 eq. 1-3 (camera + IMU, one feature): symmetry
 fnt-thm1 ... fnt-thm5    FnT Theorems 1-5 (biases, g, extrinsics; 1-2 accelerometers, no gyro)
 range-2d                 not from the papers: unicycle with a range to a beacon at the origin
 bearing-2d               not from the papers: unicycle with the bearing (atan2) of a landmark
+vi-extrinsics            camera + IMU, one landmark, unknown camera-IMU p_BC and rotation:
+                         general motion leaves global position and yaw (issue 16)
+vi-extrinsics-rotation   the same rotating about the IMU origin: |p_BC| joins the symmetries
 ======================== ===================================================================
 """
 
