@@ -181,14 +181,18 @@ def decode_image(msg, topic: str) -> np.ndarray:
 def bag_to_euroc(
     path: str | Path, out: str | Path, imu_topic: str | None = None, cam_topics: list[str] | None = None,
     calibs: list[CameraCalibration] | None = None, imu_noise: ImuNoise | None = None,
+    image_format: str = "png",
 ) -> BagConversion:
     """Write the bag at ``path`` as the EuRoC folder ``out/mav0`` (imu0, cam0, cam1, ...).
 
     ``calibs`` (one per camera topic, in order) become each camera's ``sensor.yaml``; without them
     the cameras get frame lists and PNGs but no ``sensor.yaml`` (enough for ``vinkit info``, not for
     tracking). ``imu_noise`` goes into ``imu0/sensor.yaml`` (default: EuRoC VI-Sensor, with a
-    warning), the rate is the measured one.
+    warning), the rate is the measured one. ``image_format``: ``png`` (the EuRoC layout) or ``pgm``
+    (uncompressed, several times faster to write; what :func:`load_bag`'s temporary copy uses).
     """
+    if image_format not in ("png", "pgm"):
+        raise VinkitError(f"image_format must be 'png' or 'pgm', got {image_format!r}")
     import cv2
 
     path, mav0 = Path(path), Path(out) / "mav0"
@@ -219,7 +223,7 @@ def bag_to_euroc(
             i = cam_topics.index(conn.topic)
             img = decode_image(msg, conn.topic)
             sizes[i].add(img.shape)
-            name = f"{t_ns}.png"
+            name = f"{t_ns}.{image_format}"
             cv2.imwrite(str(cam_dirs[i] / "data" / name), img)
             frames[i].append((t_ns, name))
     finally:
@@ -280,7 +284,7 @@ def load_bag(
                           "with --calib", source=path)
     tmp = Path(tempfile.mkdtemp(prefix="vinkit-bag-"))
     _extracted.append(tmp)
-    conv = bag_to_euroc(path, tmp, imu_topic, cam_topics, calibs, imu_noise)
+    conv = bag_to_euroc(path, tmp, imu_topic, cam_topics, calibs, imu_noise, image_format="pgm")
     ds = load_euroc(tmp, require_calibration=calibs is not None)
     ds.root = path
     ds.warnings = conv.warnings + ds.warnings
