@@ -14,8 +14,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Tightly-coupled sliding-window VIO (CPI factors, inverse-depth features, "
         "marginalization) on an EuRoC folder (its mav0/features.csv, else the stereo front end on its "
         "images; stereo unless --mono), a ROS1 .bag or ROS2 bag (with --calib), or a feature-track "
-        "CSV such as eqvio_processed_30s.csv. Initializes from the "
-        "rest interval at the start; ground truth in the dataset is never used.")
+        "CSV such as eqvio_processed_30s.csv. Initializes from the rest interval at the start, or in "
+        "motion from the closed-form VI-SfM solution (--init); ground truth in the dataset is never used. "
+        "Wrong associations are gated, and the summary's warnings say when the tracks or the IMU do "
+        "not fit the estimate.")
     p.add_argument("dataset", nargs="?", help="EuRoC folder, ROS bag (.bag, ROS2 folder) or a tracks CSV file")
     p.add_argument("--out", help="output TUM trajectory (IMU/body frame, absolute s); required unless "
                    "--dump-config")
