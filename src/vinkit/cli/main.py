@@ -49,10 +49,12 @@ def _threads_option(parser: argparse.ArgumentParser, default) -> None:
 #: Options that name an output file, and the (command, option) pairs that name an output folder.
 _FILE_OUTPUTS = ("out", "plot", "timing", "rerun", "landmarks_out")
 _DIR_OUTPUTS = {("simulate", "out"), ("demo", "out_dir"), ("track", "png"), ("render", "out")}
+#: Options that name a folder for some inputs only: (command, option) -> test on the arguments.
+_DIR_OUTPUTS_IF = {("convert", "out"): lambda args: _is_bag(args.source)}  # a bag converts into a folder
 
 
 def _is_bag(path: str) -> bool:
-    from vinkit.datasets.rosbag import is_bag  # a bag converts into a folder
+    from vinkit.datasets.rosbag import is_bag
 
     return is_bag(path)
 
@@ -67,7 +69,8 @@ def _prepare_outputs(args: argparse.Namespace) -> None:
             continue
         option = "--" + attr.replace("_", "-")
         path = Path(value)
-        folder = (command, attr) in _DIR_OUTPUTS or (command, attr) == ("convert", "out") and _is_bag(args.source)
+        test = _DIR_OUTPUTS_IF.get((command, attr))
+        folder = (command, attr) in _DIR_OUTPUTS or (test is not None and test(args))
         if folder and path.exists() and not path.is_dir():
             raise VinkitError(f"{option} {value}: names a file, a folder is expected")
         if not folder and path.is_dir():

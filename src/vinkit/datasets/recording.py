@@ -14,7 +14,7 @@ from pathlib import Path
 
 from vinkit.datasets.euroc import EurocDataset, load_euroc
 from vinkit.datasets.rosbag import is_bag, load_bag
-from vinkit.datasets.types import ns_to_s
+from vinkit.datasets.types import FeatureTracks, ns_to_s
 from vinkit.errors import VinkitError
 from vinkit.sensors import CameraCalibration, ImuNoise
 
@@ -78,10 +78,15 @@ def _replace_calibration(ds: EurocDataset, calibs: list[CameraCalibration]) -> N
         ds.features = ds.features.select(ds.features.cam_id < len(calibs))
 
 
+def shift_tracks(tracks: FeatureTracks, shift_s: float) -> FeatureTracks:
+    """``tracks`` with ``shift_s`` [s] (Kalibr ``timeshift_cam_imu``) added to every time."""
+    return dataclasses.replace(tracks, t_ns=tracks.t_ns + int(round(shift_s * 1e9)))
+
+
 def _shift_cameras(ds: EurocDataset, shift_s: float) -> None:
     shift_ns = int(round(shift_s * 1e9))
     for i, cam in enumerate(ds.cameras):
         t_ns = cam.t_ns + shift_ns
         ds.cameras[i] = dataclasses.replace(cam, t_ns=t_ns, t=ns_to_s(t_ns, ds.t_origin_ns))
     if ds.features is not None:
-        ds.features = dataclasses.replace(ds.features, t_ns=ds.features.t_ns + shift_ns)
+        ds.features = shift_tracks(ds.features, shift_s)

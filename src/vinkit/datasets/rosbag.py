@@ -126,8 +126,9 @@ def select_topics(topics: list[BagTopic], imu_topic: str | None, cam_topics: lis
 
 
 def _messages(reader, connections, source: Path):
-    """``(connection, bag time [ns], message)`` in bag-time order; a corrupt record or message is a
-    :class:`VinkitError` (rosbags raises a different error class for every kind of damage)."""
+    """``(connection, bag time [ns], message, header stamp [ns])`` in bag-time order; a corrupt
+    record or message is a :class:`VinkitError` (rosbags raises a different error class for every
+    kind of damage)."""
     it = reader.messages(connections=connections)
     while True:
         try:
@@ -138,15 +139,11 @@ def _messages(reader, connections, source: Path):
             raise VinkitError(f"corrupt bag record: {exc}", source=source) from exc
         try:
             msg = reader.deserialize(raw, conn.msgtype)
-            _stamp_ns(msg)
+            stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
         except Exception as exc:
             raise VinkitError(f"{conn.topic}: corrupt {conn.msgtype} message at bag time {t_bag} ns: {exc}",
                               source=source) from exc
-        yield conn, t_bag, msg
-
-
-def _stamp_ns(msg) -> int:
-    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+        yield conn, t_bag, msg, stamp
 
 
 def decode_image(msg, topic: str) -> np.ndarray:
@@ -170,7 +167,7 @@ def decode_image(msg, topic: str) -> np.ndarray:
         raise VinkitError(f"{topic}: image of {w}x{h} {msg.encoding} needs {row * h} bytes, "
                           f"the message has {len(msg.data)} (step {msg.step})")
     rows = np.frombuffer(bytes(msg.data), np.uint8).reshape(h, int(msg.step))[:, :row]
-    img = rows.copy().view(dtype).reshape(h, w, n) if n > 1 else rows.copy().view(dtype).reshape(h, w)
+    img = rows.copy().view(dtype).reshape((h, w, n) if n > 1 else (h, w))
     if dtype.itemsize == 2:
         return (img >> 8).astype(np.uint8)
     code = {"bgr8": cv2.COLOR_BGR2GRAY, "rgb8": cv2.COLOR_RGB2GRAY, "bgra8": cv2.COLOR_BGRA2GRAY,
@@ -211,8 +208,7 @@ def bag_to_euroc(
         sizes: list[set] = [set() for _ in cam_topics]
         unstamped = set()
         wanted = [c for c in reader.connections if c.topic in (imu_topic, *cam_topics)]
-        for conn, t_bag, msg in _messages(reader, wanted, path):
-            t_ns = _stamp_ns(msg)
+        for conn, t_bag, msg, t_ns in _messages(reader, wanted, path):
             if t_ns == 0:  # a driver that never fills the header
                 t_ns = t_bag
                 unstamped.add(conn.topic)

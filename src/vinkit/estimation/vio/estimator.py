@@ -97,16 +97,24 @@ class SlidingWindowVio:
         """Feature ids (M,) and positions (M, 3) in W [m] of the landmarks in the window (eq. 108
         inverted: ``p_C = [alpha, beta, 1] / rho`` in the anchor's camera 0, then ``p_W = R_WB
         (R_BC p_C + p_BC) + p_WB`` with the anchor frame's current pose)."""
+        rows, p_W = self._world_points()
+        return self.store.lm_feat[rows].copy(), p_W
+
+    def _world_points(self) -> tuple[np.ndarray, Array]:
+        """Landmark rows with a track in the window and their positions in W [m]."""
         st = self.store
         pack = st.tracks()
         if len(pack.rows) == 0:
             return np.zeros(0, np.int64), np.zeros((0, 3))
-        x = st.lm_x[pack.rows]
-        a = pack.fr[pack.fr_start[:-1]]
+        return pack.rows, self._anchored_to_world(st.lm_x[pack.rows], pack.fr[pack.fr_start[:-1]])
+
+    def _anchored_to_world(self, x: Array, anchor: np.ndarray) -> Array:
+        """``p_W`` [m] of inverse-depth points ``x = [alpha, beta, rho]`` (N, 3) anchored in camera 0
+        at window positions ``anchor`` (N,), at the current poses (eq. 108 inverted)."""
+        st = self.store
         p_C = np.column_stack([x[:, 0], x[:, 1], np.ones(len(x))]) / x[:, 2:3]
         p_B = p_C @ self.ext.R_BC[0].T + self.ext.p_BC[0]
-        p_W = np.einsum("nij,nj->ni", st.R[a], p_B) + st.p[a]
-        return st.lm_feat[pack.rows].copy(), p_W
+        return np.einsum("nij,nj->ni", st.R[anchor], p_B) + st.p[anchor]
 
     def pose_covariance(self, k: int) -> Array:
         """Marginal 6x6 covariance of frame ``k``'s ``[dtheta, p]`` (right perturbation of ``R_WB``,
@@ -252,16 +260,17 @@ class SlidingWindowVio:
         self._gate_count = (0, 0)
         if self.cfg.gate_px is None:
             return keep
-        feats, p_W = self.landmarks_world()
-        if len(feats) == 0:
+        rows, p_W = self._world_points()
+        if len(rows) == 0:
             return keep
-        order = np.argsort(feats)
-        pos = np.minimum(np.searchsorted(feats[order], ids), len(feats) - 1)
-        has = feats[order][pos] == ids
+        at = np.full(len(self.store.lm_feat), -1)
+        at[rows] = np.arange(len(rows))
+        j = self.store.landmark_rows(ids)
+        j = np.where(j >= 0, at[j], -1)
+        has = j >= 0
         if has.sum() < 5:
             return keep
-        n = int(has.sum())
-        err = self._errors_at(p_W[order][pos[has]], np.full(n, self.store.pos(k)), cams[has], xy[has])
+        err = self._errors_at(p_W[j[has]], np.full(int(has.sum()), self.store.pos(k)), cams[has], xy[has])
         thr = self.cfg.gate_px * self.sigma / self.cfg.sigma_px
         if np.median(err) > 0.5 * thr:
             return keep
@@ -308,10 +317,7 @@ class SlidingWindowVio:
         # those observations; the track qualifies again once it has enough consistent ones.
         obs = np.concatenate(segs)
         lm = np.array(lms)
-        p_B = (np.column_stack([lm[:, 0], lm[:, 1], np.ones(len(lm))]) / lm[:, 2:3]) @ self.ext.R_BC[0].T \
-            + self.ext.p_BC[0]
-        anchor = st.o_frame[[r[0] for r in segs]] - st.fid[0]
-        p_W = np.einsum("nij,nj->ni", st.R[anchor], p_B) + st.p[anchor]
+        p_W = self._anchored_to_world(lm, st.o_frame[[r[0] for r in segs]] - st.fid[0])
         sizes = np.array([len(r) for r in segs])
         bad = self._reprojection_errors(np.repeat(p_W, sizes, axis=0), obs) > \
             self.cfg.max_reproj_px * self.sigma / self.cfg.sigma_px

@@ -120,14 +120,14 @@ def load_input(path: str | Path, mono: bool = False, options: RecordingOptions |
     bag's topics. Raises :class:`VinkitError` naming the path when nothing fits.
     """
     from vinkit.datasets import load_tracks_csv
-    from vinkit.datasets.recording import open_recording
+    from vinkit.datasets.recording import open_recording, shift_tracks
 
     path, opts = Path(path), options or RecordingOptions()
     if path.is_file() and not is_bag(path):
         rec = load_tracks_csv(path)
         feats = rec.features
         if opts.time_shift_s:
-            feats = dataclasses.replace(feats, t_ns=feats.t_ns + int(round(opts.time_shift_s * 1e9)))
+            feats = shift_tracks(feats, opts.time_shift_s)
         return VioInput(rec.imu, opts.imu_noise or EUROC_IMU_NOISE, feats,
                         [rec.calib] if opts.calibs is None else opts.calibs[:1], rec.t_origin_ns, str(path))
     if path.is_dir() and not (path / "mav0").is_dir() and any(path.glob("*.csv")):
