@@ -11,11 +11,12 @@ from pathlib import Path
 import numpy as np
 
 from vinkit.errors import VinkitError
+from vinkit.estimation.vio.window import CALIB_GROUPS
 
 MODELS = ("cpi1", "cpi2", "discrete")
 _POSITIVE = ("rel_error_tol", "max_reproj_px", "min_depth", "max_depth", "rho_prior_sigma", "imu_noise_scale",
              "init_sigma_tilt", "init_sigma_yaw", "init_sigma_p", "init_sigma_v", "init_sigma_bg",
-             "init_sigma_ba", "dynamic_sigma_tilt", "dynamic_sigma_v", "dynamic_sigma_bg", "init_window_s",
+             "init_sigma_ba", "calib_sigma_rot", "calib_sigma_trans", "calib_sigma_td", "dynamic_sigma_tilt", "dynamic_sigma_v", "dynamic_sigma_bg", "init_window_s",
              "gravity", "max_speed")
 
 
@@ -82,6 +83,11 @@ class VioConfig:
         covariance: also compute each new frame's marginal pose covariance (for NEES; costs one
             more elimination per frame).
         record_landmarks: also return each frame's in-window landmarks in W (for recordings).
+        calibrate: calibration groups estimated online as window states (issue 16), comma
+            separated: ``extrinsics`` (every camera's ``T_BS``), ``time-offset`` (camera-IMU
+            ``t_d``); empty: the calibration file is exact.
+        calib_sigma_rot, calib_sigma_trans, calib_sigma_td: std [rad], [m], [s] of the prior that
+            the calibration file puts on the estimated groups.
     """
 
     model: str = "cpi2"
@@ -119,6 +125,10 @@ class VioConfig:
     max_restarts: int = 3
     covariance: bool = False
     record_landmarks: bool = False
+    calibrate: str = ""
+    calib_sigma_rot: float = 0.05
+    calib_sigma_trans: float = 0.05
+    calib_sigma_td: float = 0.02
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
@@ -152,9 +162,19 @@ class VioConfig:
             raise VinkitError(f"init_attempts must be >= 1, got {self.init_attempts}")
         if not (isinstance(self.max_restarts, int) and self.max_restarts >= 0):
             raise VinkitError(f"max_restarts must be a whole number >= 0, got {self.max_restarts!r}")
+        if self.calibration_groups() and self.solver != "schur":
+            raise VinkitError("--calibrate needs the native solver (solver='schur')")
         if self.max_iterations < 1 or self.min_track_frames < 2:
             raise VinkitError(f"max_iterations must be >= 1 and min_track_frames >= 2, got "
                               f"{self.max_iterations}, {self.min_track_frames}")
+
+    def calibration_groups(self) -> tuple[str, ...]:
+        """The groups of :attr:`calibrate`, validated (``VinkitError`` names an unknown one)."""
+        groups = tuple(g.strip() for g in self.calibrate.split(",") if g.strip())
+        for g in groups:
+            if g not in CALIB_GROUPS:
+                raise VinkitError(f"--calibrate: unknown group {g!r}; the groups are {', '.join(CALIB_GROUPS)}")
+        return groups
 
     # ----------------------------------------------------------------------- YAML estimator file
     def to_dict(self) -> dict:

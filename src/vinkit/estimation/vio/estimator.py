@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 from numba import njit
 
 from vinkit.errors import DegenerateProblemError, VinkitError
@@ -27,7 +28,7 @@ from vinkit.estimation.vio.config import VioConfig
 from vinkit.estimation.vio.factors import CameraExtrinsics
 from vinkit.estimation.vio.marginalization import marginal_prior
 from vinkit.estimation.vio.solver import WindowProblem, optimize_window
-from vinkit.estimation.vio.window import DensePrior, NavState, WindowStore
+from vinkit.estimation.vio.window import Calibration, DensePrior, NavState, WindowStore
 from vinkit.geometry import gravity_vector
 from vinkit.geometry.so3 import Array
 from vinkit.geometry.so3_nb import mm
@@ -51,10 +52,15 @@ class FrameEstimate:
     reproj_median_px: float = float("nan")  # median over landmarks of their largest error [px]
     gate: tuple[int, int] = (0, 0)  # observations of known landmarks (dropped by the gate, checked)
     imu_cost: float = float("nan")  # the window's IMU factor cost after the optimization
+    calibration: Calibration | None = None  # the calibration estimate after this frame (issue 16)
 
 
 class SlidingWindowVio:
     """Sliding-window VIO on feature tracks + IMU (see module docstring).
+
+    With ``config.calibrate`` the window also estimates the camera-IMU extrinsics and/or the time
+    offset (:class:`~.window.Calibration`, issue 16), starting from ``ext`` and a zero offset with
+    the prior sigmas ``calib_sigma_*``; :attr:`ext` is then the current estimate.
 
     Args:
         ext: camera-in-body extrinsics (camera 0 is the anchor camera).
@@ -75,13 +81,18 @@ class SlidingWindowVio:
         config: VioConfig | None = None,
     ):
         self.cfg = config or VioConfig()
-        self.ext = ext
+        self._ext = ext
         self.imu = (np.asarray(imu_t, float), np.asarray(imu_gyro, float), np.asarray(imu_accel, float))
         self.noise = noise.scaled(self.cfg.imu_noise_scale) if self.cfg.imu_noise_scale != 1.0 else noise
         self.sigma = self.cfg.sigma_px / focal
         self.focal = float(focal)
         self.g = gravity_vector(self.cfg.gravity)
         self.store = WindowStore()
+        groups = self.cfg.calibration_groups()
+        if groups:
+            self.store.calib = Calibration(np.array(ext.R_BC, float), np.array(ext.p_BC, float), getattr(ext, "td", 0.0),
+                                           "extrinsics" in groups, "time-offset" in groups)
+        self._omega: dict[int, Array] = {}  # frame index -> gyro reading at its time [rad/s]
         self._max_error = np.zeros(0)  # per landmark row, after the last optimization
         self._k = -1
         self._gate_count = (0, 0)  # this frame's (dropped, checked) by :meth:`_gate`
@@ -89,6 +100,22 @@ class SlidingWindowVio:
         self._imu_cost = float("nan")
 
     # ------------------------------------------------------------------------------ outputs
+    @property
+    def ext(self) -> CameraExtrinsics | Calibration:
+        """The camera-in-body extrinsics in use: the current estimate when they are states."""
+        return self.store.calib if self.store.calib is not None else self._ext
+
+    def calibration_covariance(self) -> Array:
+        """Marginal covariance of the calibration states (rows of :class:`~.window.Calibration`:
+        ``[dtheta_j, dp_j]`` per camera [rad, m], then ``td`` [s]) given the window and its prior."""
+        cal = self.store.calib
+        if cal is None or cal.dim == 0:
+            return np.zeros((0, 0))
+        prob = self._problem()
+        S = prob.system(prob.states())[0]
+        o = prob.calib_off
+        return np.linalg.inv(S)[o:o + cal.dim, o:o + cal.dim]
+
     def state(self, k: int) -> NavState:
         """Current estimate of frame ``k`` (velocity/biases of the oldest inertial frame if gone)."""
         return self.store.state(k)
@@ -141,12 +168,23 @@ class SlidingWindowVio:
         info[3:6, 3:6] = np.eye(3) / c.init_sigma_p**2
         info[6:9, 6:9] = np.eye(3) / c.init_sigma_v**2
         info[9:, 9:] = np.diag(np.repeat([c.init_sigma_bg, c.init_sigma_ba], 3) ** -2.0)
-        self.store.prior = DensePrior([(0, "r"), (0, "p"), (0, "v"), (0, "b")],
-                                      [self.store.block_value((0, kind)).copy() for kind in "rpvb"],
-                                      info, np.zeros(15))
+        blocks = [(0, "r"), (0, "p"), (0, "v"), (0, "b")]
+        if self.store.calib is not None:
+            blocks += self.store.calib.blocks()
+            info = scipy.linalg.block_diag(info, *[self._calib_prior(kind) for _, kind in blocks[4:]])
+        self.store.prior = DensePrior(blocks, [self.store.block_value(b).copy() for b in blocks], info,
+                                      np.zeros(len(info)))
+        self._omega[0] = self._gyro_at(t)
         self._observe(0, obs_cams, obs_ids, obs_xy)
         return FrameEstimate(t, t_ns, self.state(0), 0, {},
                              self.pose_covariance(0) if self.cfg.covariance else None)
+
+    def _calib_prior(self, kind: str) -> Array:
+        """Information of a calibration block's prior from the calibration file (config sigmas)."""
+        c = self.cfg
+        if kind == "t":
+            return np.eye(1) / c.calib_sigma_td**2
+        return np.diag(np.repeat([c.calib_sigma_rot, c.calib_sigma_trans], 3) ** -2.0)
 
     # ------------------------------------------------------------------------------ processing
     def add_frame(self, t: float, t_ns: int, obs_cams: np.ndarray, obs_ids: np.ndarray,
@@ -174,6 +212,9 @@ class SlidingWindowVio:
         timing["features"] = time.perf_counter() - tic
 
         tic = time.perf_counter()
+        if st.calib is not None and st.calib.time_offset:
+            self._omega[k] = self._gyro_at(t)
+            self._predict_image_velocity()
         self._optimize()
         self._reject_landmarks()
         self._reintegrate()
@@ -185,7 +226,7 @@ class SlidingWindowVio:
         est = FrameEstimate(t, t_ns, self.state(k), len(st.lm_feat), timing,
                             self.pose_covariance(k) if self.cfg.covariance else None,
                             self.landmarks_world() if self.cfg.record_landmarks else None, fit, self._gate_count,
-                            self._imu_cost)
+                            self._imu_cost, st.calib)
         tic = time.perf_counter()
         self._marginalize()
         timing["marginalization"] = time.perf_counter() - tic
@@ -247,6 +288,43 @@ class SlidingWindowVio:
         st.add_observations(k, cams, ids, xy)
         touched = np.unique(ids)
         self._create_landmarks(touched[st.landmark_rows(touched) < 0])
+
+    def _gyro_at(self, t: float) -> Array:
+        """The gyro reading at ``t`` [s], linearly interpolated [rad/s]."""
+        ti, gyro, _ = self.imu
+        return np.array([np.interp(t, ti, gyro[:, i]) for i in range(3)])
+
+    def _predict_image_velocity(self) -> None:
+        """Set every window observation's image velocity ``z_dot`` [1/s] (the time-offset
+        regressor, :class:`~.window.Calibration`) from the current estimate: with ``p_B =
+        R_WB^T (p_W - p_WB)`` of its landmark, ``d p_B/dt = -omega x p_B - R_WB^T v_W`` and ``p_C =
+        R_CB (p_B - p_BC)``, ``z_dot = (d p_C/dt)_xy / z - z_xy (d p_C/dt)_z / z`` (OpenVINS and
+        VINS-Mono shift the pose along its velocity in the same way). Why not the difference of
+        the measured pixels (VINS-Fusion): a regressor that carries the pixel noise biases ``td``
+        (its own noise: ~2 ms at 1 px, 20 Hz, backward difference; attenuation with a central
+        one: -0.45 ms, 5.6 sigma, both measured on V1_01 with an 8 ms offset); the prediction's
+        error is the state's, far smaller. ``omega`` is the bias-corrected gyro at the frame time,
+        ``v_W`` a pose-only frame's last inertial estimate."""
+        st = self.store
+        rows, p_W = self._world_points()
+        vel = np.zeros((len(st.o_feat), 2))
+        if len(rows):
+            at = np.full(len(st.lm_feat), -1)
+            at[rows] = np.arange(len(rows))
+            j = st.landmark_rows(st.o_feat)
+            j = np.where(j >= 0, at[j], -1)
+            obs = np.flatnonzero(j >= 0)
+            pos = st.o_frame[obs] - st.fid[0]
+            R = st.R[pos]
+            p_B = np.einsum("nji,nj->ni", R, p_W[j[obs]] - st.p[pos])
+            w = np.array([self._omega[k] for k in st.fid.tolist()])[pos] - st.b[pos, :3]
+            dp_B = -np.cross(w, p_B) - np.einsum("nji,nj->ni", R, st.v[pos])
+            cal, cams = st.calib, st.o_cam[obs]
+            p_C = np.einsum("nji,nj->ni", cal.R_BC[cams], p_B - cal.p_BC[cams])
+            dp_C = np.einsum("nji,nj->ni", cal.R_BC[cams], dp_B)
+            z = np.where(np.abs(p_C[:, 2]) > 1e-9, p_C[:, 2], 1e-9)[:, None]
+            vel[obs] = (dp_C[:, :2] - p_C[:, :2] / z * dp_C[:, 2:]) / z
+        st.o_vel = vel
 
     def _gate(self, k: int, cams: np.ndarray, ids: np.ndarray, xy: Array) -> np.ndarray:
         """Keep-mask of frame ``k``'s observations: one of a landmark already in the window is
@@ -392,7 +470,7 @@ class SlidingWindowVio:
 
             states = optimize_gtsam(self.store, prob.pack, self.ext, self.sigma, self.cfg, self.g)
             err = prob.tracks.max_error(states)
-        self.store.set_states(tuple(np.array(a) for a in states))
+        self.store.set_states((*(np.array(a) for a in states[:5]), states[5]))
         self._max_error = np.zeros(len(self.store.lm_feat))
         self._max_error[prob.pack.rows] = err
         self._imu_cost = prob.imu_cost(prob.states())

@@ -82,7 +82,7 @@ class TrackObservations:
 
 
 @njit(cache=True)
-def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac):
+def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac, td, vel, ext_col, td_col, n_calib):
     """Residuals and Jacobians of N observations of one inverse-depth feature (CPI eq. 106–111).
 
     ``Rs``/``ps`` (F, 3, 3)/(F, 3) are the body poses of the track's frames, slot 0 the anchor;
@@ -107,6 +107,19 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac):
     :func:`dense_track_jacobian` spreads it over all the track's frames. Empty when ``jac`` is
     false.
 
+    Calibration (issue 16): with the time offset ``td`` [s] and each observation's image velocity
+    ``vel`` (N, 2) [1/s] the residual is ``Pi(h) - z + td z_dot`` (see
+    :class:`~.window.Calibration`). ``Jc`` (2N, ``n_calib``), the third output, holds the
+    Jacobian w.r.t. the calibration rows: camera ``j``'s extrinsics at ``ext_col[j]`` (``-1``: not
+    estimated), for right perturbations ``R_BC Exp(phi)``::
+
+        de/dphi_j  = A [h]x                 de/dp_BCj  = -rho A R_CjB           (observing camera)
+        de/dphi_0 -= W_u R_BC0 [m]x         de/dp_BC0 +=  rho W_u              (anchor camera 0)
+        de/dtd     = D z_dot                                                    (at ``td_col``)
+
+    with ``A`` the whitened, robust projection Jacobian w.r.t. ``h``, ``W_u = A R_CjB R_k^T R_a``
+    and ``D`` the whitening/robust 2x2 factor.
+
     Written with scalar loops over 3-vectors: numba's small-matrix ``@`` allocates and calls BLAS,
     which made the kernel ~5x slower (``benchmarks/vio_bench.py``).
     """
@@ -124,6 +137,7 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac):
         Rapb[i] = Ra[i, 0] * p_BC[0, 0] + Ra[i, 1] * p_BC[0, 1] + Ra[i, 2] * p_BC[0, 2] + pa[i]
     r = np.zeros(2 * N)
     H = np.zeros((2 * N, 15)) if jac else np.zeros((0, 0))
+    Jc = np.zeros((2 * N, n_calib)) if jac else np.zeros((0, 0))
     w = np.empty(3)
     q = np.empty(3)
     h = np.empty(3)
@@ -144,8 +158,9 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac):
             h[i] = (Rc[0, i] * (q[0] - rho * pc[0]) + Rc[1, i] * (q[1] - rho * pc[1])
                     + Rc[2, i] * (q[2] - rho * pc[2]))
         hz = h[2] if abs(h[2]) > 1e-9 else 1e-9
-        e0 = (h[0] / hz - xy[n, 0]) / sigma
-        e1 = (h[1] / hz - xy[n, 1]) / sigma
+        v0, v1 = (vel[n, 0], vel[n, 1]) if td != 0.0 or td_col >= 0 else (0.0, 0.0)
+        e0 = (h[0] / hz - xy[n, 0] + td * v0) / sigma
+        e1 = (h[1] / hz - xy[n, 1] + td * v1) / sigma
         # Cauchy transform r' = g r, dr'/dr = g I + dg r r^T (x = |r|^2 / k^2).
         g, dg = 1.0, 0.0
         if k > 0.0:
@@ -195,7 +210,38 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac):
                 for j in range(3):
                     H[row, col + 3 + j] = -rho * WM[i, j]
                     H[row, 6 + j] = rho * WM[i, j]
-    return r, H
+        if n_calib > 0:
+            _calib_jacobian(Jc, n, a00, a01, a02, a10, a11, a12, d00, d01, d11, W, WMRa, h, R0, alpha, beta,
+                            rho, v0, v1, ext_col[c], ext_col[0], td_col)
+    return r, H, Jc
+
+
+@njit(cache=True)
+def _calib_jacobian(Jc, n, a00, a01, a02, a10, a11, a12, d00, d01, d11, W, WMRa, h, R0, alpha, beta, rho, v0, v1,
+                    col_c, col_0, td_col):
+    """Observation ``n``'s rows of the calibration Jacobian (see :func:`_track_kernel`)."""
+    A = ((a00, a01, a02), (a10, a11, a12))
+    for i in range(2):
+        row = 2 * n + i
+        a = A[i]
+        if col_c >= 0:  # observing camera: A [h]x and -rho A R_CB (= -rho W)
+            Jc[row, col_c] += a[1] * h[2] - a[2] * h[1]
+            Jc[row, col_c + 1] += a[2] * h[0] - a[0] * h[2]
+            Jc[row, col_c + 2] += a[0] * h[1] - a[1] * h[0]
+            for j in range(3):
+                Jc[row, col_c + 3 + j] -= rho * W[i, j]
+        if col_0 >= 0:  # anchor camera 0: u = R_BC0 m + rho p_BC0
+            b0 = WMRa[i, 0] * R0[0, 0] + WMRa[i, 1] * R0[1, 0] + WMRa[i, 2] * R0[2, 0]
+            b1 = WMRa[i, 0] * R0[0, 1] + WMRa[i, 1] * R0[1, 1] + WMRa[i, 2] * R0[2, 1]
+            b2 = WMRa[i, 0] * R0[0, 2] + WMRa[i, 1] * R0[1, 2] + WMRa[i, 2] * R0[2, 2]
+            Jc[row, col_0] -= b1 - b2 * beta
+            Jc[row, col_0 + 1] -= b2 * alpha - b0
+            Jc[row, col_0 + 2] -= b0 * beta - b1 * alpha
+            for j in range(3):
+                Jc[row, col_0 + 3 + j] += rho * WMRa[i, j]
+    if td_col >= 0:
+        Jc[2 * n, td_col] = d00 * v0 + d01 * v1
+        Jc[2 * n + 1, td_col] = d01 * v0 + d11 * v1
 
 
 def dense_track_jacobian(J: Array, slot: np.ndarray, n_frames: int) -> Array:
@@ -250,6 +296,7 @@ class _Track:
         self.slot[obs.frames == obs.anchor] = 0
         self.cams = np.asarray(obs.cams, np.int64)
         self.xy = np.ascontiguousarray(obs.xy, float)
+        self._vel = np.zeros_like(self.xy)
         self._last: tuple | None = None
         self.keys = [lm_key]
         if len(others):
@@ -268,8 +315,9 @@ class _Track:
         x = lm.tobytes() + Rs.tobytes() + ps.tobytes()
         if self._last is None or self._last[0] != x:
             self._last = (x, _track_kernel(lm, Rs, ps, self.slot, self.cams, self.xy, self.ext.R_BC,
-                                           self.ext.p_BC, self.sigma, self.k, True))
-        r, Jc = self._last[1]
+                                           self.ext.p_BC, self.sigma, self.k, True, 0.0, self._vel,
+                                           np.full(self.ext.n_cams, -1, np.int64), -1, 0))
+        r, Jc, _ = self._last[1]
         if H is not None:
             J = dense_track_jacobian(Jc, self.slot, len(self.frames) if len(self.keys) > 1 else 1)
             H[0] = J[:, :3]

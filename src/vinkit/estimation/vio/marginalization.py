@@ -62,6 +62,8 @@ def marginal_prior(store: WindowStore, ext, sigma: float, cauchy_k: float | None
     for k in imu_frames:
         involved |= {(f, kind) for f in (k, k + 1) for kind in "rpvb"}
     involved |= {(int(store.fid[f]), kind) for f in np.unique(pack.fr).tolist() for kind in "rp"}
+    if store.calib is not None:
+        involved |= set(store.calib.blocks())  # kept in every prior (issue 16), never marginalized
     sep, rows_m, rows_s = [], [], []
     for blk in store.blocks():
         if blk not in involved:

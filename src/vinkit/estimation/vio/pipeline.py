@@ -24,7 +24,7 @@ from vinkit.estimation.vio.estimator import FrameEstimate, SlidingWindowVio
 from vinkit.estimation.vio.factors import CameraExtrinsics
 from vinkit.estimation.vio.initialization import dynamic_initialization, static_initialization
 from vinkit.estimation.vio.window import NavState
-from vinkit.geometry import Exp
+from vinkit.geometry import Exp, Log
 from vinkit.geometry.so3 import Array
 from vinkit.sensors import EUROC_IMU_NOISE, CameraCalibration, ImuNoise
 
@@ -76,6 +76,8 @@ class VioResult:
     warnings: list[str] = field(default_factory=list)
     # per frame: observations of window landmarks dropped by the prediction gate, and checked
     gated: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    # the online calibration (``config.calibrate``): :func:`calibration_report`; None without
+    calibration: dict | None = None
 
     def trajectory(self) -> PoseTrajectory:
         """Poses with absolute times [s] (TUM convention)."""
@@ -104,6 +106,7 @@ class VioResult:
             "final_bias": {"gyro_rad_s": self.bg[-1].tolist(), "accel_m_s2": self.ba[-1].tolist()},
             "init": self.init,
             "observations_gated": {"dropped": int(self.gated[:, 0].sum()), "checked": int(self.gated[:, 1].sum())},
+            **({"calibration": _jsonable(self.calibration)} if self.calibration is not None else {}),
             "warnings": self.warnings,
         }
 
@@ -171,7 +174,8 @@ def run_vio(
     """
     cfg = config or VioConfig()
     imu = inp.imu
-    ext = CameraExtrinsics.from_T_BS([c.T_BS for c in inp.calibs])
+    ext_file = CameraExtrinsics.from_T_BS([c.T_BS for c in inp.calibs])
+    ext = ext_file
     focal = float(inp.calibs[0].intrinsics[0])
     frames = list(inp.features.frames())
     if not frames:
@@ -198,7 +202,8 @@ def run_vio(
     if i0 > 0:
         warnings.append(f"{i0} frames before the initialization at t = {t_all[i0]:.3f} s were skipped")
     def start(j: int, s: NavState, c: VioConfig) -> SlidingWindowVio:
-        v = SlidingWindowVio(ext, imu.t, imu.gyro, imu.accel, inp.noise, focal, c)
+        # A restart keeps the calibration estimated so far (with the file's prior sigmas).
+        v = SlidingWindowVio(vio.ext if est else ext, imu.t, imu.gyro, imu.accel, inp.noise, focal, c)
         t_ns_j, obs_j = frames[j]
         est.append(v.initialize(t_all[j], t_ns_j, obs_j.cam_id, obs_j.feature_id, obs_j.xy, s))
         kept.append(j)
@@ -207,6 +212,7 @@ def run_vio(
     est: list[FrameEstimate] = []
     kept: list[int] = []  # index (into frames) of every estimate
     restarts: list[dict] = []
+    vio = None
     vio = start(i0, state, cfg)
     est[0].timing["initialization"] = time.perf_counter() - tic
     i = i0 + 1
@@ -247,6 +253,7 @@ def run_vio(
     timing = {k: np.array([e.timing.get(k, 0.0) for e in est]) for k in TIMING_KEYS}
     if restarts:
         init_info = {**init_info, "restarts": restarts}
+    calib = calibration_report(vio, est, ext_file, cfg, warnings) if cfg.calibration_groups() else None
     return VioResult(
         t=t_all[np.array(kept)],  # the processed frames (those before a (re)start are skipped)
         t_ns=np.array([e.t_ns for e in est], dtype=np.int64),
@@ -265,7 +272,55 @@ def run_vio(
         init=init_info,
         warnings=warnings,
         gated=np.array([e.gate for e in est], dtype=np.int64).reshape(-1, 2),
+        calibration=calib,
     )
+
+
+def calibration_report(vio: SlidingWindowVio, est: list[FrameEstimate], ext_file: CameraExtrinsics,
+                       cfg: VioConfig, warnings: list[str]) -> dict:
+    """The online calibration at the end of a run (issue 16): ``T_BS`` (4x4 per camera), ``td_s``
+    (an image stamped ``t`` was taken at IMU time ``t + td``), their marginal standard deviations
+    (per axis: ``rot_deg`` of the right perturbation of ``R_BS``, ``trans_m`` in the body frame,
+    ``td_s``), the change from the calibration file, and the per-frame history (``t`` [s],
+    ``T_BS`` (F, C, 4, 4), ``td_s`` (F,)). A change beyond 3 sigma of the file's prior is flagged
+    in ``warnings``: the file is then off by more than ``calib_sigma_*`` says it can be."""
+    cal = vio.store.calib
+    groups = cfg.calibration_groups()
+    sd = np.sqrt(np.clip(np.diag(vio.calibration_covariance()), 0.0, None))
+    T = [cal.block_value(f"x{j}") for j in range(cal.n_cams)]
+    rot = [float(np.degrees(np.linalg.norm(Log(R0.T @ t[:3, :3])))) for R0, t in zip(ext_file.R_BC, T, strict=True)]
+    trans = [float(np.linalg.norm(t[:3, 3] - p0)) for p0, t in zip(ext_file.p_BC, T, strict=True)]
+    sigma: dict = {}
+    if cal.extrinsics:
+        e = sd[:6 * cal.n_cams].reshape(-1, 6)
+        sigma["rot_deg"] = np.degrees(e[:, :3]).tolist()
+        sigma["trans_m"] = e[:, 3:].tolist()
+    if cal.time_offset:
+        sigma["td_s"] = float(sd[cal.td_col])
+    for j, (r, t) in enumerate(zip(rot, trans, strict=True)):
+        if cal.extrinsics and (np.radians(r) > 3 * cfg.calib_sigma_rot or t > 3 * cfg.calib_sigma_trans):
+            warnings.append(f"camera {j}'s estimated extrinsics differ from the calibration file by {r:.2f} deg / "
+                            f"{100 * t:.1f} cm, beyond 3 sigma of its prior: check the calibration")
+    if cal.time_offset and abs(cal.td) > 3 * cfg.calib_sigma_td:
+        warnings.append(f"the estimated camera-IMU time offset {1e3 * cal.td:.1f} ms is beyond 3 sigma of its "
+                        "prior: check the time stamps")
+    hist = [e for e in est if e.calibration is not None]
+    return {
+        "groups": list(groups),
+        "T_BS": T,
+        "td_s": float(cal.td),
+        "sigma": sigma,
+        "change_from_file": {"rot_deg": rot, "trans_m": trans},
+        "history": {"t": np.array([e.t for e in hist]),
+                    "T_BS": np.array([[e.calibration.block_value(f"x{j}") for j in range(cal.n_cams)] for e in hist]),
+                    "td_s": np.array([e.calibration.td for e in hist])},
+    }
+
+
+def _jsonable(calib: dict) -> dict:
+    """:func:`calibration_report` for the summary JSON (arrays as lists, no per-frame history)."""
+    return {k: ([np.asarray(t).tolist() for t in v] if k == "T_BS" else v) for k, v in calib.items()
+            if k != "history"}
 
 
 def _initialize(inp: VioInput, imu: ImuData, t_frames: Array, cfg: VioConfig, method: str,

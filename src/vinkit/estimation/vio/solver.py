@@ -41,10 +41,14 @@ __all__ = ["WindowProblem", "optimize_window"]
 
 
 @njit(cache=True)
-def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag, Mrows, mrow):
+def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag, Mrows, mrow, Jc, ccols, Hlc):
     """Add one track's Schur complement to ``S``, ``s`` and its pose-Hessian diagonal to ``diag``
     (in place); return ``H_ll^-1``, ``H_lp``, ``g_l`` for the back-substitution and
     ``g_l^T H_ll^-1 g_l``.
+
+    ``Jc`` (2N, C) is the track's calibration Jacobian (C = 0 without calibration states), its
+    columns at the rows ``ccols`` of ``S``; their blocks of ``S``/``s`` and the calibration part
+    ``H_lc`` (written to ``Hlc``, 3 x C) of the landmark's coupling are handled like the poses'.
 
     ``J`` (2N, 15) the compact Jacobian of :func:`_track_kernel`, columns ``[l, th_a, p_a, th_k,
     p_k]`` (observation ``n``'s own frame is the track's pose block ``slot[n]``, none at the anchor
@@ -100,6 +104,8 @@ def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag, Mrows, mrow)
                 S[ca, cols[6 * f + b]] += Hak[f, a, b]
                 S[cols[6 * f + b], ca] += Hak[f, a, b]
                 S[ka, cols[6 * f + b]] += Hkk[f, a, b]
+    if ccols.shape[0] > 0:
+        _calib_blocks(r, J, slot, cols, S, s, diag, Jc, ccols, Hlc)
     for i in range(3):
         Hll[i, i] = (Hll[i, i] + inv_var[i]) * (1.0 + lam)
         gl[i] -= inv_var[i] * d_prior[i]
@@ -121,6 +127,11 @@ def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag, Mrows, mrow)
     for a in range(n_p):
         for i in range(3):
             Mrows[i, cols[a]] = M[i, a]
+    for a in range(ccols.shape[0]):
+        c0 = Hlc[0, a] / l00
+        c1 = (Hlc[1, a] - l10 * c0) / l11
+        Mrows[0, ccols[a]], Mrows[1, ccols[a]] = c0, c1
+        Mrows[2, ccols[a]] = (Hlc[2, a] - l20 * c0 - l21 * c1) / l22
     mrow[0], mrow[1], mrow[2] = m0, m1, m2
     # H_ll^-1 = L^-T L^-1 (3x3) for the back-substitution.
     Li = np.zeros((3, 3))
@@ -136,6 +147,37 @@ def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag, Mrows, mrow)
             for q in range(3):
                 Hll_inv[i, j] += Li[q, i] * Li[q, j]
     return Hll_inv, Hlp, gl, m0 * m0 + m1 * m1 + m2 * m2
+
+
+@njit(cache=True)
+def _calib_blocks(r, J, slot, cols, S, s, diag, Jc, ccols, Hlc):
+    """The calibration rows of one track's normal equations (see :func:`_eliminate`): ``s_c``,
+    ``H_cc``, ``H_pc`` (anchor and observing frame), ``H_lc``."""
+    C = ccols.shape[0]
+    for n in range(slot.shape[0]):
+        sn = slot[n]
+        for row in (2 * n, 2 * n + 1):
+            rr = r[row]
+            for a in range(C):
+                jc = Jc[row, a]
+                if jc == 0.0:
+                    continue
+                ca = ccols[a]
+                s[ca] -= jc * rr
+                diag[ca] += jc * jc
+                for i in range(3):
+                    Hlc[i, a] += J[row, i] * jc
+                for b in range(C):
+                    S[ca, ccols[b]] += jc * Jc[row, b]
+                if sn == 0:
+                    continue
+                for q in range(6):
+                    va = J[row, 3 + q] * jc
+                    vk = J[row, 9 + q] * jc
+                    S[cols[q], ca] += va
+                    S[ca, cols[q]] += va
+                    S[cols[6 * sn + q], ca] += vk
+                    S[ca, cols[6 * sn + q]] += vk
 
 
 @njit(cache=True)
@@ -186,17 +228,25 @@ def _imu_normal(pks, pos0, Rs, ps, vs, bs, frame_off, H, g, jac):
 
 
 @njit(cache=True)
-def _prior_delta(kinds, pos, lin, Rs, ps, vs, bs):
-    """``x [-] x_lin`` of every prior block (kind 0 r, 1 p, 2 v, 3 b; ``lin`` rows hold the
-    linearization point, a rotation flattened row-major)."""
+def _prior_delta(kinds, pos, lin, Rs, ps, vs, bs, R_BC, p_BC, td):
+    """``x [-] x_lin`` of every prior block (kind 0 r, 1 p, 2 v, 3 b, 4 extrinsics of camera
+    ``pos``, 5 time offset; ``lin`` rows hold the linearization point, a rotation flattened
+    row-major, an extrinsic's translation after it)."""
     n = 0
     for q in range(kinds.shape[0]):
-        n += 6 if kinds[q] == 3 else 3
+        n += 6 if kinds[q] >= 3 and kinds[q] != 5 else (1 if kinds[q] == 5 else 3)
     d = np.empty(n)
     o = 0
     for q in range(kinds.shape[0]):
         i = pos[q]
-        if kinds[q] == 0:
+        if kinds[q] == 4:
+            d[o:o + 3] = Log_nb(mtm(lin[q, :9].copy().reshape(3, 3), R_BC[i]))
+            d[o + 3:o + 6] = p_BC[i] - lin[q, 9:12]
+            o += 6
+        elif kinds[q] == 5:
+            d[o] = td - lin[q, 0]
+            o += 1
+        elif kinds[q] == 0:
             d[o:o + 3] = Log_nb(mtm(lin[q, :9].copy().reshape(3, 3), Rs[i]))
             o += 3
         elif kinds[q] == 3:
@@ -208,7 +258,18 @@ def _prior_delta(kinds, pos, lin, Rs, ps, vs, bs):
     return d
 
 
-_KINDS = {"r": 0, "p": 1, "v": 2, "b": 3}
+_KINDS = {"r": 0, "p": 1, "v": 2, "b": 3, "t": 5}
+
+
+def _kind_code(kind: str) -> int:
+    return 4 if kind[0] == "x" else _KINDS[kind]
+
+
+def _lin_row(kind: str, lin: Array) -> Array:
+    """A prior block's linearization point as one row of :func:`_prior_delta`'s ``lin``."""
+    if kind[0] == "x":
+        return np.concatenate([lin[:3, :3].ravel(), lin[:3, 3]])
+    return np.ravel(lin)
 
 
 def _solve_spd(A: Array, b: Array) -> tuple[bool, Array]:
@@ -235,9 +296,10 @@ class WindowProblem:
                  with_prior: bool = True):
         self.store = store
         self.frame_off, self.n = store.frame_offsets()
+        self.calib_off = store.calib_offset()
         self.first_inertial = store.first_inertial
         self.pack = store.tracks() if pack is None else pack
-        self.tracks = _PackedTracks(self.pack, store, ext, sigma, cauchy_k)
+        self.tracks = _PackedTracks(self.pack, store, ext, sigma, cauchy_k, self.calib_off)
         frames = store.fid[self.first_inertial:-1].tolist() if imu_frames is None else imu_frames
         self.imu_pos = np.array([store.pos(k) for k in frames], np.int64)
         self.imu_pk = (np.stack([store.imu[k][1] for k in frames]) if frames
@@ -245,16 +307,18 @@ class WindowProblem:
         prior = store.prior if with_prior else None
         self.prior = prior
         if prior is not None:
-            self.p_kinds = np.array([_KINDS[k] for _, k in prior.blocks], np.int64)
-            self.p_pos = np.array([store.pos(k) for k, _ in prior.blocks], np.int64)
-            self.p_lin = np.zeros((len(prior.blocks), 9))
-            for q, lin in enumerate(prior.x_lin):
-                self.p_lin[q, :lin.size] = np.ravel(lin)
+            self.p_kinds = np.array([_kind_code(k) for _, k in prior.blocks], np.int64)
+            self.p_pos = np.array([int(k[1:]) if f < 0 and k[0] == "x" else (0 if f < 0 else store.pos(f))
+                                   for f, k in prior.blocks], np.int64)
+            self.p_lin = np.zeros((len(prior.blocks), 12))
+            for q, (blk, lin) in enumerate(zip(prior.blocks, prior.x_lin, strict=True)):
+                row = _lin_row(blk[1], lin)
+                self.p_lin[q, :row.size] = row
             self.p_rows = np.concatenate([store.block_rows(blk, self.frame_off) for blk in prior.blocks])
 
     def states(self) -> tuple:
         s = self.store
-        return s.R, s.p, s.v, s.b, s.lm_x
+        return s.R, s.p, s.v, s.b, s.lm_x, s.calib
 
     def cost(self, x: tuple) -> float:
         """Total cost ``0.5 sum |whitened r|^2`` (robust for the tracks) at states ``x``."""
@@ -262,7 +326,7 @@ class WindowProblem:
 
     def imu_cost(self, x: tuple) -> float:
         """The IMU factors' part of :meth:`cost` (CPI eq. 97 residuals, whitened)."""
-        Rs, ps, vs, bs, _ = x
+        Rs, ps, vs, bs = x[:4]
         return _imu_normal(self.imu_pk, self.imu_pos, Rs, ps, vs, bs, self.frame_off, np.zeros((0, 0)),
                            np.zeros(0), False)
 
@@ -270,14 +334,16 @@ class WindowProblem:
         """Prior cost and gradient ``b + H d`` at ``x``."""
         if self.prior is None:
             return 0.0, np.zeros(0)
-        Rs, ps, vs, bs, _ = x
-        d = _prior_delta(self.p_kinds, self.p_pos, self.p_lin, Rs, ps, vs, bs)
+        Rs, ps, vs, bs = x[:4]
+        cal = x[5] if x[5] is not None else self.tracks
+        d = _prior_delta(self.p_kinds, self.p_pos, self.p_lin, Rs, ps, vs, bs, cal.R_BC, cal.p_BC,
+                         x[5].td if x[5] is not None else 0.0)
         Hd = self.prior.H @ d
         return self.prior.c + self.prior.b @ d + 0.5 * d @ Hd, self.prior.b + Hd
 
     def linearize_others(self, x: tuple) -> tuple[Array, Array, float]:
         """Normal equations ``H dx = g`` of the IMU factors and the prior at ``x``, and their cost."""
-        Rs, ps, vs, bs, _ = x
+        Rs, ps, vs, bs = x[:4]
         H = np.zeros((self.n, self.n))
         g = np.zeros(self.n)
         c = _imu_normal(self.imu_pk, self.imu_pos, Rs, ps, vs, bs, self.frame_off, H, g, True)
@@ -300,8 +366,10 @@ class WindowProblem:
         return H, g, c_others + c_tracks, gHg
 
     def retract(self, x: tuple, dx: Array) -> tuple:
-        return _retract(*x[:4], x[4], dx, self.frame_off, self.first_inertial,
-                        self.tracks.back_substitute(dx, self.frame_off))
+        out = _retract(*x[:4], x[4], dx, self.frame_off, self.first_inertial,
+                       self.tracks.back_substitute(dx, self.frame_off))
+        cal = x[5].retract(dx[self.calib_off:]) if x[5] is not None and x[5].dim else x[5]
+        return (*out, cal)
 
 
 def optimize_window(prob: WindowProblem, max_iterations: int, rel_tol: float = 1e-4) -> tuple[tuple, Array]:
@@ -346,7 +414,8 @@ def optimize_window(prob: WindowProblem, max_iterations: int, rel_tol: float = 1
 class _PackedTracks:
     """A :class:`TrackPack` with its landmark priors, the rig and the noise, for the kernels."""
 
-    def __init__(self, pack: TrackPack, store: WindowStore, ext, sigma: float, cauchy_k: float | None):
+    def __init__(self, pack: TrackPack, store: WindowStore, ext, sigma: float, cauchy_k: float | None,
+                 calib_off: int):
         self.pack = pack
         self.rows = pack.rows
         self.mean = store.lm_mean[pack.rows]
@@ -360,12 +429,20 @@ class _PackedTracks:
         self.gl = np.zeros((T, 3))
         self.Hlp = np.zeros(int(self.hp_start[-1]))
         self._n_landmarks = len(store.lm_x)
+        cal = store.calib
+        n_c = cal.dim if cal is not None else 0
+        self.ccols = calib_off + np.arange(n_c, dtype=np.int64)
+        self.Hlc = np.zeros((T, 3, n_c))
+        self.ext_col = cal.ext_col if cal is not None else np.full(len(ext.R_BC), -1, np.int64)
+        self.td_col = cal.td_col if cal is not None else -1
 
     def _args(self, x: tuple, sigma: float | None = None, k: float | None = None) -> tuple:
         pk = self.pack
+        cal = x[5]
+        R_BC, p_BC, td = (self.R_BC, self.p_BC, 0.0) if cal is None else (cal.R_BC, cal.p_BC, cal.td)
         return (np.ascontiguousarray(x[4][self.rows]), x[0], x[1], pk.fr, pk.fr_start, pk.slot, pk.cams,
-                pk.xy, pk.obs_start, self.R_BC, self.p_BC, self.sigma if sigma is None else sigma,
-                self.k if k is None else k, self.mean, self.iv)
+                pk.xy, pk.obs_start, R_BC, p_BC, self.sigma if sigma is None else sigma,
+                self.k if k is None else k, self.mean, self.iv, td, pk.vel, self.ext_col, self.td_col)
 
     def cost(self, x: tuple) -> float:
         return _tracks_cost(*self._args(x))
@@ -383,7 +460,7 @@ class _PackedTracks:
         M = np.zeros((3 * T, S.shape[0]))
         m = np.zeros(3 * T)
         out = _tracks_eliminate(*self._args(x), frame_off, lam, S, s, diag, self.Hinv, self.gl, self.Hlp,
-                                self.hp_start, M, m)
+                                self.hp_start, M, m, self.ccols, self.Hlc)
         S -= M.T @ M
         s -= M.T @ m
         return out
@@ -391,7 +468,7 @@ class _PackedTracks:
     def back_substitute(self, dx: Array, frame_off) -> Array:
         """Landmark steps (M, 3) of every landmark row (zero for landmarks without a track here)."""
         dl_t = _tracks_back(dx, self.Hinv, self.gl, self.Hlp, self.hp_start, self.pack.fr, self.pack.fr_start,
-                            frame_off)
+                            frame_off, self.Hlc, np.ascontiguousarray(dx[self.ccols]))
         dl = np.zeros((self._n_landmarks, 3))
         dl[self.rows] = dl_t
         return dl
@@ -415,45 +492,52 @@ def _prior_cost(lm, mean, iv):
 
 
 @njit(cache=True)
-def _tracks_cost(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv):
+def _tracks_cost(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv, td, vel,
+                 ext_col, td_col):
     c = 0.0
     for t in range(lms.shape[0]):
         Rt, pt = _track_poses(Rs, ps, fr, fr_start[t], fr_start[t + 1])
         o0, o1 = obs_start[t], obs_start[t + 1]
-        r, _ = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, False)
+        r, _, _ = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, False,
+                                td, vel[o0:o1], ext_col, td_col, 0)
         c += 0.5 * (r @ r + _prior_cost(lms[t], mean[t], iv[t]))
     return c
 
 
 @njit(cache=True)
-def _tracks_max_error(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv):
+def _tracks_max_error(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv, td,
+                      vel, ext_col, td_col):
     out = np.zeros(lms.shape[0])
     for t in range(lms.shape[0]):
         Rt, pt = _track_poses(Rs, ps, fr, fr_start[t], fr_start[t + 1])
         o0, o1 = obs_start[t], obs_start[t + 1]
-        r, _ = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, False)
+        r, _, _ = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, False,
+                                td, vel[o0:o1], ext_col, td_col, 0)
         out[t] = np.max(np.abs(r))
     return out
 
 
 @njit(cache=True)
 def _tracks_eliminate(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv,
-                      frame_off, lam, S, s, diag, Hinv, gl_out, Hlp_out, hp_start, Mall, mall):
+                      td, vel, ext_col, td_col, frame_off, lam, S, s, diag, Hinv, gl_out, Hlp_out, hp_start, Mall,
+                      mall, ccols, Hlc):
     c = 0.0
     gHg = 0.0
     for t in range(lms.shape[0]):
         f0, f1 = fr_start[t], fr_start[t + 1]
         Rt, pt = _track_poses(Rs, ps, fr, f0, f1)
         o0, o1 = obs_start[t], obs_start[t + 1]
-        r, J = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, True)
+        r, J, Jc = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, True,
+                                 td, vel[o0:o1], ext_col, td_col, ccols.shape[0])
         c += 0.5 * (r @ r + _prior_cost(lms[t], mean[t], iv[t]))
         cols = np.empty(6 * (f1 - f0), np.int64)
         for i in range(f1 - f0):
             for j in range(6):
                 cols[6 * i + j] = frame_off[fr[f0 + i]] + j
         d = lms[t] - mean[t]
+        Hlc[t] = 0.0
         Hi, Hlp, gl, gHg_t = _eliminate(r, J, slot[o0:o1], iv[t], d, cols, lam, S, s, diag,
-                                        Mall[3 * t:3 * t + 3], mall[3 * t:3 * t + 3])
+                                        Mall[3 * t:3 * t + 3], mall[3 * t:3 * t + 3], Jc, ccols, Hlc[t])
         Hinv[t] = Hi
         gl_out[t] = gl
         Hlp_out[hp_start[t]:hp_start[t + 1]] = Hlp.ravel()
@@ -462,7 +546,7 @@ def _tracks_eliminate(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC
 
 
 @njit(cache=True)
-def _tracks_back(dx, Hinv, gl, Hlp, hp_start, fr, fr_start, frame_off):
+def _tracks_back(dx, Hinv, gl, Hlp, hp_start, fr, fr_start, frame_off, Hlc, dc):
     T = gl.shape[0]
     dl = np.zeros((T, 3))
     for t in range(T):
@@ -474,5 +558,8 @@ def _tracks_back(dx, Hinv, gl, Hlp, hp_start, fr, fr_start, frame_off):
             xa = dx[frame_off[fr[f0 + a // 6]] + a % 6]
             for i in range(3):
                 rhs[i] -= Hlp[base + i * n_p + a] * xa
+        for a in range(dc.shape[0]):
+            for i in range(3):
+                rhs[i] -= Hlc[t, i, a] * dc[a]
         dl[t] = Hinv[t] @ rhs
     return dl

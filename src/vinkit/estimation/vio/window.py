@@ -17,10 +17,15 @@ window with velocity and biases, the older ones are pose-only clones):
 * observations ``o_frame``, ``o_cam``, ``o_feat`` (N,), ``o_xy`` (N, 2) undistorted normalized
   coordinates, in arrival order;
 * ``imu``: frame index ``k`` -> preintegrated measurement of ``[t_k, t_k+1]`` (inertial frames);
-* ``prior``: the dense marginal prior (:class:`DensePrior`, CPI eq. 28–35).
+* ``prior``: the dense marginal prior (:class:`DensePrior`, CPI eq. 28–35);
+* ``calib``: the camera-IMU calibration the window estimates (:class:`Calibration`), or ``None``
+  when the calibration file is taken as exact.
 
 State blocks are named ``(frame index, kind)`` with kind ``r`` (3, right perturbation of
 ``R_WB``), ``p`` (3), ``v`` (3), ``b`` (6); the solver orders them per frame ``r, p, v, b``.
+Calibration blocks have frame index ``-1``: ``x<j>`` (6, camera ``j``'s extrinsics
+``[dtheta, dp]``, right perturbation of ``R_BC``) and ``t`` (1, the time offset); they follow the
+frames in the solver's rows and are never marginalized (kept, not cloned).
 """
 
 from __future__ import annotations
@@ -29,14 +34,98 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vinkit.geometry import Log
+from vinkit.geometry import Exp, Log
 from vinkit.geometry.so3 import Array
 
-__all__ = ["BLOCK_DIMS", "DensePrior", "NavState", "TrackPack", "WindowStore"]
+__all__ = ["CALIB_GROUPS", "Calibration", "DensePrior", "NavState", "TrackPack", "WindowStore", "block_dim"]
 
-BLOCK_DIMS = {"r": 3, "p": 3, "v": 3, "b": 6}
+_FRAME_DIMS = {"r": 3, "p": 3, "v": 3, "b": 6}
 #: First row of each block inside its frame's solver rows ``[r, p, v, b]``.
 _BLOCK_ROW = {"r": 0, "p": 3, "v": 6, "b": 9}
+#: The calibration groups the window can estimate (``VioConfig.calibrate``).
+CALIB_GROUPS = ("extrinsics", "time-offset")
+
+
+def block_dim(kind: str) -> int:
+    """Dimension of a state block of ``kind`` (frame kinds ``r p v b``, calibration ``x<j>``, ``t``)."""
+    if kind in _FRAME_DIMS:
+        return _FRAME_DIMS[kind]
+    return 6 if kind[0] == "x" else 1
+
+
+def _boxminus(kind: str, x: Array, lin: Array) -> Array:
+    """``x [-] lin`` of one block: ``Log(R_lin^T R)`` for rotations, ``[Log(R_lin^T R), p - p_lin]``
+    for extrinsics (4x4 ``T_BC``), subtraction otherwise."""
+    if kind == "r":
+        return Log(lin.T @ x)
+    if kind[0] == "x":
+        return np.concatenate([Log(lin[:3, :3].T @ x[:3, :3]), x[:3, 3] - lin[:3, 3]])
+    return x - lin
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The camera-IMU calibration as window states (issue 16; OpenVINS / VINS-Fusion style).
+
+    ``R_BC`` (C, 3, 3) and ``p_BC`` (C, 3) [m]: camera-in-body extrinsics of every camera;
+    ``td`` [s]: camera-IMU time offset, an image stamped ``t`` was taken at IMU time ``t + td``.
+    Its effect on an observation is first order, ``z(t) = z(t + td) - td z_dot`` with the feature's
+    image velocity ``z_dot`` (normalized coordinates per second), so the track residual is
+    ``Pi(h) - z + td z_dot``. ``extrinsics``/``time_offset`` say which groups are states (the others
+    stay at their values). The solver's calibration rows are ``[dtheta_0, dp_0, dtheta_1, dp_1,
+    ..., dtd]`` (:attr:`ext_col`, :attr:`td_col`).
+    """
+
+    R_BC: Array
+    p_BC: Array
+    td: float = 0.0
+    extrinsics: bool = False
+    time_offset: bool = False
+
+    @property
+    def n_cams(self) -> int:
+        return len(self.R_BC)
+
+    @property
+    def dim(self) -> int:
+        """Number of calibration unknowns."""
+        return 6 * self.n_cams * self.extrinsics + int(self.time_offset)
+
+    @property
+    def ext_col(self) -> np.ndarray:
+        """First calibration row of each camera's extrinsics (-1 where they are not estimated)."""
+        cols = 6 * np.arange(self.n_cams, dtype=np.int64)
+        return cols if self.extrinsics else np.full(self.n_cams, -1, np.int64)
+
+    @property
+    def td_col(self) -> int:
+        """Calibration row of the time offset (-1 when it is not estimated)."""
+        return 6 * self.n_cams * self.extrinsics if self.time_offset else -1
+
+    def blocks(self) -> list[tuple[int, str]]:
+        """The calibration state blocks, in the order of their rows."""
+        out = [(-1, f"x{j}") for j in range(self.n_cams)] if self.extrinsics else []
+        return out + ([(-1, "t")] if self.time_offset else [])
+
+    def block_value(self, kind: str) -> Array:
+        """A block's value: ``T_BC`` (4x4) of camera ``j`` for ``x<j>``, ``[td]`` for ``t``."""
+        if kind == "t":
+            return np.array([self.td])
+        j = int(kind[1:])
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = self.R_BC[j], self.p_BC[j]
+        return T
+
+    def retract(self, dc: Array) -> Calibration:
+        """The calibration after the step ``dc`` (``R_BC Exp(dtheta)``, additive otherwise)."""
+        R_BC, p_BC, td = self.R_BC, self.p_BC, self.td
+        if self.extrinsics:
+            d = np.asarray(dc[:6 * self.n_cams]).reshape(-1, 6)
+            R_BC = np.array([R @ Exp(x[:3]) for R, x in zip(R_BC, d, strict=True)])
+            p_BC = p_BC + d[:, 3:]
+        if self.time_offset:
+            td = td + float(dc[self.td_col])
+        return Calibration(R_BC, p_BC, td, self.extrinsics, self.time_offset)
 
 
 @dataclass
@@ -69,14 +158,11 @@ class DensePrior:
 
     def offsets(self) -> list[int]:
         """Row of each block in ``H``."""
-        return np.cumsum([0] + [BLOCK_DIMS[k] for _, k in self.blocks])[:-1].tolist()
+        return np.cumsum([0] + [block_dim(k) for _, k in self.blocks])[:-1].tolist()
 
     def delta(self, value_of) -> Array:
         """``x [-] x_lin`` for the current values (``value_of(block)`` returns the block's value)."""
-        parts = []
-        for (blk, lin) in zip(self.blocks, self.x_lin, strict=True):
-            x = value_of(blk)
-            parts.append(Log(lin.T @ x) if blk[1] == "r" else x - lin)
+        parts = [_boxminus(blk[1], value_of(blk), lin) for blk, lin in zip(self.blocks, self.x_lin, strict=True)]
         return np.concatenate(parts) if parts else np.zeros(0)
 
 
@@ -86,7 +172,7 @@ class TrackPack:
 
     ``rows``: landmark row of each track (T,); ``fr`` frame positions of the tracks' frames
     (anchor first), ``fr_start`` (T+1,); ``slot`` (per observation, 0 = anchor frame), ``cams``,
-    ``xy``, ``obs_start`` (T+1,).
+    ``xy``, ``vel`` (image velocities [1/s]), ``obs_start`` (T+1,).
     """
 
     rows: np.ndarray
@@ -96,6 +182,7 @@ class TrackPack:
     cams: np.ndarray
     xy: Array
     obs_start: np.ndarray
+    vel: Array
 
 
 @dataclass
@@ -117,8 +204,10 @@ class WindowStore:
     o_cam: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     o_feat: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     o_xy: Array = field(default_factory=lambda: np.zeros((0, 2)))
+    o_vel: Array = field(default_factory=lambda: np.zeros((0, 2)))  # image velocities [1/s] (time offset)
     imu: dict = field(default_factory=dict)
     prior: DensePrior | None = None
+    calib: Calibration | None = None
 
     # ------------------------------------------------------------------------------- frames
     @property
@@ -160,6 +249,8 @@ class WindowStore:
                         self.b[j, 3:].copy())
 
     def block_value(self, blk: tuple[int, str]) -> Array:
+        if blk[0] < 0:
+            return self.calib.block_value(blk[1])
         i = self.pos(blk[0])
         return {"r": self.R, "p": self.p, "v": self.v, "b": self.b}[blk[1]][i]
 
@@ -168,24 +259,33 @@ class WindowStore:
         out = []
         for i, k in enumerate(self.fid.tolist()):
             out += [(k, "r"), (k, "p")] + ([(k, "v"), (k, "b")] if i >= self.first_inertial else [])
-        return out
+        return out + (self.calib.blocks() if self.calib is not None else [])
 
     def block_rows(self, blk: tuple[int, str], frame_off: np.ndarray) -> np.ndarray:
         """Solver rows of block ``blk`` given the frames' first rows ``frame_off`` (:meth:`frame_offsets`)."""
-        o = int(frame_off[self.pos(blk[0])]) + _BLOCK_ROW[blk[1]]
-        return np.arange(o, o + BLOCK_DIMS[blk[1]])
+        if blk[0] < 0:
+            c = self.calib
+            o = self.calib_offset() + (c.td_col if blk[1] == "t" else int(c.ext_col[int(blk[1][1:])]))
+        else:
+            o = int(frame_off[self.pos(blk[0])]) + _BLOCK_ROW[blk[1]]
+        return np.arange(o, o + block_dim(blk[1]))
 
     def frame_offsets(self) -> tuple[np.ndarray, int]:
-        """First solver row of each frame and the number of state unknowns."""
+        """First solver row of each frame and the number of state unknowns (calibration included)."""
         dims = np.where(np.arange(self.n_frames) >= self.first_inertial, 15, 6)
         off = np.concatenate([[0], np.cumsum(dims)]).astype(np.int64)
-        return off[:-1], int(off[-1])
+        return off[:-1], int(off[-1]) + (self.calib.dim if self.calib is not None else 0)
+
+    def calib_offset(self) -> int:
+        """First solver row of the calibration states (they follow every frame's)."""
+        return int(np.sum(np.where(np.arange(self.n_frames) >= self.first_inertial, 15, 6)))
 
     def copy_states(self) -> tuple:
-        return self.R.copy(), self.p.copy(), self.v.copy(), self.b.copy(), self.lm_x.copy()
+        """``(R, p, v, b, lms, calib)``: the solver's state tuple (``calib`` is immutable)."""
+        return self.R.copy(), self.p.copy(), self.v.copy(), self.b.copy(), self.lm_x.copy(), self.calib
 
     def set_states(self, states: tuple) -> None:
-        self.R, self.p, self.v, self.b, self.lm_x = states
+        self.R, self.p, self.v, self.b, self.lm_x, self.calib = states
 
     # --------------------------------------------------------------------------- landmarks
     def landmark_rows(self, feats: np.ndarray) -> np.ndarray:
@@ -214,14 +314,16 @@ class WindowStore:
 
     # ------------------------------------------------------------------------ observations
     def add_observations(self, k: int, cams: np.ndarray, feats: np.ndarray, xy: Array) -> None:
+        """Append frame ``k``'s observations (image velocity zero until the estimator sets it)."""
         n = len(cams)
+        self.o_vel = np.concatenate([self.o_vel, np.zeros((n, 2))])
         self.o_frame = np.concatenate([self.o_frame, np.full(n, k, np.int64)])
         self.o_cam = np.concatenate([self.o_cam, cams.astype(np.int64)])
         self.o_feat = np.concatenate([self.o_feat, feats.astype(np.int64)])
         self.o_xy = np.concatenate([self.o_xy, np.asarray(xy, float).reshape(-1, 2)])
 
     def keep_observations(self, keep: np.ndarray) -> None:
-        for name in ("o_frame", "o_cam", "o_feat", "o_xy"):
+        for name in ("o_frame", "o_cam", "o_feat", "o_xy", "o_vel"):
             setattr(self, name, getattr(self, name)[keep])
 
     def trim_to_cam0_start(self, feats: np.ndarray) -> None:
@@ -247,7 +349,8 @@ class WindowStore:
         """The landmark tracks as flat arrays (all landmarks, or the landmark ``rows``)."""
         if rows is not None and len(rows) == 0:
             z = np.zeros(0, np.int64)
-            return TrackPack(z, z, np.zeros(1, np.int64), z, z, np.zeros((0, 2)), np.zeros(1, np.int64))
+            return TrackPack(z, z, np.zeros(1, np.int64), z, z, np.zeros((0, 2)), np.zeros(1, np.int64),
+                             np.zeros((0, 2)))
         lm_of_obs = self.landmark_rows(self.o_feat)
         sel = lm_of_obs >= 0 if rows is None else np.isin(lm_of_obs, rows)
         idx = np.flatnonzero(sel)
@@ -264,4 +367,5 @@ class WindowStore:
         fr_start = np.r_[tr_first_pair, pair_id[-1] + 1 if len(lm) else 0].astype(np.int64)
         obs_start = np.r_[np.flatnonzero(new_track), len(lm)].astype(np.int64)
         return TrackPack(lm[new_track], fpos[new_pair].astype(np.int64), fr_start, slot.astype(np.int64),
-                         self.o_cam[idx], np.ascontiguousarray(self.o_xy[idx]), obs_start)
+                         self.o_cam[idx], np.ascontiguousarray(self.o_xy[idx]), obs_start,
+                         np.ascontiguousarray(self.o_vel[idx]))

@@ -1,0 +1,171 @@
+"""Online camera-IMU calibration in the window (issue 16): Jacobians, assembly, convergence."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_vio_factors import stereo_rig
+from test_vio_window import run
+from vio_simdata import circle_sequence
+
+from vinkit.estimation.vio.config import VioConfig
+from vinkit.estimation.vio.factors import _track_kernel
+from vinkit.estimation.vio.solver import WindowProblem
+from vinkit.estimation.vio.window import Calibration, NavState
+from vinkit.geometry import Exp, Log
+
+
+def _kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, k, td, vel, n_calib=13):
+    ext_col = np.array([0, 6]) if n_calib else np.full(2, -1)
+    return _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, 0.01, k, True, td, vel, ext_col,
+                         12 if n_calib else -1, n_calib)
+
+
+@pytest.mark.parametrize("cauchy_k", [0.0, 1.0])
+def test_calibration_jacobians_match_finite_differences(cauchy_k):
+    """Columns: camera 0 and camera 1 extrinsics (right perturbation of R_BC, then p_BC) and the
+    time offset, for observations at the anchor time (both cameras) and at three later frames."""
+    rng = np.random.default_rng(5)
+    ext = stereo_rig()
+    Rs = np.array([Exp(rng.normal(0, 0.3, 3)) for _ in range(4)])
+    ps = rng.normal(0, 0.5, (4, 3))
+    lm = np.array([0.1, -0.2, 0.25])
+    slot = np.array([0, 0, 1, 1, 2, 3])
+    cams = np.array([0, 1, 0, 1, 1, 0])
+    xy = rng.normal(0, 0.3, (6, 2))
+    vel = rng.normal(0, 0.5, (6, 2))
+    td = 0.004
+    r, H, Jc = _kernel(lm, Rs, ps, slot, cams, xy, ext.R_BC, ext.p_BC, cauchy_k, td, vel)
+    r0, H0, _ = _kernel(lm, Rs, ps, slot, cams, xy, ext.R_BC, ext.p_BC, cauchy_k, td, vel, n_calib=0)
+    np.testing.assert_array_equal(r, r0)  # the calibration Jacobian changes nothing else
+    np.testing.assert_array_equal(H, H0)
+    eps = 1e-6
+    num = np.zeros_like(Jc)
+    for col in range(13):
+        out = []
+        for sign in (1.0, -1.0):
+            R_BC, p_BC, t = ext.R_BC.copy(), ext.p_BC.copy(), td
+            if col == 12:
+                t += sign * eps
+            else:
+                j, i = divmod(col, 6)
+                d = np.zeros(3)
+                d[i % 3] = sign * eps
+                if i < 3:
+                    R_BC[j] = R_BC[j] @ Exp(d)
+                else:
+                    p_BC[j] = p_BC[j] + d
+            out.append(_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, cauchy_k, t, vel)[0])
+        num[:, col] = (out[0] - out[1]) / (2 * eps)
+    assert np.abs(num).max() > 1.0
+    np.testing.assert_allclose(Jc, num, atol=1e-6 * np.abs(num).max())
+    # Camera 0 at the anchor time sees the anchor's own bearing: no calibration dependence.
+    np.testing.assert_allclose(Jc[:2, :12], 0.0, atol=1e-9)
+
+
+def _calibrated_window():
+    seq = circle_sequence(duration=2.0, n_landmarks=250, stereo=True, pixel_sigma=1.0, seed=3)
+    cfg = VioConfig(inertial_window=3, pose_window=3, calibrate="extrinsics,time-offset")
+    s0 = NavState(seq.R[0], seq.p[0], seq.v[0], np.zeros(3), np.zeros(3))
+    vio, _ = run(seq, cfg, s0)
+    return vio
+
+
+def test_window_system_with_calibration_equals_dense_elimination():
+    """The native assembly (calibration rows, landmark Schur complement) against the same system
+    built densely in numpy from the kernel's per-track Jacobians."""
+    vio = _calibrated_window()
+    st = vio.store
+    assert st.calib.dim == 13 and st.prior is not None
+    assert {b for b in st.prior.blocks if b[0] < 0} == set(st.calib.blocks())  # kept in the prior
+    rng = np.random.default_rng(1)
+    st.calib = st.calib.retract(rng.normal(0, 1e-3, 13))
+    prob = WindowProblem(st, vio.ext, vio.sigma, vio.cfg.cauchy_k)
+    x = prob.states()
+    S, s, _, _ = prob.system(x)
+    H, g, _ = prob.linearize_others(x)
+    pk, cal = prob.pack, st.calib
+    n, c0 = prob.n, prob.calib_off
+    for t in range(len(pk.rows)):
+        f0, f1 = pk.fr_start[t], pk.fr_start[t + 1]
+        o0, o1 = pk.obs_start[t], pk.obs_start[t + 1]
+        lm = st.lm_x[pk.rows[t]]
+        r, Jt, Jc = _track_kernel(lm, st.R[pk.fr[f0:f1]], st.p[pk.fr[f0:f1]], pk.slot[o0:o1], pk.cams[o0:o1],
+                                  pk.xy[o0:o1], cal.R_BC, cal.p_BC, vio.sigma, vio.cfg.cauchy_k, True, cal.td,
+                                  pk.vel[o0:o1], cal.ext_col, cal.td_col, cal.dim)
+        J = np.zeros((len(r), n + 3))
+        J[:, n:] = Jt[:, :3]
+        for row in range(len(r)):
+            sl = pk.slot[o0 + row // 2]
+            if sl > 0:
+                a, b = prob.frame_off[pk.fr[f0]], prob.frame_off[pk.fr[f0 + sl]]
+                J[row, a:a + 6] += Jt[row, 3:9]
+                J[row, b:b + 6] += Jt[row, 9:15]
+        J[:, c0:n] = Jc
+        iv = st.lm_iv[pk.rows[t]]
+        Ht = J.T @ J
+        Ht[n:, n:] += np.diag(iv)
+        gt = -J.T @ r
+        gt[n:] -= iv * (lm - st.lm_mean[pk.rows[t]])
+        K = Ht[:n, n:] @ np.linalg.inv(Ht[n:, n:])
+        H += Ht[:n, :n] - K @ Ht[n:, :n]
+        g += gt[:n] - K @ gt[n:]
+    scale = np.abs(H).max()
+    assert np.abs(H[c0:, c0:]).max() > 1e-3 * scale  # the calibration rows are informed
+    np.testing.assert_allclose(S, H, atol=1e-9 * scale)
+    np.testing.assert_allclose(s, g, atol=1e-9 * np.abs(g).max())
+
+
+def test_calibration_blocks_stay_in_the_prior_and_retract():
+    cal = Calibration(stereo_rig().R_BC, stereo_rig().p_BC, 0.0, True, True)
+    d = np.arange(13) * 1e-3
+    new = cal.retract(d)
+    np.testing.assert_allclose(Log(cal.R_BC[1].T @ new.R_BC[1]), d[6:9], atol=1e-12)
+    np.testing.assert_allclose(new.p_BC[0] - cal.p_BC[0], d[3:6])
+    assert new.td == pytest.approx(0.012)
+    assert cal.blocks() == [(-1, "x0"), (-1, "x1"), (-1, "t")]
+
+
+@pytest.fixture(scope="module")
+def wrong_calibration(shared_dir: Path):
+    from vinkit.sim import SimConfig, simulate_dataset
+
+    traj = shared_dir / "data" / "trajectories" / "euroc_V1_01_easy.txt"
+    if not traj.is_file():
+        pytest.skip(f"{traj} is absent")
+    cfg = SimConfig(trajectory=str(traj), duration=25.0, t_offset=20.0, n_features=80, seed=2,
+                    calib_error="rot=2deg,trans=3cm,td=8ms")
+    return simulate_dataset(cfg)
+
+
+def _run(data, calibrate: str, calibs=None):
+    from vinkit.datasets import groundtruth_to_tum
+    from vinkit.estimation.vio.pipeline import VioInput, run_vio
+    from vinkit.eval import associate, ate
+    from vinkit.sensors import EUROC_IMU_NOISE
+
+    inp = VioInput(data.imu, EUROC_IMU_NOISE, data.tracks, calibs or data.calibs, data.trajectory.t_origin_ns, "sim")
+    res = run_vio(inp, VioConfig(calibrate=calibrate), init="auto")
+    est, ref = associate(res.trajectory(), groundtruth_to_tum(data.ground_truth))
+    return res, ate(est, ref, "posyaw").rmse_m
+
+
+def test_stereo_calibration_converges_from_a_wrong_file(wrong_calibration):
+    """2 deg, 3 cm, 8 ms off: the window's estimate approaches the truth, within 3 sigma of its
+    covariance, and the trajectory is as good as with the exact calibration."""
+    data = wrong_calibration
+    res, a_cal = _run(data, "extrinsics,time-offset")
+    cal = res.calibration
+    true_T = [c.T_BS for c in data.true_calibs]
+    for j in range(2):
+        rot_err = np.degrees(np.linalg.norm(Log(true_T[j][:3, :3].T @ cal["T_BS"][j][:3, :3])))
+        trans_err = np.linalg.norm(cal["T_BS"][j][:3, 3] - true_T[j][:3, 3])
+        assert rot_err < 0.3 and trans_err < 0.01, (j, rot_err, trans_err)
+    td_err = cal["td_s"] - data.calib_error.td_ns * 1e-9
+    assert abs(td_err) < 1e-3
+    assert abs(td_err) < 3 * cal["sigma"]["td_s"]
+    _, a_wrong = _run(data, "")
+    _, a_exact = _run(data, "", data.true_calibs)
+    assert a_cal < 1.15 * a_exact + 0.002 and a_cal < a_wrong
