@@ -1,0 +1,274 @@
+"""Direct (photometric) alignment of a frame against a stereo keyframe (CPI Sec. 5.2, eq. 112-124).
+
+The unknown is the pose of the query camera ``Q`` (the paper's ``C_2``) in the keyframe camera
+``K`` (``C_1``), ``T_KQ = (R_KQ, p_KQ)``, both rectified left cameras
+(:class:`~vinkit.vision.direct.stereo.StereoRig`). Its error state is vinkit's right
+perturbation ``R_KQ = R_KQ_hat Exp(dtheta)``, ``p_KQ = p_KQ_hat + dp`` (``dp`` in K); the paper's
+JPL ``q_C2C1`` with a left error is the same rotation with the same ``dtheta``
+(``../shared/CONVENTIONS.md``), and its ``C1 p_C2`` is ``p_KQ``, so eq. 121-122 hold unchanged.
+
+For every selected keyframe pixel ``f`` with 3-D point ``p_K`` the query point is
+``p_Q = R_KQ^T (p_K - p_KQ)`` and the residual ``e_f = I_Q(pi(p_Q)) - I_K(f)`` (eq. 112), with the
+variance ``sigma_r^2 = 2 sigma_int^2 + (de_f/dd)^2 sigma_d^2`` (eq. 114-115, ``d`` the disparity:
+``p_K = z K^-1 [u v 1]``, ``z = f b / d``, so ``d p_Q / d d = -R_KQ^T p_K / d``). The cost is the
+Huber cost of ``v_f = e_f^2 / sigma_r^2`` (eq. 113), minimized coarse-to-fine over the pyramid by
+Levenberg-Marquardt on the normal equations (eq. 118) with the weights of eq. 119-120 and the
+Jacobian of eq. 121, ``J_f = [I_x I_y] H_proj [[p_Q]_x, -R_KQ^T]``. After convergence at the
+finest level the covariance of the estimate is ``Sigma_c = (sum w_f J_f^T J_f)^-1`` (eq. 122);
+:func:`camera_to_imu` moves the estimate and its covariance to the IMU frames (eq. 123-124).
+
+Every step is vectorized over the pixels (one bilinear gather samples the image and its gradients).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vinkit.geometry.so3 import Array, Exp, skew
+from vinkit.vision.direct.stereo import Keyframe, KeyframeLevel, bilinear, gradients, pyramid
+
+
+@dataclass(frozen=True)
+class AlignConfig:
+    """Alignment settings.
+
+    Attributes:
+        huber_k: Huber parameter ``k`` of eq. 113 (in units of ``sigma_r``).
+        max_iterations: LM iterations per pyramid level at most.
+        finest_level: the finest pyramid level aligned (0: full resolution).
+        min_pixels: fewer valid pixels than this at a level is a failure.
+        lambda0: initial LM damping ``lambda`` of eq. 118.
+        step_tol: stop when the update is below this (rad, and m divided by the median depth).
+        outside_cost: Huber cost charged for a pixel that leaves the image, in ``v`` units, so
+            that costs of different estimates are comparable.
+        rotation_first: at the coarsest level solve for the rotation alone first (it moves the
+            image most and its basin is the widest), then for the full pose.
+    """
+
+    huber_k: float = 2.0
+    max_iterations: int = 30
+    finest_level: int = 0
+    min_pixels: int = 60
+    lambda0: float = 1e-3
+    step_tol: float = 1e-6
+    outside_cost: float = 16.0
+    rotation_first: bool = True
+
+
+@dataclass(frozen=True)
+class Alignment:
+    """Result of :func:`align`.
+
+    Attributes:
+        R_KQ, p_KQ: the pose of the query camera in the keyframe camera [-, m].
+        cov: 6x6 covariance of ``[dtheta, dp]`` (eq. 122) [rad^2, m^2].
+        ok: converged at every level with enough pixels.
+        n_pixels: pixels in view at the finest level.
+        inlier_fraction: fraction of the keyframe pixels at the finest level in view with
+            ``v_f < k^2`` (the photometric-residual test of a loop closure).
+        mean_v: mean ``v_f`` of the inliers (1 for residuals that follow their variance).
+        iterations: LM iterations summed over the levels.
+    """
+
+    R_KQ: Array
+    p_KQ: Array
+    cov: Array
+    ok: bool
+    n_pixels: int
+    inlier_fraction: float
+    mean_v: float
+    iterations: int
+
+    @property
+    def T_KQ(self) -> Array:
+        """4x4 ``T_KQ``."""
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = self.R_KQ, self.p_KQ
+        return T
+
+
+class QueryFrame:
+    """A rectified query image prepared for alignment: per level the image and its gradients
+    stacked as one 3-channel image (sampled by one bilinear gather)."""
+
+    def __init__(self, image: np.ndarray, levels: int):
+        self.levels = []
+        for img in pyramid(image, levels):
+            gx, gy = gradients(img)
+            self.levels.append(np.ascontiguousarray(np.dstack([img, gx, gy]), dtype=np.float64))
+
+
+@dataclass
+class _Eval:
+    """Residuals of one level at one estimate."""
+
+    cost: float
+    valid: np.ndarray
+    e: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    J: np.ndarray
+
+
+def huber_weight(v: np.ndarray, k: float) -> np.ndarray:
+    """``d gamma / d v`` of the Huber cost (eq. 120) of squared normalized residuals ``v``."""
+    return np.where(v < k * k, 1.0, k / np.sqrt(np.maximum(v, k * k)))
+
+
+def huber_cost(v: np.ndarray, k: float) -> np.ndarray:
+    """Huber cost ``gamma(v)`` (eq. 113) of squared normalized residuals ``v``."""
+    return np.where(v < k * k, v, 2.0 * k * np.sqrt(np.maximum(v, 0.0)) - k * k)
+
+
+def residual_variance(gH: np.ndarray, R_KQ: Array, kl: KeyframeLevel) -> np.ndarray:
+    """``sigma_r^2`` (eq. 114-115) of each pixel, ``gH = [I_x I_y] H_proj`` (N, 3) at the
+    current estimate: ``de/dd = gH . (-R_KQ^T p_K / d)``."""
+    de_dd = -np.einsum("ij,ij->i", gH, kl.points @ R_KQ) / kl.disparity
+    return 2.0 * kl.sigma_int ** 2 + de_dd ** 2 * kl.var_disparity
+
+
+def _evaluate(kl: KeyframeLevel, query: np.ndarray, R: Array, p: Array, cfg: AlignConfig,
+              jacobian: bool) -> _Eval:
+    """Residuals (eq. 112), weights (eq. 119) and Jacobians (eq. 121) at ``(R_KQ, p_KQ)``."""
+    c = kl.cam
+    pQ = (kl.points - p) @ R  # rows of R^T (p_K - p_KQ)
+    z = pQ[:, 2]
+    zs = np.where(z > 1e-3, z, 1.0)
+    u = c.f * pQ[:, 0] / zs + c.cu
+    v = c.f * pQ[:, 1] / zs + c.cv
+    valid = (z > 1e-3) & (u >= 0) & (u <= c.width - 1) & (v >= 0) & (v <= c.height - 1)
+    n = len(z)
+    e = np.zeros(n)
+    vf = np.full(n, cfg.outside_cost)
+    w = np.zeros(n)
+    J = np.zeros((n, 6))
+    if valid.any():
+        s = bilinear(query, u[valid], v[valid]).astype(float)
+        q = pQ[valid]
+        iz = 1.0 / q[:, 2]
+        gx, gy = s[:, 1], s[:, 2]
+        # [I_x I_y] H_proj, H_proj = f/z [[1, 0, -x/z], [0, 1, -y/z]] (eq. 121)
+        gH = np.column_stack([c.f * gx * iz, c.f * gy * iz, -c.f * (gx * q[:, 0] + gy * q[:, 1]) * iz * iz])
+        sub = KeyframeLevel(c, kl.uv[valid], kl.points[valid], kl.intensity[valid], kl.disparity[valid],
+                            kl.var_disparity[valid], kl.sigma_int, kl.image)
+        var = residual_variance(gH, R, sub)
+        e[valid] = s[:, 0] - kl.intensity[valid]
+        vf[valid] = e[valid] ** 2 / var
+        w[valid] = huber_weight(vf[valid], cfg.huber_k) / var
+        if jacobian:
+            J[valid, :3] = np.cross(gH, q)
+            J[valid, 3:] = -(gH @ R.T)
+    cost = float(huber_cost(vf, cfg.huber_k).sum())
+    return _Eval(cost, valid, e, vf, w, J)
+
+
+def _normal(ev: _Eval) -> tuple[np.ndarray, np.ndarray]:
+    """``sum w J^T J`` and ``sum w J^T e`` of eq. 118."""
+    Jw = ev.J * ev.w[:, None]
+    return Jw.T @ ev.J, Jw.T @ ev.e
+
+
+def _align_level(kl: KeyframeLevel, query: np.ndarray, R: Array, p: Array, cfg: AlignConfig, dof: int = 6
+                 ) -> tuple[Array, Array, _Eval, bool, int]:
+    """LM on one level (eq. 118) from ``(R, p)``: the estimate, its last evaluation, converged,
+    iterations. ``dof=3`` solves for the rotation alone (translation held)."""
+    ev = _evaluate(kl, query, R, p, cfg, True)
+    lam = cfg.lambda0
+    scale = float(np.median(kl.points[:, 2])) if len(kl.points) else 1.0
+    it = 0
+    converged = False
+    while it < cfg.max_iterations:
+        if ev.valid.sum() < cfg.min_pixels:
+            return R, p, ev, False, it
+        H, b = _normal(ev)
+        it += 1
+        while True:
+            A = H[:dof, :dof] + lam * np.diag(np.diag(H[:dof, :dof]))
+            delta = np.zeros(6)
+            try:
+                delta[:dof] = -np.linalg.solve(A, b[:dof])
+            except np.linalg.LinAlgError:
+                return R, p, ev, False, it
+            R_new, p_new = R @ Exp(delta[:3]), p + delta[3:]
+            trial = _evaluate(kl, query, R_new, p_new, cfg, True)
+            if trial.cost <= ev.cost:
+                R, p, ev = R_new, p_new, trial
+                lam = max(lam / 10.0, 1e-7)
+                break
+            lam *= 10.0
+            if lam > 1e6:
+                return R, p, ev, True, it  # no descent left: at a minimum
+        if np.linalg.norm(delta[:3]) < cfg.step_tol and np.linalg.norm(delta[3:]) < cfg.step_tol * scale:
+            converged = True
+            break
+    return R, p, ev, converged or it >= cfg.max_iterations, it
+
+
+def align(keyframe: Keyframe, query: QueryFrame, R_KQ: Array, p_KQ: Array, config: AlignConfig = AlignConfig()
+          ) -> Alignment:
+    """Align ``query`` against ``keyframe`` from the initial guess ``T_KQ`` (module docstring).
+
+    Args:
+        keyframe: :func:`~vinkit.vision.direct.stereo.make_keyframe` of the keyframe's pair.
+        query: the query frame's rectified left image (:class:`QueryFrame`, as many levels).
+        R_KQ, p_KQ: initial pose of the query camera in the keyframe camera [-, m].
+        config: :class:`AlignConfig`.
+
+    Returns:
+        :class:`Alignment`: the estimate, the covariance of eq. 122 and the photometric statistics.
+    """
+    R, p = np.array(R_KQ, float), np.array(p_KQ, float)
+    ok, iters = True, 0
+    ev = None
+    top = min(len(keyframe.levels), len(query.levels)) - 1
+    for lv in range(top, config.finest_level - 1, -1):
+        kl = keyframe.levels[lv]
+        if len(kl.points) < config.min_pixels:
+            ok = False
+            continue
+        if lv == top and config.rotation_first:
+            R, p, ev, _, it = _align_level(kl, query.levels[lv], R, p, config, dof=3)
+            iters += it
+        R, p, ev, conv, it = _align_level(kl, query.levels[lv], R, p, config)
+        iters += it
+        ok &= conv
+    if ev is None:
+        return Alignment(R, p, np.full((6, 6), np.nan), False, 0, 0.0, np.inf, iters)
+    H, _ = _normal(ev)
+    n_valid = int(ev.valid.sum())
+    try:
+        cov = np.linalg.inv(H)
+    except np.linalg.LinAlgError:
+        cov, ok = np.full((6, 6), np.nan), False
+    ok &= n_valid >= config.min_pixels and bool(np.all(np.isfinite(cov)))
+    inl = ev.valid & (ev.v < config.huber_k ** 2)
+    frac = float(inl.sum() / max(len(ev.valid), 1))
+    mean_v = float(ev.v[inl].mean()) if inl.any() else np.inf
+    return Alignment(R, p, 0.5 * (cov + cov.T), bool(ok), n_valid, frac, mean_v, iters)
+
+
+def camera_to_imu(R_KQ: Array, p_KQ: Array, cov: Array, T_BC: Array) -> tuple[Array, Array, Array]:
+    """The relative IMU pose ``T_kj = T_BC T_KQ T_BC^-1`` and its covariance (eq. 123-124).
+
+    Both error states are right perturbations with the position additive in the earlier frame:
+    ``R_kj = R_kj_hat Exp(dtheta_i)``, ``p_kj = p_kj_hat + dp_i`` (``p`` in IMU frame k), so
+    ``dtheta_i = R_BC dtheta_c`` and ``dp_i = R_BC R_KQ [R_BC^T p_BC]_x dtheta_c + R_BC dp_c``.
+
+    Args:
+        R_KQ, p_KQ: camera relative pose (query camera in the keyframe camera) [-, m].
+        cov: its 6x6 covariance ``Sigma_c`` [rad^2, m^2].
+        T_BC: 4x4 pose of the camera (the rectified one the alignment used) in the IMU frame.
+
+    Returns:
+        ``(R_kj, p_kj, Sigma_i)``.
+    """
+    R_BC, p_BC = T_BC[:3, :3], T_BC[:3, 3]
+    R_kj = R_BC @ R_KQ @ R_BC.T
+    p_kj = R_BC @ (p_KQ - R_KQ @ (R_BC.T @ p_BC)) + p_BC
+    G = np.zeros((6, 6))
+    G[:3, :3] = R_BC
+    G[3:, :3] = R_BC @ R_KQ @ skew(R_BC.T @ p_BC)
+    G[3:, 3:] = R_BC
+    return R_kj, p_kj, G @ cov @ G.T
