@@ -45,6 +45,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="also write a Rerun recording of the poses and landmarks (needs vinkit[viz])")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
+    p.add_argument("--direct", action="store_true",
+                   help="run the loosely-coupled direct VINS instead (CPI Sec. 5.2/7.2: stereo keyframes, direct "
+                   "image alignment, CPI factors in iSAM2, loop closures); needs a stereo EuRoC folder with images")
+    p.add_argument("--no-loop-closure", action="store_true", help="with --direct: no loop closures")
     p.set_defaults(func=run)
 
 
@@ -81,6 +85,10 @@ def run(args: argparse.Namespace) -> int:
     from vinkit.errors import VinkitError
     from vinkit.estimation.vio.pipeline import TIMING_KEYS, load_input, run_vio
 
+    if args.direct:
+        from vinkit.cli._direct import run_direct_command
+
+        return run_direct_command(args)
     if args.rerun:  # fail before the run, not after it
         from vinkit.eval.recording import require_rerun
 

@@ -66,8 +66,8 @@ class Alignment:
         cov: 6x6 covariance of ``[dtheta, dp]`` (eq. 122) [rad^2, m^2].
         ok: converged at every level with enough pixels.
         n_pixels: pixels in view at the finest level.
-        inlier_fraction: fraction of the keyframe pixels at the finest level in view with
-            ``v_f < k^2`` (the photometric-residual test of a loop closure).
+        inlier_fraction: fraction of the finest level's pixels in view with ``v_f < k^2`` (the
+            photometric-residual test).
         mean_v: mean ``v_f`` of the inliers (1 for residuals that follow their variance).
         iterations: LM iterations summed over the levels.
     """
@@ -129,17 +129,24 @@ def residual_variance(gH: np.ndarray, R_KQ: Array, kl: KeyframeLevel) -> np.ndar
     return 2.0 * kl.sigma_int ** 2 + de_dd ** 2 * kl.var_disparity
 
 
-def _evaluate(kl: KeyframeLevel, query: np.ndarray, R: Array, p: Array, cfg: AlignConfig,
-              jacobian: bool) -> _Eval:
-    """Residuals (eq. 112), weights (eq. 119) and Jacobians (eq. 121) at ``(R_KQ, p_KQ)``."""
+def _project(kl: KeyframeLevel, R: Array, p: Array) -> tuple[Array, Array, Array, np.ndarray]:
+    """The keyframe points in a camera at ``T_KQ = (R, p)``: ``p_Q`` (N, 3), pixels ``u``, ``v``
+    and whether each is in front and inside the image."""
     c = kl.cam
     pQ = (kl.points - p) @ R  # rows of R^T (p_K - p_KQ)
     z = pQ[:, 2]
     zs = np.where(z > 1e-3, z, 1.0)
     u = c.f * pQ[:, 0] / zs + c.cu
     v = c.f * pQ[:, 1] / zs + c.cv
-    valid = (z > 1e-3) & (u >= 0) & (u <= c.width - 1) & (v >= 0) & (v <= c.height - 1)
-    n = len(z)
+    return pQ, u, v, (z > 1e-3) & (u >= 0) & (u <= c.width - 1) & (v >= 0) & (v <= c.height - 1)
+
+
+def _evaluate(kl: KeyframeLevel, query: np.ndarray, R: Array, p: Array, cfg: AlignConfig,
+              jacobian: bool) -> _Eval:
+    """Residuals (eq. 112), weights (eq. 119) and Jacobians (eq. 121) at ``(R_KQ, p_KQ)``."""
+    c = kl.cam
+    pQ, u, v, valid = _project(kl, R, p)
+    n = len(pQ)
     e = np.zeros(n)
     vf = np.full(n, cfg.outside_cost)
     w = np.zeros(n)
@@ -225,7 +232,7 @@ def align(keyframe: Keyframe, query: QueryFrame, R_KQ: Array, p_KQ: Array, confi
     top = min(len(keyframe.levels), len(query.levels)) - 1
     for lv in range(top, config.finest_level - 1, -1):
         kl = keyframe.levels[lv]
-        if len(kl.points) < config.min_pixels:
+        if kl is None or len(kl.points) < config.min_pixels:
             ok = False
             continue
         if lv == top and config.rotation_first:
@@ -244,7 +251,7 @@ def align(keyframe: Keyframe, query: QueryFrame, R_KQ: Array, p_KQ: Array, confi
         cov, ok = np.full((6, 6), np.nan), False
     ok &= n_valid >= config.min_pixels and bool(np.all(np.isfinite(cov)))
     inl = ev.valid & (ev.v < config.huber_k ** 2)
-    frac = float(inl.sum() / max(len(ev.valid), 1))
+    frac = float(inl.sum() / max(n_valid, 1))
     mean_v = float(ev.v[inl].mean()) if inl.any() else np.inf
     return Alignment(R, p, 0.5 * (cov + cov.T), bool(ok), n_valid, frac, mean_v, iters)
 
@@ -272,3 +279,11 @@ def camera_to_imu(R_KQ: Array, p_KQ: Array, cov: Array, T_BC: Array) -> tuple[Ar
     G[3:, :3] = R_BC @ R_KQ @ skew(R_BC.T @ p_BC)
     G[3:, 3:] = R_BC
     return R_kj, p_kj, G @ cov @ G.T
+
+
+def predicted_overlap(keyframe: Keyframe, R_KQ: Array, p_KQ: Array) -> float:
+    """Field-of-view constraint of CPI Sec. 7.2: the fraction of the keyframe's finest-level
+    pixels that a camera at ``T_KQ`` (predicted, e.g. from the IMU or the graph) sees in front of it
+    and inside its image."""
+    kl = keyframe.finest
+    return float(_project(kl, R_KQ, p_KQ)[3].mean()) if len(kl.points) else 0.0

@@ -156,6 +156,8 @@ class DepthConfig:
 
     Attributes:
         levels: pyramid levels (level 0 is the full image).
+        first_level: finest level given depth (finer ones are None: an alignment that stops at a
+            coarser level needs no full-resolution SGBM).
         sigma_int: white noise std of one raw pixel [intensity units, DN].
         min_depth: nearest depth SGBM searches for [m] (sets the disparity range).
         block: SGBM block size [px] at every level.
@@ -172,6 +174,7 @@ class DepthConfig:
     """
 
     levels: int = 4
+    first_level: int = 0
     sigma_int: float = 2.0
     min_depth: float = 0.4
     block: int = 5
@@ -210,15 +213,16 @@ class KeyframeLevel:
 
 @dataclass(frozen=True)
 class Keyframe:
-    """A stereo keyframe: :class:`KeyframeLevel` per pyramid level (0 = full resolution)."""
+    """A stereo keyframe: :class:`KeyframeLevel` per pyramid level (0 = full resolution; None
+    below :attr:`DepthConfig.first_level`)."""
 
-    levels: list[KeyframeLevel]
+    levels: list[KeyframeLevel | None]
     baseline: float
 
     @property
-    def n_pixels(self) -> int:
-        """Selected pixels at the finest level."""
-        return len(self.levels[0].uv)
+    def finest(self) -> KeyframeLevel:
+        """The finest level that has depth."""
+        return next(kl for kl in self.levels if kl is not None)
 
 
 def sgbm_disparity(left: np.ndarray, right: np.ndarray, max_disp: float, block: int) -> np.ndarray:
@@ -314,8 +318,8 @@ def make_keyframe(left: np.ndarray, right: np.ndarray, cam: Pinhole, baseline: f
     if left.shape != right.shape:
         raise VinkitError(f"stereo images differ in size: {left.shape[::-1]} and {right.shape[::-1]}")
     pl, pr = pyramid(left, config.levels), pyramid(right, config.levels)
-    out = []
-    for lv in range(config.levels):
+    out: list[KeyframeLevel | None] = [None] * config.first_level
+    for lv in range(config.first_level, config.levels):
         c = cam.level(lv)
         sigma = config.sigma_int * PYR_NOISE_GAIN ** lv
         L, R = pl[lv], pr[lv]

@@ -1,0 +1,416 @@
+"""The loosely-coupled direct VINS over a stereo recording (CPI Sec. 5.2, 7.2).
+
+For each processed stereo frame ``j`` (every ``frame_stride``-th of the recording):
+
+1. CPI preintegration (``model``) from the previous frame, the state predicted from it and the
+   frame added to the iSAM2 graph (:class:`~vinkit.estimation.direct.graph.DirectGraph`).
+2. Field-of-view constraint (Sec. 7.2): the current keyframe is kept if at least ``min_overlap``
+   of its pixels fall inside the predicted image of ``j``
+   (:func:`~vinkit.vision.direct.predicted_overlap`); otherwise, or when the alignment against it
+   fails, a new keyframe is made from the previous stereo pair (SGBM at every pyramid level).
+3. Direct alignment of ``j`` against the keyframe from the predicted relative pose, moved to the
+   IMU frames (eq. 122-124) and added as a relative-pose factor (eq. 125).
+4. Loop closure, when a keyframe is made: old keyframes (older than ``loop_min_age_s``) whose
+   predicted overlap with the new one (from the current estimate) is at least
+   ``loop_min_overlap`` are candidates, best overlap first; a candidate is accepted only if its
+   alignment converges, passes the photometric-residual test (``loop_inlier_fraction`` of the
+   pixels within the Huber threshold) and the chi-square test of its relative pose against the
+   predicted one (:meth:`DirectGraph.relative_chi2`, ``loop_chi2_prob``). Rejected candidates
+   are counted by reason.
+5. One iSAM2 update.
+
+The trajectory written is the graph's final (smoothed) estimate of every processed frame.
+Initialization: at rest (``static``: gravity from the mean specific force, as the indirect VIO)
+or from the recording's ground truth at the first frame (``groundtruth``; the paper's Table 4
+runs: "initialized with the ground truth state"); ``auto`` tries rest first.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vinkit.datasets.euroc import EurocDataset
+from vinkit.datasets.recording import RecordingOptions, open_recording
+from vinkit.datasets.types import PoseTrajectory
+from vinkit.errors import DegenerateProblemError, VinkitError
+from vinkit.estimation.direct.graph import DirectGraph
+from vinkit.estimation.vio.initialization import static_initialization
+from vinkit.estimation.vio.window import NavState
+from vinkit.geometry import T_inv, gravity_vector, make_T
+from vinkit.geometry.so3 import Array
+from vinkit.imu import MODELS, preintegrate
+from vinkit.imu.preintegrator import window_slice
+from vinkit.sensors import ImuNoise
+from vinkit.vision.camera import CameraModel
+from vinkit.vision.direct import (
+    AlignConfig,
+    Alignment,
+    DepthConfig,
+    Keyframe,
+    QueryFrame,
+    StereoRig,
+    align,
+    camera_to_imu,
+    make_keyframe,
+    predicted_overlap,
+)
+
+__all__ = ["TIMING_KEYS", "DirectConfig", "DirectInput", "DirectResult", "load_direct_input", "run_direct"]
+
+TIMING_KEYS = ("preintegration", "images", "keyframes", "alignment", "loop_closure", "isam2")
+INIT_METHODS = ("auto", "static", "groundtruth")
+
+
+@dataclass
+class DirectConfig:
+    """Settings of the direct VINS (module docstring for the steps they belong to).
+
+    Attributes:
+        model: preintegration model, one of ``cpi1``, ``cpi2``, ``discrete``.
+        frame_stride: process every ``frame_stride``-th stereo frame.
+        levels: pyramid levels; ``finest_level``: the finest one aligned (1: half resolution).
+        sigma_int: image noise [DN] of one raw pixel (eq. 114, 117).
+        min_overlap: FOV constraint for tracking against the current keyframe.
+        min_inlier_fraction: photometric test of a frame-to-keyframe alignment.
+        loop_closure: look for loop closures.
+        loop_min_age_s: a candidate keyframe is at least this much older than the new one [s].
+        loop_min_overlap: predicted overlap of a candidate.
+        loop_inlier_fraction: photometric-residual test of a loop closure.
+        loop_chi2_prob: chi-square test (6 dof) probability of a loop closure.
+        loop_max_candidates: candidates tried per new keyframe at most.
+        imu_noise_scale: factor on the IMU noise densities.
+        init: ``auto``, ``static`` or ``groundtruth``.
+        sigma0: prior std of the first state (``rot`` rad, ``pos`` m, ``vel`` m/s, ``bg`` rad/s,
+            ``ba`` m/s^2).
+        gravity: [m/s^2].
+    """
+
+    model: str = "cpi2"
+    frame_stride: int = 2
+    levels: int = 4
+    finest_level: int = 1
+    sigma_int: float = 2.0
+    min_overlap: float = 0.6
+    min_inlier_fraction: float = 0.5
+    loop_closure: bool = True
+    loop_min_age_s: float = 5.0
+    loop_min_overlap: float = 0.5
+    loop_inlier_fraction: float = 0.6
+    loop_chi2_prob: float = 0.99
+    loop_max_candidates: int = 2
+    imu_noise_scale: float = 1.0
+    init: str = "auto"
+    sigma0: dict = field(default_factory=lambda: {"rot": 1e-3, "pos": 1e-3, "vel": 0.05, "bg": 1e-3, "ba": 0.05})
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        if self.model not in MODELS:
+            raise VinkitError(f"model must be one of {list(MODELS)}, got {self.model!r}", source="--model")
+        if self.init not in INIT_METHODS:
+            raise VinkitError(f"init must be one of {list(INIT_METHODS)}, got {self.init!r}", source="--init")
+        if int(self.frame_stride) != self.frame_stride or self.frame_stride < 1:
+            raise VinkitError(f"expected a whole number >= 1, got {self.frame_stride!r}", source="frame_stride")
+        if not 0 <= self.finest_level < self.levels:
+            raise VinkitError(f"finest_level must be in [0, levels), got {self.finest_level} with levels "
+                              f"{self.levels}", source="finest_level")
+
+    def depth(self) -> DepthConfig:
+        return DepthConfig(levels=self.levels, first_level=self.finest_level, sigma_int=self.sigma_int)
+
+    def alignment(self) -> AlignConfig:
+        return AlignConfig(finest_level=self.finest_level, rotation_first=False, step_tol=1e-5, max_iterations=15)
+
+
+@dataclass
+class DirectInput:
+    """A stereo recording for the direct VINS: synchronized frame pairs, IMU, calibration."""
+
+    ds: EurocDataset
+    left: int
+    right: int
+    t_ns: np.ndarray
+    rig: StereoRig
+    noise: ImuNoise
+    warnings: list[str]
+
+
+def load_direct_input(path: str | Path, options: RecordingOptions | None = None) -> DirectInput:
+    """Open an EuRoC-layout folder (or bag) with a stereo pair of images. Raises
+    :class:`VinkitError` naming the folder for a mono-only recording, cameras without image files,
+    no frame taken by both cameras at once, or cameras of different resolutions."""
+    ds = open_recording(path, options, load_features=False, load_ground_truth=True)
+    if len(ds.cameras) < 2:
+        raise VinkitError("the direct VINS needs a stereo pair (cam0 and cam1), this recording has "
+                          f"{len(ds.cameras)} camera(s)", source=path)
+    for cam in ds.cameras[:2]:
+        if len(cam) == 0 or not cam.image_path(0).is_file():
+            raise VinkitError(f"{cam.name} has no image files (the direct VINS aligns images; a features-only "
+                              "recording cannot be used)", source=cam.folder)
+    t0, t1 = ds.cameras[0].t_ns, ds.cameras[1].t_ns
+    common = np.intersect1d(t0, t1)
+    if common.size < 2:
+        raise VinkitError("cam0 and cam1 share fewer than 2 frame timestamps: not a synchronized stereo pair",
+                          source=path)
+    rig = StereoRig(CameraModel.from_calibration(ds.cameras[0].calib), CameraModel.from_calibration(ds.cameras[1].calib))
+    warnings = list(ds.warnings)
+    if common.size < min(t0.size, t1.size):
+        warnings.append(f"{min(t0.size, t1.size) - common.size} frames of one camera have no partner in the "
+                        "other; skipped")
+    return DirectInput(ds, 0, 1, common, rig, ds.imu_noise, warnings)
+
+
+@dataclass
+class DirectResult:
+    """Outcome of :func:`run_direct` (times [s] relative to the recording's origin)."""
+
+    t_ns: np.ndarray
+    R: Array
+    p: Array
+    keyframes: list[int]
+    loops_accepted: list[tuple[int, int]]
+    loops_rejected: dict[str, int]
+    timing: dict[str, Array]
+    wall_s: float
+    n_input_frames: int
+    init: dict
+    tracking_failures: int
+    config: DirectConfig
+    warnings: list[str] = field(default_factory=list)
+    isam2_update_s: Array = field(default_factory=lambda: np.zeros(0))
+
+    def trajectory(self) -> PoseTrajectory:
+        """Final smoothed poses with absolute times [s] (TUM convention)."""
+        return PoseTrajectory(self.t_ns.astype(np.float64) * 1e-9, self.p, self.R)
+
+    def summary(self) -> dict:
+        """JSON-ready summary: frames, keyframes, loop closures, time split, real-time factor."""
+        duration = float(self.t_ns[-1] - self.t_ns[0]) * 1e-9 if len(self.t_ns) > 1 else 0.0
+        split = {k: float(v.sum()) for k, v in self.timing.items()}
+        split["other"] = max(0.0, self.wall_s - sum(split.values()))
+        return {
+            "frames_processed": len(self.t_ns),
+            "frames_in_input": self.n_input_frames,
+            "duration_s": duration,
+            "wall_s": self.wall_s,
+            "real_time_factor": duration / self.wall_s if self.wall_s > 0 else None,
+            "time_split_s": split,
+            "keyframes": len(self.keyframes),
+            "keyframe_frames": self.keyframes,
+            "loop_closures": {"accepted": len(self.loops_accepted), "rejected": sum(self.loops_rejected.values()),
+                              "rejected_by": dict(self.loops_rejected),
+                              "pairs": [list(p) for p in self.loops_accepted]},
+            "tracking_failures": self.tracking_failures,
+            "init": self.init,
+            "config": asdict(self.config),
+            "warnings": self.warnings,
+        }
+
+
+@dataclass
+class _Key:
+    """A keyframe: its graph node, time [s] and depth pyramid."""
+
+    node: int
+    t: float
+    kf: Keyframe
+
+
+def _predict(s: NavState, pim, dt: float, g: float) -> NavState:
+    """State after ``pim`` (CPI eq. 53-54 with the linearization biases)."""
+    gW = gravity_vector(g)
+    return NavState(s.R @ pim.dR, s.p + s.v * dt + 0.5 * gW * dt * dt + s.R @ pim.alpha,
+                    s.v + gW * dt + s.R @ pim.beta, s.bg, s.ba)
+
+
+def _initial_state(inp: DirectInput, t0: float, cfg: DirectConfig) -> tuple[NavState, dict]:
+    ds = inp.ds
+    if cfg.init in ("auto", "static"):
+        try:
+            st = static_initialization(ds.imu, t0)
+            return st.state, {"method": "static", "rest_interval_s": st.interval}
+        except DegenerateProblemError as exc:
+            if cfg.init == "static" or ds.ground_truth is None:
+                raise VinkitError(f"cannot initialize: {exc}" + ("" if cfg.init == "static" else
+                                  "; and the recording has no ground truth for init='groundtruth'"),
+                                  source=ds.root) from None
+    gt = ds.ground_truth
+    if gt is None:
+        raise VinkitError("init='groundtruth' needs state_groundtruth_estimate0", source=ds.root)
+    i = int(np.argmin(np.abs(gt.t - t0)))
+    if abs(gt.t[i] - t0) > 0.05:
+        raise VinkitError(f"no ground-truth state within 50 ms of the first frame (t = {t0:.3f} s)", source=ds.root)
+    bg = gt.bg[i] if np.all(np.isfinite(gt.bg[i])) else np.zeros(3)
+    ba = gt.ba[i] if np.all(np.isfinite(gt.ba[i])) else np.zeros(3)
+    v = gt.v[i] if np.all(np.isfinite(gt.v[i])) else np.zeros(3)
+    return NavState(gt.R[i], gt.p[i], v, bg, ba), {"method": "groundtruth", "t": float(gt.t[i])}
+
+
+class _Runner:
+    """The frame loop's state (module docstring)."""
+
+    def __init__(self, inp: DirectInput, cfg: DirectConfig):
+        self.inp, self.cfg = inp, cfg
+        self.rig = inp.rig
+        self.T_BR = inp.rig.T_BR
+        self.keys: list[_Key] = []
+        self.current: _Key | None = None
+        self.loops: list[tuple[int, int]] = []
+        self.rejected = {"alignment": 0, "photometric": 0, "chi2": 0}
+        self.failures = 0
+        self.timing = {k: [] for k in TIMING_KEYS}
+        from scipy.stats import chi2
+
+        self.chi2_limit = float(chi2.ppf(cfg.loop_chi2_prob, 6))
+
+    def _clock(self, key: str, dt: float) -> None:
+        self.timing[key][-1] += dt
+
+    def _images(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        ds, t = self.inp.ds, self.inp.t_ns[k]
+        out = []
+        for cam in (ds.cameras[self.inp.left], ds.cameras[self.inp.right]):
+            idx = int(np.searchsorted(cam.t_ns, t))
+            out.append(cam.image(idx))
+        return self.rig.rectify(out[0], out[1], source=f"frame {t} ns")
+
+    def _relative(self, s_k: NavState, s_j: NavState) -> tuple[Array, Array]:
+        """Predicted ``T_KQ`` of the rectified cameras from two body states."""
+        T = T_inv(make_T(s_k.R, s_k.p) @ self.T_BR) @ make_T(s_j.R, s_j.p) @ self.T_BR
+        return T[:3, :3], T[:3, 3]
+
+    def _align(self, key: _Key, query: QueryFrame, s_k: NavState, s_j: NavState) -> Alignment:
+        R0, p0 = self._relative(s_k, s_j)
+        return align(key.kf, query, R0, p0, self.cfg.alignment())
+
+    def _imu_measurement(self, a: Alignment) -> tuple[Array, Array, Array]:
+        return camera_to_imu(a.R_KQ, a.p_KQ, a.cov, self.T_BR)
+
+
+def run_direct(inp: DirectInput, config: DirectConfig | None = None, on_frame=None,
+               max_frames: int | None = None) -> DirectResult:
+    """Run the direct VINS over ``inp`` (module docstring).
+
+    Args:
+        inp: :func:`load_direct_input`.
+        config: :class:`DirectConfig`.
+        on_frame: called as ``on_frame(i, n)`` after each processed frame.
+        max_frames: stop after this many processed frames (None: all).
+    """
+    cfg = config or DirectConfig()
+    ds = inp.ds
+    imu = ds.imu
+    noise = inp.noise.scaled(cfg.imu_noise_scale) if cfg.imu_noise_scale != 1.0 else inp.noise
+    t_all = (inp.t_ns - ds.t_origin_ns) * 1e-9
+    sel = np.flatnonzero((t_all >= imu.t[0]) & (t_all <= imu.t[-1]))[:: cfg.frame_stride]
+    if max_frames is not None:
+        sel = sel[:max_frames]
+    if sel.size < 2:
+        raise VinkitError("fewer than 2 stereo frames inside the IMU time span", source=ds.root)
+    warnings = list(inp.warnings)
+    r = _Runner(inp, cfg)
+    wall0 = time.perf_counter()
+    state, init = _initial_state(inp, float(t_all[sel[0]]), cfg)
+    graph = DirectGraph(state, cfg.sigma0)
+    graph.update()
+    update_s = []
+    for k in TIMING_KEYS:
+        r.timing[k].append(0.0)
+    tic = time.perf_counter()
+    prev_pair = r._images(sel[0])
+    r._clock("images", time.perf_counter() - tic)
+    tic = time.perf_counter()
+    r.current = _Key(0, float(t_all[sel[0]]), make_keyframe(*prev_pair, r.rig.intrinsics, r.rig.baseline, cfg.depth()))
+    r.keys.append(r.current)
+    r._clock("keyframes", time.perf_counter() - tic)
+    s_prev = state
+    for n, fi in enumerate(sel[1:], start=1):
+        for k in TIMING_KEYS:
+            r.timing[k].append(0.0)
+        t_prev, t_j = float(t_all[sel[n - 1]]), float(t_all[fi])
+        tic = time.perf_counter()
+        sl = window_slice(imu.t, t_prev, t_j)
+        pim = preintegrate(imu.t[sl], imu.gyro[sl], imu.accel[sl], t_prev, t_j, cfg.model, s_prev.bg, s_prev.ba,
+                           noise=noise, R_lin=s_prev.R, gravity=cfg.gravity)
+        pred = _predict(s_prev, pim, t_j - t_prev, cfg.gravity)
+        j = graph.add_frame(pim, pred)
+        r._clock("preintegration", time.perf_counter() - tic)
+        tic = time.perf_counter()
+        pair = r._images(fi)
+        query = QueryFrame(pair[0], cfg.levels)
+        r._clock("images", time.perf_counter() - tic)
+        a = None
+        key = r.current
+        tic = time.perf_counter()
+        s_key = s_prev if key.node == j - 1 else graph.state(key.node)
+        if predicted_overlap(key.kf, *r._relative(s_key, pred)) >= cfg.min_overlap:
+            a = r._align(key, query, s_key, pred)
+            if not (a.ok and a.inlier_fraction >= cfg.min_inlier_fraction):
+                a = None
+        r._clock("alignment", time.perf_counter() - tic)
+        if a is None and key.node != j - 1:
+            tic = time.perf_counter()
+            key = _Key(j - 1, t_prev, make_keyframe(*prev_pair, r.rig.intrinsics, r.rig.baseline, cfg.depth()))
+            r.keys.append(key)
+            r.current = key
+            r._clock("keyframes", time.perf_counter() - tic)
+            tic = time.perf_counter()
+            a = r._align(key, query, s_prev, pred)
+            if not (a.ok and a.inlier_fraction >= cfg.min_inlier_fraction):
+                a = None
+            r._clock("alignment", time.perf_counter() - tic)
+            if cfg.loop_closure:
+                tic = time.perf_counter()
+                _close_loops(r, graph, key, QueryFrame(prev_pair[0], cfg.levels), s_prev)
+                r._clock("loop_closure", time.perf_counter() - tic)
+        if a is not None:
+            graph.add_relative(key.node, j, *r._imu_measurement(a))
+        else:
+            r.failures += 1
+        tic = time.perf_counter()
+        graph.update()
+        s_prev = graph.state(j)
+        dt = time.perf_counter() - tic
+        update_s.append(dt)
+        r._clock("isam2", dt)
+        prev_pair = pair
+        if on_frame is not None:
+            on_frame(n, len(sel))
+    R, p = graph.poses()
+    wall = time.perf_counter() - wall0
+    if r.failures > 0.2 * len(sel):
+        warnings.append(f"{r.failures} of {len(sel)} frames had no accepted alignment: IMU only there")
+    return DirectResult(inp.t_ns[sel], R, p, [k.node for k in r.keys], r.loops, r.rejected,
+                        {k: np.array(v) for k, v in r.timing.items()}, wall, len(inp.t_ns), init, r.failures, cfg,
+                        warnings, np.array(update_s))
+
+
+def _close_loops(r: _Runner, graph: DirectGraph, new: _Key, query: QueryFrame, s_new: NavState) -> None:
+    """Loop-closure candidates for the new keyframe ``new`` (state ``s_new``; module docstring, step 4)."""
+    cfg = r.cfg
+    cands = []
+    for old in r.keys[:-1]:
+        if new.t - old.t < cfg.loop_min_age_s:
+            continue
+        s_old = graph.state(old.node)
+        ov = predicted_overlap(old.kf, *r._relative(s_old, s_new))
+        if ov >= cfg.loop_min_overlap:
+            cands.append((ov, old, s_old))
+    cands.sort(key=lambda c: -c[0])
+    for _, old, s_old in cands[: cfg.loop_max_candidates]:
+        a = r._align(old, query, s_old, s_new)
+        if not a.ok:
+            r.rejected["alignment"] += 1
+            continue
+        if a.inlier_fraction < cfg.loop_inlier_fraction:
+            r.rejected["photometric"] += 1
+            continue
+        R_kj, p_kj, cov = r._imu_measurement(a)
+        if graph.relative_chi2(old.node, new.node, R_kj, p_kj, cov) > r.chi2_limit:
+            r.rejected["chi2"] += 1
+            continue
+        graph.add_relative(old.node, new.node, R_kj, p_kj, cov)
+        r.loops.append((old.node, new.node))
