@@ -6,6 +6,7 @@ from __future__ import annotations
 import gtsam
 import numpy as np
 import pytest
+from _motion import G, constant_rate_motion
 
 from vinkit.estimation.direct.factor import relative_pose_factor, relative_pose_residual
 from vinkit.geometry import Exp, Log, make_T
@@ -100,23 +101,7 @@ def test_relative_pose_and_cpi_factors_recover_a_perturbed_state_in_isam2(model)
     """Three states on a noise-free motion: CPI factors between them and one relative-pose factor
     from the first to the last; iSAM2 from perturbed values (2 deg, 5 cm) returns the true poses
     (to the 1e-3 level of the Euler-integrated truth)."""
-    g = 9.81
-    dt = 0.005
-    t = np.arange(0.0, 1.0 + dt / 2, dt)
-    w_W = np.array([0.3, -0.2, 0.5])
-    gyro = np.tile(w_W, (len(t), 1))  # constant body rate
-    a_B = np.array([0.4, 0.1, -0.2])
-    # specific force for a body accelerating with a_W(t) = R_WB(t) a_B
-    R = [Exp(w_W * ti) for ti in t]
-    accel = np.array([a_B - Rt.T @ np.array([0.0, 0.0, -g]) for Rt in R])
-    # integrate the truth with the same zero-order hold as the preintegration
-    p, v = np.zeros(3), np.array([0.5, 0.0, 0.1])
-    truth = {0.0: (R[0], p.copy(), v.copy())}
-    for i in range(len(t) - 1):
-        a_W = R[i] @ a_B
-        p = p + v * dt + 0.5 * a_W * dt * dt
-        v = v + a_W * dt
-        truth[round(t[i + 1], 6)] = (R[i + 1], p.copy(), v.copy())
+    t, gyro, accel, truth = constant_rate_motion(1.0)
     times = [0.0, 0.5, 1.0]
     graph, vals = gtsam.NonlinearFactorGraph(), gtsam.Values()
     X, V, B = (lambda i: gtsam.symbol("x", i)), (lambda i: gtsam.symbol("v", i)), (lambda i: gtsam.symbol("b", i))
@@ -133,7 +118,7 @@ def test_relative_pose_and_cpi_factors_recover_a_perturbed_state_in_isam2(model)
                                             gtsam.noiseModel.Isotropic.Sigma(6, 1e-6)))
     for i in range(2):
         pim = preintegrate(t, gyro, accel, times[i], times[i + 1], model, R_lin=truth[times[i]][0],
-                           noise=EUROC_IMU_NOISE, gravity=g)
+                           noise=EUROC_IMU_NOISE, gravity=G)
         graph.add(cpi_factor(pim, X(i), V(i), X(i + 1), V(i + 1), B(i), B(i + 1)))
     Rk, pk, _ = truth[0.0]
     Rj, pj, _ = truth[1.0]
