@@ -5,6 +5,10 @@ The reference is ``groundtruth_imu.txt`` (ground truth in the IMU frame; the 200
 motion-capture marker frame, ~5.6 deg / 4 cm away), so the rotation error is meaningful too.
 
     .venv/bin/python scripts/vio_real.py [--model cpi2] [--imu-noise-scale 3] [--out traj.txt]
+        [--calibrate extrinsics,time-offset]
+
+With ``--calibrate`` the camera-IMU extrinsics and/or time offset are estimated online (issue 16)
+and printed with their sigma and their change from the file's calibration.
 """
 
 from __future__ import annotations
@@ -23,10 +27,12 @@ def main() -> None:
     ap.add_argument("--imu-noise-scale", type=float, default=3.0)
     ap.add_argument("--pose-window", type=int, default=8)
     ap.add_argument("--out", help="write the TUM trajectory here")
+    ap.add_argument("--calibrate", default="", help="calibration groups estimated online (VioConfig.calibrate)")
     args = ap.parse_args()
     folder = shared_dir() / "data" / "euroc_v101_tracks30s"
     res = run_vio(load_input(folder / "eqvio_processed_30s.csv"),
-                  VioConfig(model=args.model, imu_noise_scale=args.imu_noise_scale, pose_window=args.pose_window))
+                  VioConfig(model=args.model, imu_noise_scale=args.imu_noise_scale, pose_window=args.pose_window,
+                            calibrate=args.calibrate))
     if args.out:
         write_tum(args.out, res.trajectory())
     est, ref = associate(res.trajectory(), read_tum(folder / "groundtruth_imu.txt"))
@@ -39,6 +45,14 @@ def main() -> None:
         print(f"ATE {al:6s} {a.rmse_m:.4f} m (max {a.max_m:.4f} m), rotation {a.rot_rmse_deg:.3f} deg, "
               f"scale error {abs(a.scale - 1) * 100:.2f} %, "
               f"path {path_length(ref):.2f} m")
+    if res.calibration is not None:
+        c = res.calibration
+        print(f"calibration: td {1e3 * c['td_s']:.2f} ms, change from the file "
+              f"{c['change_from_file']['rot_deg'][0]:.3f} deg / {1e3 * c['change_from_file']['trans_m'][0]:.1f} mm, "
+              f"sigma {c['sigma']}")
+        print(f"T_BS estimated: {c['T_BS'][0].round(5).tolist()}")
+    for w in s["warnings"]:
+        print(f"warning: {w}")
 
 
 if __name__ == "__main__":

@@ -39,6 +39,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--accel-bias", metavar="BX,BY,BZ", type=_vector3,
                    help="known accelerometer bias [m/s^2, IMU frame], e.g. final_bias of a run with "
                    "motion on the same IMU (at rest it is indistinguishable from tilt)")
+    p.add_argument("--calibrate", metavar="GROUPS",
+                   help="estimate the calibration online as window states, any of: extrinsics (every "
+                   "camera's T_BS), time-offset (camera-IMU t_d), comma separated; the file's values are the "
+                   "prior (VioConfig calib_sigma_*). The summary reports the estimate, its sigma and its "
+                   "change from the file; a Kalibr camchain.yaml of it is written (--calib-out)")
+    p.add_argument("--calib-out", metavar="FILE",
+                   help="with --calibrate: where the estimated Kalibr camchain.yaml goes (default: next to "
+                   "--out, OUT_STEM.camchain.yaml); timeshift_cam_imu is the input's shift plus t_d")
     add_recording_arguments(p)
     p.add_argument("--timing", help="write per-frame timing CSV here")
     p.add_argument("--rerun", metavar="FILE.rrd",
@@ -69,10 +77,23 @@ def _config(args: argparse.Namespace):
     given = {name: value for name, value in (
         ("model", args.model), ("inertial_window", args.inertial_window), ("pose_window", args.pose_window),
         ("sigma_px", args.sigma_px), ("imu_noise_scale", args.imu_noise_scale),
-        ("accel_bias", args.accel_bias)) if value is not None}
+        ("accel_bias", args.accel_bias), ("calibrate", args.calibrate)) if value is not None}
     if args.rerun:
         given["record_landmarks"] = True
     return VioConfig.from_yaml(args.config, **given) if args.config else VioConfig(**given)
+
+
+def _write_camchain(args: argparse.Namespace, out: Path, calibs: list, calib: dict, shift_s: float) -> Path:
+    """The estimated calibration as a Kalibr ``camchain.yaml`` (``--calib-out``, else next to ``out``)."""
+    import dataclasses
+
+    from vinkit.datasets.kalibr import write_camchain
+
+    path = Path(args.calib_out) if args.calib_out else out.with_name(out.stem + ".camchain.yaml")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    est = [dataclasses.replace(c, T_BS=T) for c, T in zip(calibs, calib["T_BS"], strict=True)]
+    write_camchain(path, est, [shift_s + calib["td_s"]] * len(est))
+    return path
 
 
 def run(args: argparse.Namespace) -> int:
@@ -99,7 +120,10 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.dataset is None or args.out is None:
         raise VinkitError("the DATASET argument and --out are required (unless --dump-config)")
-    inp = load_input(args.dataset, mono=args.mono, options=recording_options(args))
+    if args.calib_out and not cfg.calibration_groups():
+        raise VinkitError("--calib-out needs --calibrate (nothing is estimated otherwise)")
+    opts = recording_options(args)
+    inp = load_input(args.dataset, mono=args.mono, options=opts)
     bar = tqdm(total=len(inp.features.timestamps_ns), disable=args.quiet or None, desc="vio", unit="frame")
     res = run_vio(inp, cfg, on_frame=lambda i, n: bar.update(1), init=args.init)
     bar.close()
@@ -113,6 +137,9 @@ def run(args: argparse.Namespace) -> int:
         np.savetxt(args.timing, cols, delimiter=",", fmt=["%d"] + ["%.6f"] * len(TIMING_KEYS),
                    header="timestamp_ns," + ",".join(f"{k}_s" for k in TIMING_KEYS), comments="")
         summary["timing"] = args.timing
+    if res.calibration is not None:
+        summary["calibration"]["camchain"] = str(_write_camchain(args, out, inp.calibs, res.calibration,
+                                                                 opts.time_shift_s))
     if args.rerun:
         from vinkit.eval.recording import write_rerun
 

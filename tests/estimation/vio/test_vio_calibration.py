@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -140,13 +141,17 @@ def wrong_calibration(shared_dir: Path):
     return simulate_dataset(cfg)
 
 
-def _run(data, calibrate: str, calibs=None):
+def _run(data, calibrate: str, exact: bool = False):
     from vinkit.datasets import groundtruth_to_tum
+    from vinkit.datasets.recording import shift_tracks
     from vinkit.estimation.vio.pipeline import VioInput, run_vio
     from vinkit.eval import associate, ate
     from vinkit.sensors import EUROC_IMU_NOISE
 
-    inp = VioInput(data.imu, EUROC_IMU_NOISE, data.tracks, calibs or data.calibs, data.trajectory.t_origin_ns, "sim")
+    # The exact calibration: true extrinsics and the camera times moved by the true offset.
+    feats = shift_tracks(data.tracks, data.calib_error.td_ns * 1e-9) if exact else data.tracks
+    inp = VioInput(data.imu, EUROC_IMU_NOISE, feats, data.true_calibs if exact else data.calibs,
+                   data.trajectory.t_origin_ns, "sim")
     res = run_vio(inp, VioConfig(calibrate=calibrate), init="auto")
     est, ref = associate(res.trajectory(), groundtruth_to_tum(data.ground_truth))
     return res, ate(est, ref, "posyaw").rmse_m
@@ -167,5 +172,59 @@ def test_stereo_calibration_converges_from_a_wrong_file(wrong_calibration):
     assert abs(td_err) < 1e-3
     assert abs(td_err) < 3 * cal["sigma"]["td_s"]
     _, a_wrong = _run(data, "")
-    _, a_exact = _run(data, "", data.true_calibs)
+    _, a_exact = _run(data, "", exact=True)
     assert a_cal < 1.15 * a_exact + 0.002 and a_cal < a_wrong
+
+
+def test_unobservable_extrinsic_translation_stays_at_its_prior():
+    """Monocular rig on a planar circle at constant speed and yaw rate: the camera's offset
+    ``p_BC`` is unobservable in every direction (along the one rotation axis a shift moves every
+    landmark with it; across it the lever arm's centripetal term ``w x (w x p_BC)`` is constant in
+    the body frame, the same as an accelerometer bias), so the window keeps it at the file's value
+    with the prior's sigma instead of drifting, while the rotation about the two axes across the
+    motion is learnt. (``vinkit observability vi-extrinsics``: observable under general motion.)"""
+    seq = circle_sequence(duration=4.0, n_landmarks=300, stereo=False)
+    cfg = VioConfig(inertial_window=4, pose_window=4, calibrate="extrinsics")
+    s0 = NavState(seq.R[0], seq.p[0], seq.v[0], np.zeros(3), np.zeros(3))
+    vio, out = run(seq, cfg, s0)
+    sd = np.sqrt(np.diag(vio.calibration_covariance()))
+    assert np.all(sd[3:] > 0.85 * cfg.calib_sigma_trans)
+    assert sd[0] < 0.2 * cfg.calib_sigma_rot and sd[2] < 0.2 * cfg.calib_sigma_rot
+    np.testing.assert_allclose(vio.ext.p_BC, seq.ext.p_BC, atol=1e-9)
+    ep = max(np.linalg.norm(e.state.p - seq.p[i + 1]) for i, e in enumerate(out))
+    assert ep < 1e-6  # noise-free: the trajectory does not drift either
+
+
+def test_run_calibrate_writes_the_estimate_as_a_kalibr_camchain(shared_dir: Path, tmp_path: Path, capsys):
+    from vinkit.cli.main import main
+    from vinkit.datasets.kalibr import read_camchain
+
+    traj = shared_dir / "data" / "trajectories" / "euroc_V1_01_easy.txt"
+    data = tmp_path / "sim"
+    assert main(["simulate", "--trajectory", str(traj), "--t-offset", "20", "--duration", "4", "--features", "40",
+                 "--cam-rate", "10", "--calib-error", "rot=1deg,td=5ms", "--seed", "1", "--out", str(data)]) == 0
+    capsys.readouterr()
+    out = tmp_path / "traj.txt"
+    assert main(["run", str(data), "--out", str(out), "--calibrate", "extrinsics,time-offset", "--json",
+                 "--quiet"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    cal = summary["calibration"]
+    assert cal["groups"] == ["extrinsics", "time-offset"] and len(cal["T_BS"]) == 2
+    assert len(cal["sigma"]["rot_deg"]) == 2 and cal["sigma"]["td_s"] > 0
+    calibs, shifts = read_camchain(cal["camchain"])
+    assert Path(cal["camchain"]) == tmp_path / "traj.camchain.yaml"
+    np.testing.assert_allclose(calibs[1].T_BS, cal["T_BS"][1], atol=1e-12)
+    assert shifts[0] == pytest.approx(cal["td_s"])
+    assert abs(cal["td_s"] - 5e-3) < 2e-3  # 4 s are enough to see most of it
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--calib-out", "x.yaml"], "--calib-out needs --calibrate"),
+    (["--calibrate", "intrinsics"], "intrinsics is not available"),
+    (["--calibrate", "extrinsic"], "unknown group 'extrinsic'"),
+])
+def test_run_calibrate_bad_arguments_exit_2(tmp_path: Path, capsys, argv, message):
+    from vinkit.cli.main import main
+
+    assert main(["run", str(tmp_path), "--out", str(tmp_path / "t.txt"), *argv]) == 2
+    assert message in capsys.readouterr().err

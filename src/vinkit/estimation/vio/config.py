@@ -172,6 +172,9 @@ class VioConfig:
         """The groups of :attr:`calibrate`, validated (``VinkitError`` names an unknown one)."""
         groups = tuple(g.strip() for g in self.calibrate.split(",") if g.strip())
         for g in groups:
+            if g == "intrinsics":
+                raise VinkitError("--calibrate intrinsics is not available: the window's residuals are in "
+                                  "normalized coordinates, so the intrinsics are taken from the calibration file")
             if g not in CALIB_GROUPS:
                 raise VinkitError(f"--calibrate: unknown group {g!r}; the groups are {', '.join(CALIB_GROUPS)}")
         return groups

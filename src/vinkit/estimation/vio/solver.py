@@ -152,32 +152,48 @@ def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag, Mrows, mrow,
 @njit(cache=True)
 def _calib_blocks(r, J, slot, cols, S, s, diag, Jc, ccols, Hlc):
     """The calibration rows of one track's normal equations (see :func:`_eliminate`): ``s_c``,
-    ``H_cc``, ``H_pc`` (anchor and observing frame), ``H_lc``."""
+    ``H_cc``, ``H_pc`` (anchor and observing frame), ``H_lc``. Accumulated per track over each
+    row's non-zero calibration columns (at most 13 of them: two cameras' extrinsics and the
+    offset), then added to ``S`` once."""
     C = ccols.shape[0]
+    F = cols.shape[0] // 6
+    Hcc = np.zeros((C, C))
+    gc = np.zeros(C)
+    Hpc = np.zeros((F, 6, C))  # slot 0: the anchor's pose, slot f: frame f's
+    nz = np.empty(C, np.int64)
     for n in range(slot.shape[0]):
         sn = slot[n]
         for row in (2 * n, 2 * n + 1):
-            rr = r[row]
+            m = 0
             for a in range(C):
+                if Jc[row, a] != 0.0:
+                    nz[m] = a
+                    m += 1
+            rr = r[row]
+            for ia in range(m):
+                a = nz[ia]
                 jc = Jc[row, a]
-                if jc == 0.0:
-                    continue
-                ca = ccols[a]
-                s[ca] -= jc * rr
-                diag[ca] += jc * jc
+                gc[a] -= jc * rr
                 for i in range(3):
                     Hlc[i, a] += J[row, i] * jc
-                for b in range(C):
-                    S[ca, ccols[b]] += jc * Jc[row, b]
+                for ib in range(m):
+                    Hcc[a, nz[ib]] += jc * Jc[row, nz[ib]]
                 if sn == 0:
                     continue
                 for q in range(6):
-                    va = J[row, 3 + q] * jc
-                    vk = J[row, 9 + q] * jc
-                    S[cols[q], ca] += va
-                    S[ca, cols[q]] += va
-                    S[cols[6 * sn + q], ca] += vk
-                    S[ca, cols[6 * sn + q]] += vk
+                    Hpc[0, q, a] += J[row, 3 + q] * jc
+                    Hpc[sn, q, a] += J[row, 9 + q] * jc
+    for a in range(C):
+        ca = ccols[a]
+        s[ca] += gc[a]
+        diag[ca] += Hcc[a, a]
+        for b in range(C):
+            S[ca, ccols[b]] += Hcc[a, b]
+        for f in range(F):
+            for q in range(6):
+                v = Hpc[f, q, a]
+                S[cols[6 * f + q], ca] += v
+                S[ca, cols[6 * f + q]] += v
 
 
 @njit(cache=True)
