@@ -164,11 +164,12 @@ class DepthConfig:
         min_gradient: least ``|I_x|`` [intensity/px] of a selected pixel at level 0 (scaled with the
             noise at coarser levels).
         min_disparity: least disparity [px] of a selected pixel (farther points carry little).
-        cell: at most one pixel (the highest gradient) per ``cell x cell`` block [px]: SGBM's
-            disparities of pixels closer than its block size share their errors, and eq. 122 treats
-            every pixel as independent.
+        cell: at most one pixel (the highest gradient) per ``cell x cell`` block [px] at
+            ``first_level`` (halved at each coarser level, whose covariance is never used):
+            disparities of pixels closer than the refinement window share their errors, and
+            eq. 122 treats every pixel as independent.
         window: side [px] of the window of the disparity refinement (:func:`refine_disparity`);
-            not larger than ``cell``, so that windows of level 0 do not overlap.
+            not larger than ``cell``, so that windows of ``first_level`` do not overlap.
         max_pixels: at most this many pixels per level (the highest gradients).
         border: pixels this close to the image edge are not selected [px].
     """
@@ -332,7 +333,7 @@ def make_keyframe(left: np.ndarray, right: np.ndarray, cam: Pinhole, baseline: f
         ok = (np.isfinite(d) & (d >= config.min_disparity) & (np.abs(gx) >= config.min_gradient * sigma
                                                                 / config.sigma_int)
               & (u >= b) & (u < w - b) & (v >= b) & (v < h - b))
-        idx = _best_per_cell(np.where(ok, np.abs(gx), -1.0), max(1, config.cell >> lv))
+        idx = _best_per_cell(np.where(ok, np.abs(gx), -1.0), max(1, config.cell >> (lv - config.first_level)))
         if idx.size > config.max_pixels:
             idx = idx[np.argpartition(-np.abs(gx.ravel()[idx]), config.max_pixels)[:config.max_pixels]]
             idx.sort()
