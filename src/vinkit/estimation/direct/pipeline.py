@@ -119,9 +119,12 @@ class DirectConfig:
                               f"{self.levels}", source="finest_level")
 
     def depth(self) -> DepthConfig:
+        """Keyframe settings: ``levels`` pyramid levels, depth from ``finest_level`` up (eq. 116-117)."""
         return DepthConfig(levels=self.levels, first_level=self.finest_level, sigma_int=self.sigma_int)
 
     def alignment(self) -> AlignConfig:
+        """Alignment settings (eq. 118): down to ``finest_level``, started from the IMU prediction, so no
+        rotation-only stage; 15 LM iterations per level at most."""
         return AlignConfig(finest_level=self.finest_level, rotation_first=False, step_tol=1e-5, max_iterations=15)
 
 
