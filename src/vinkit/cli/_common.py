@@ -36,6 +36,24 @@ def emit_json(obj: Any) -> None:
     sys.stdout.write("\n")
 
 
+def write_timing_csv(path: str, t_ns: np.ndarray, timing: dict[str, np.ndarray], keys: tuple[str, ...]) -> None:
+    """Per-frame stage times [s] of a run as CSV: ``timestamp_ns`` then ``<stage>_s`` per key."""
+    cols = np.column_stack([t_ns] + [timing[k] for k in keys])
+    np.savetxt(path, cols, delimiter=",", fmt=["%d"] + ["%.6f"] * len(keys),
+               header="timestamp_ns," + ",".join(f"{k}_s" for k in keys), comments="")
+
+
+def finish_run(summary: dict, as_json: bool, line: str) -> int:
+    """End an estimator command: the summary as JSON, or ``line`` and the summary's warnings."""
+    if as_json:
+        emit_json(summary)
+        return 0
+    print(line)
+    for w in summary["warnings"]:
+        print(f"warning: {w}")
+    return 0
+
+
 def parse_vector(text: str, n: int, name: str) -> np.ndarray:
     """Parse ``"x,y,z"`` into a float vector of length ``n``; errors name the argument ``name``."""
     try:

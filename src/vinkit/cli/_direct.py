@@ -17,7 +17,7 @@ def run_direct_command(args: argparse.Namespace) -> int:
     import numpy as np
     from tqdm import tqdm
 
-    from vinkit.cli._common import emit_json
+    from vinkit.cli._common import finish_run, write_timing_csv
     from vinkit.cli._inputs import recording_options
     from vinkit.datasets import write_tum
     from vinkit.errors import VinkitError
@@ -52,9 +52,7 @@ def run_direct_command(args: argparse.Namespace) -> int:
     summary = res.summary()
     summary.update({"out": str(out), "model": cfg.model, "system": "direct"})
     if args.timing:
-        cols = np.column_stack([res.t_ns] + [res.timing[k] for k in TIMING_KEYS])
-        np.savetxt(args.timing, cols, delimiter=",", fmt=["%d"] + ["%.6f"] * len(TIMING_KEYS),
-                   header="timestamp_ns," + ",".join(f"{k}_s" for k in TIMING_KEYS), comments="")
+        write_timing_csv(args.timing, res.t_ns, res.timing, TIMING_KEYS)
         summary["timing"] = args.timing
     if args.rerun:
         from vinkit.eval.recording import write_rerun
@@ -63,13 +61,9 @@ def run_direct_command(args: argparse.Namespace) -> int:
         kf = np.asarray(res.keyframes)
         nodes = [res.p[kf[kf <= i]] for i in range(len(res.p))]
         summary["rerun"] = str(write_rerun(args.rerun, res.t_ns * 1e-9, res.R, res.p, nodes, name="vinkit-direct"))
-    if args.json:
-        emit_json(summary)
-        return 0
     lc = summary["loop_closures"]
-    print(f"{summary['frames_processed']} frames ({summary['keyframes']} keyframes, {lc['accepted']} loop closures "
-          f"accepted, {lc['rejected']} rejected), {summary['duration_s']:.1f} s of data in {summary['wall_s']:.1f} s "
-          f"(real-time factor {summary['real_time_factor']:.2f}), trajectory -> {out}")
-    for w in summary["warnings"]:
-        print(f"warning: {w}")
-    return 0
+    return finish_run(summary, args.json,
+                      f"{summary['frames_processed']} frames ({summary['keyframes']} keyframes, {lc['accepted']} "
+                      f"loop closures accepted, {lc['rejected']} rejected), {summary['duration_s']:.1f} s of data in "
+                      f"{summary['wall_s']:.1f} s (real-time factor {summary['real_time_factor']:.2f}), trajectory "
+                      f"-> {out}")

@@ -97,10 +97,9 @@ def _write_camchain(args: argparse.Namespace, out: Path, calibs: list, calib: di
 
 
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
     from tqdm import tqdm
 
-    from vinkit.cli._common import emit_json
+    from vinkit.cli._common import finish_run, write_timing_csv
     from vinkit.cli._inputs import recording_options
     from vinkit.datasets import write_tum
     from vinkit.errors import VinkitError
@@ -133,9 +132,7 @@ def run(args: argparse.Namespace) -> int:
     summary = res.summary()
     summary.update({"out": str(out), "model": cfg.model, "cameras": len(inp.calibs), "config": cfg.to_dict()})
     if args.timing:
-        cols = np.column_stack([res.t_ns] + [res.timing[k] for k in TIMING_KEYS])
-        np.savetxt(args.timing, cols, delimiter=",", fmt=["%d"] + ["%.6f"] * len(TIMING_KEYS),
-                   header="timestamp_ns," + ",".join(f"{k}_s" for k in TIMING_KEYS), comments="")
+        write_timing_csv(args.timing, res.t_ns, res.timing, TIMING_KEYS)
         summary["timing"] = args.timing
     if res.calibration is not None:
         summary["calibration"]["camchain"] = str(_write_camchain(args, out, inp.calibs, res.calibration,
@@ -144,12 +141,7 @@ def run(args: argparse.Namespace) -> int:
         from vinkit.eval.recording import write_rerun
 
         summary["rerun"] = str(write_rerun(args.rerun, res.t, res.R, res.p, [p_W for _, p_W in res.landmarks]))
-    if args.json:
-        emit_json(summary)
-        return 0
-    print(f"{summary['frames_processed']}/{summary['frames_in_input']} frames, "
-          f"{summary['duration_s']:.1f} s of data in {summary['wall_s']:.1f} s "
-          f"(real-time factor {summary['real_time_factor']:.2f}), trajectory -> {out}")
-    for w in summary["warnings"]:
-        print(f"warning: {w}")
-    return 0
+    return finish_run(summary, args.json,
+                      f"{summary['frames_processed']}/{summary['frames_in_input']} frames, "
+                      f"{summary['duration_s']:.1f} s of data in {summary['wall_s']:.1f} s "
+                      f"(real-time factor {summary['real_time_factor']:.2f}), trajectory -> {out}")
