@@ -8,15 +8,14 @@ its own start (no ground truth), five runs each on the same samples:
 
 * ``exact``: the true calibration (true extrinsics, camera times corrected by the true ``td``);
 * ``wrong``: the written calibration taken as exact (what a user without estimation gets);
-* ``extrinsics``, ``time-offset``, ``both``: the written calibration as the prior, those groups
-  estimated online.
+* ``extrinsics``, ``time-offset``, ``both``, ``all``: the written calibration as the prior, those
+  groups estimated online (``all``: intrinsics too).
 
 For each: the ATE (position+yaw alignment), the final calibration error (rotation [deg],
 translation [mm] per camera, ``td`` [ms]) with its 1-sigma from the window's covariance and the
 error in sigmas (norm of the whitened error), and the per-frame cost [ms] (the benchmark of issue
-16: each group on vs off, same run). ``--calib-error`` with ``focal=`` is accepted, but focal
-lengths are not estimated (the window's residuals are in normalized coordinates): the run then
-shows what an uncorrected focal error costs.
+16: each group on vs off, same run). ``all`` also estimates the intrinsics (raw
+pixel residuals, CPI eq. 104); give ``focal=``/``center=`` in ``--calib-error`` to perturb them.
 
     .venv/bin/python scripts/vio_calibration.py [--path udel_gore] [--duration 60] [--seed 0] [--json out.json]
 """
@@ -40,10 +39,11 @@ from vinkit.geometry import Log
 from vinkit.sensors import EUROC_IMU_NOISE
 from vinkit.sim import SimConfig, simulate_dataset
 from vinkit.threads import limit_threads
+from vinkit.vision.camera import CameraModel
 
 OFFSETS = {"euroc_V1_01_easy": 20.0, "udel_gore": 2.1, "tum_corridor1_512_16_okvis": 0.0}
 RUNS = {"exact": "", "wrong": "", "extrinsics": "extrinsics", "time-offset": "time-offset",
-        "both": "extrinsics,time-offset"}
+        "both": "extrinsics,time-offset", "all": "extrinsics,time-offset,intrinsics"}
 
 
 def _one(data, mono: bool, name: str) -> dict:
@@ -53,6 +53,10 @@ def _one(data, mono: bool, name: str) -> dict:
     td = data.calib_error.td_ns * 1e-9
     if name == "exact":
         calibs, feats = data.true_calibs[:n_cams], shift_tracks(feats, td)
+        xy = feats.xy.copy()  # the pixels undistorted with the true lens, not the written one
+        for j, c in enumerate(calibs):
+            xy[feats.cam_id == j] = CameraModel.from_calibration(c).undistort(feats.uv[feats.cam_id == j])
+        feats = dataclasses.replace(feats, xy=xy)
     inp = VioInput(data.imu, EUROC_IMU_NOISE, feats, calibs, data.trajectory.t_origin_ns, "sim")
     tic = time.perf_counter()
     try:
@@ -80,6 +84,15 @@ def _one(data, mono: bool, name: str) -> dict:
     if "td_s" in sig:
         out["td_err_ms"] = 1e3 * (cal["td_s"] - td)
         out["td_sigma_ms"] = 1e3 * sig["td_s"]
+    if "intrinsics" in sig:
+        for j in range(n_cams):
+            k, k0 = np.array(cal["intrinsics"][j]), np.array(data.true_calibs[j].intrinsics)
+            sd = np.array(sig["intrinsics"][j])
+            out[f"cam{j}"] = {**out.get(f"cam{j}", {}),
+                              "focal_err_pct": (100 * (k[:2] - k0[:2]) / k0[:2]).tolist(),
+                              "center_err_px": (k[2:4] - k0[2:]).tolist(),
+                              "intr_err_in_sigma": float(np.max(np.abs(k[:4] - k0) / sd[:4])),
+                              "distortion_err": (k[4:] - np.r_[data.true_calibs[j].distortion, np.zeros(4)][:4]).tolist()}
     return out
 
 

@@ -41,7 +41,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "motion on the same IMU (at rest it is indistinguishable from tilt)")
     p.add_argument("--calibrate", metavar="GROUPS",
                    help="estimate the calibration online as window states, any of: extrinsics (every "
-                   "camera's T_BS), time-offset (camera-IMU t_d), comma separated; the file's values are the "
+                   "camera's T_BS), time-offset (camera-IMU t_d), intrinsics (focal lengths, principal point, "
+                   "distortion; raw pixel residuals), comma separated; the file's values are the "
                    "prior (VioConfig calib_sigma_*). The summary reports the estimate, its sigma and its "
                    "change from the file; a Kalibr camchain.yaml of it is written (--calib-out)")
     p.add_argument("--calib-out", metavar="FILE",
@@ -92,6 +93,9 @@ def _write_camchain(args: argparse.Namespace, out: Path, calibs: list, calib: di
     path = Path(args.calib_out) if args.calib_out else out.with_name(out.stem + ".camchain.yaml")
     path.parent.mkdir(parents=True, exist_ok=True)
     est = [dataclasses.replace(c, T_BS=T) for c, T in zip(calibs, calib["T_BS"], strict=True)]
+    if "intrinsics" in calib:
+        est = [dataclasses.replace(c, intrinsics=tuple(k[:4]), distortion=tuple(k[4:4 + len(c.distortion)]))
+               for c, k in zip(est, calib["intrinsics"], strict=True)]
     write_camchain(path, est, [shift_s + calib["td_s"]] * len(est))
     return path
 

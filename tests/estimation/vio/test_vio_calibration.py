@@ -17,17 +17,26 @@ from vinkit.estimation.vio.solver import WindowProblem
 from vinkit.estimation.vio.window import Calibration, NavState
 from vinkit.geometry import Exp, Log
 
+#: Camera 0 radial-tangential, camera 1 equidistant: ``[fu, fv, cu, cv, d0..d3]``.
+INTR = np.array([[458.0, 457.0, 367.0, 248.0, -0.28, 0.07, 2e-4, 1.8e-5],
+                 [280.0, 281.0, 256.0, 255.0, 0.01, -0.005, 0.002, -0.001]])
+MODELS = np.array([1, 2])
 
-def _kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, k, td, vel, n_calib=13):
+
+def _kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, k, td, vel, n_calib=13, intr=INTR):
     ext_col = np.array([0, 6]) if n_calib else np.full(2, -1)
-    return _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, 0.01, k, True, td, vel, ext_col,
-                         12 if n_calib else -1, n_calib)
+    intr_col = np.array([13, 21]) if n_calib > 13 else np.full(2, -1)
+    sigma = 1.0 if n_calib > 13 else 0.01
+    return _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, True, td, vel, ext_col,
+                         12 if n_calib else -1, n_calib, intr, MODELS, intr_col)
 
 
-@pytest.mark.parametrize("cauchy_k", [0.0, 1.0])
-def test_calibration_jacobians_match_finite_differences(cauchy_k):
-    """Columns: camera 0 and camera 1 extrinsics (right perturbation of R_BC, then p_BC) and the
-    time offset, for observations at the anchor time (both cameras) and at three later frames."""
+@pytest.mark.parametrize(("cauchy_k", "pixels"), [(0.0, False), (1.0, False), (0.0, True), (1.0, True)])
+def test_calibration_jacobians_match_finite_differences(cauchy_k, pixels):
+    """Columns: camera 0 and camera 1 extrinsics (right perturbation of R_BC, then p_BC), the
+    time offset and, with pixel residuals (CPI eq. 104), both cameras' intrinsics (camera 0
+    radial-tangential, camera 1 equidistant), for observations at the anchor time (both cameras)
+    and at three later frames."""
     rng = np.random.default_rng(5)
     ext = stereo_rig()
     Rs = np.array([Exp(rng.normal(0, 0.3, 3)) for _ in range(4)])
@@ -36,19 +45,26 @@ def test_calibration_jacobians_match_finite_differences(cauchy_k):
     slot = np.array([0, 0, 1, 1, 2, 3])
     cams = np.array([0, 1, 0, 1, 1, 0])
     xy = rng.normal(0, 0.3, (6, 2))
+    if pixels:
+        xy = xy * 450.0 + 300.0
     vel = rng.normal(0, 0.5, (6, 2))
     td = 0.004
-    r, H, Jc = _kernel(lm, Rs, ps, slot, cams, xy, ext.R_BC, ext.p_BC, cauchy_k, td, vel)
-    r0, H0, _ = _kernel(lm, Rs, ps, slot, cams, xy, ext.R_BC, ext.p_BC, cauchy_k, td, vel, n_calib=0)
-    np.testing.assert_array_equal(r, r0)  # the calibration Jacobian changes nothing else
-    np.testing.assert_array_equal(H, H0)
+    nc = 29 if pixels else 13
+    r, H, Jc = _kernel(lm, Rs, ps, slot, cams, xy, ext.R_BC, ext.p_BC, cauchy_k, td, vel, nc)
+    if not pixels:
+        r0, H0, _ = _kernel(lm, Rs, ps, slot, cams, xy, ext.R_BC, ext.p_BC, cauchy_k, td, vel, n_calib=0)
+        np.testing.assert_array_equal(r, r0)  # the calibration Jacobian changes nothing else
+        np.testing.assert_array_equal(H, H0)
     eps = 1e-6
     num = np.zeros_like(Jc)
-    for col in range(13):
+    for col in range(nc):
         out = []
         for sign in (1.0, -1.0):
-            R_BC, p_BC, t = ext.R_BC.copy(), ext.p_BC.copy(), td
-            if col == 12:
+            R_BC, p_BC, t, intr = ext.R_BC.copy(), ext.p_BC.copy(), td, INTR.copy()
+            if col >= 13:
+                j, q = divmod(col - 13, 8)
+                intr[j, q] += sign * eps * (100.0 if q < 4 else 1.0)
+            elif col == 12:
                 t += sign * eps
             else:
                 j, i = divmod(col, 6)
@@ -58,31 +74,50 @@ def test_calibration_jacobians_match_finite_differences(cauchy_k):
                     R_BC[j] = R_BC[j] @ Exp(d)
                 else:
                     p_BC[j] = p_BC[j] + d
-            out.append(_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, cauchy_k, t, vel)[0])
-        num[:, col] = (out[0] - out[1]) / (2 * eps)
+            out.append(_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, cauchy_k, t, vel, nc, intr)[0])
+        num[:, col] = (out[0] - out[1]) / (2 * eps * (100.0 if col >= 13 and (col - 13) % 8 < 4 else 1.0))
     assert np.abs(num).max() > 1.0
     np.testing.assert_allclose(Jc, num, atol=1e-6 * np.abs(num).max())
+    if pixels:  # and the pose and landmark columns, now through the lens model
+        num_l = np.zeros((len(r), 3))
+        for i in range(3):
+            d = np.zeros(3)
+            d[i] = eps
+            num_l[:, i] = (_kernel(lm + d, Rs, ps, slot, cams, xy, ext.R_BC, ext.p_BC, cauchy_k, td, vel, nc)[0]
+                           - _kernel(lm - d, Rs, ps, slot, cams, xy, ext.R_BC, ext.p_BC, cauchy_k, td, vel, nc)[0]) / (2 * eps)
+        np.testing.assert_allclose(H[:, :3], num_l, atol=1e-6 * np.abs(num_l).max())
     # Camera 0 at the anchor time sees the anchor's own bearing: no calibration dependence.
     np.testing.assert_allclose(Jc[:2, :12], 0.0, atol=1e-9)
 
 
-def _calibrated_window():
+def _calibrated_window(groups: str):
+    from vinkit.estimation.vio.estimator import SlidingWindowVio
+    from vinkit.sensors import EUROC_IMU_NOISE, CameraCalibration
+
     seq = circle_sequence(duration=2.0, n_landmarks=250, stereo=True, pixel_sigma=1.0, seed=3)
-    cfg = VioConfig(inertial_window=3, pose_window=3, calibrate="extrinsics,time-offset")
+    cfg = VioConfig(inertial_window=3, pose_window=3, calibrate=groups)
     s0 = NavState(seq.R[0], seq.p[0], seq.v[0], np.zeros(3), np.zeros(3))
-    vio, _ = run(seq, cfg, s0)
+    cams = [CameraCalibration((450.0, 450.0, 376.0, 240.0), "radial-tangential", (-0.1, 0.02, 1e-4, -2e-4),
+                              (752, 480), np.eye(4), 10.0)] * 2
+    vio = SlidingWindowVio(seq.ext, seq.imu_t, seq.gyro, seq.accel, EUROC_IMU_NOISE, 450.0, cfg, cams)
+    vio.initialize(seq.frame_t[0], 0, *seq.obs[0], s0)
+    for i in range(1, len(seq.frame_t)):
+        vio.add_frame(seq.frame_t[i], i, *seq.obs[i])
     return vio
 
 
-def test_window_system_with_calibration_equals_dense_elimination():
+@pytest.mark.parametrize(("groups", "dim"), [("extrinsics,time-offset", 13),
+                                             ("extrinsics,time-offset,intrinsics", 29)])
+def test_window_system_with_calibration_equals_dense_elimination(groups, dim):
     """The native assembly (calibration rows, landmark Schur complement) against the same system
-    built densely in numpy from the kernel's per-track Jacobians."""
-    vio = _calibrated_window()
+    built densely in numpy from the kernel's per-track Jacobians; with the intrinsics the
+    residuals are raw pixels (the file's lens model applied to the normalized tracks)."""
+    vio = _calibrated_window(groups)
     st = vio.store
-    assert st.calib.dim == 13 and st.prior is not None
+    assert st.calib.dim == dim and st.prior is not None
     assert {b for b in st.prior.blocks if b[0] < 0} == set(st.calib.blocks())  # kept in the prior
     rng = np.random.default_rng(1)
-    st.calib = st.calib.retract(rng.normal(0, 1e-3, 13))
+    st.calib = st.calib.retract(rng.normal(0, 1e-3, dim))
     prob = WindowProblem(st, vio.ext, vio.sigma, vio.cfg.cauchy_k)
     x = prob.states()
     S, s, _, _ = prob.system(x)
@@ -93,9 +128,10 @@ def test_window_system_with_calibration_equals_dense_elimination():
         f0, f1 = pk.fr_start[t], pk.fr_start[t + 1]
         o0, o1 = pk.obs_start[t], pk.obs_start[t + 1]
         lm = st.lm_x[pk.rows[t]]
+        z, sigma = (pk.px, vio.sigma * cal.px_scale) if cal.intrinsics else (pk.xy, vio.sigma)
         r, Jt, Jc = _track_kernel(lm, st.R[pk.fr[f0:f1]], st.p[pk.fr[f0:f1]], pk.slot[o0:o1], pk.cams[o0:o1],
-                                  pk.xy[o0:o1], cal.R_BC, cal.p_BC, vio.sigma, vio.cfg.cauchy_k, True, cal.td,
-                                  pk.vel[o0:o1], cal.ext_col, cal.td_col, cal.dim)
+                                  z[o0:o1], cal.R_BC, cal.p_BC, sigma, vio.cfg.cauchy_k, True, cal.td,
+                                  pk.vel[o0:o1], cal.ext_col, cal.td_col, cal.dim, cal.intr, cal.models, cal.intr_col)
         J = np.zeros((len(r), n + 3))
         J[:, n:] = Jt[:, :3]
         for row in range(len(r)):
@@ -222,7 +258,7 @@ def test_run_calibrate_writes_the_estimate_as_a_kalibr_camchain(shared_dir: Path
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["--calib-out", "x.yaml"], "--calib-out needs --calibrate"),
-    (["--calibrate", "intrinsics"], "intrinsics is not available"),
+    (["--calibrate", "intrinsics,focal"], "unknown group 'focal'"),
     (["--calibrate", "extrinsic"], "unknown group 'extrinsic'"),
 ])
 def test_run_calibrate_bad_arguments_exit_2(tmp_path: Path, capsys, argv, message):

@@ -16,7 +16,8 @@ from vinkit.estimation.vio.window import CALIB_GROUPS
 MODELS = ("cpi1", "cpi2", "discrete")
 _POSITIVE = ("rel_error_tol", "max_reproj_px", "min_depth", "max_depth", "rho_prior_sigma", "imu_noise_scale",
              "init_sigma_tilt", "init_sigma_yaw", "init_sigma_p", "init_sigma_v", "init_sigma_bg",
-             "init_sigma_ba", "calib_sigma_rot", "calib_sigma_trans", "calib_sigma_td", "dynamic_sigma_tilt", "dynamic_sigma_v", "dynamic_sigma_bg", "init_window_s",
+             "init_sigma_ba", "calib_sigma_rot", "calib_sigma_trans", "calib_sigma_td", "calib_sigma_focal",
+             "calib_sigma_center", "calib_sigma_dist", "dynamic_sigma_tilt", "dynamic_sigma_v", "dynamic_sigma_bg", "init_window_s",
              "gravity", "max_speed")
 
 
@@ -85,9 +86,12 @@ class VioConfig:
         record_landmarks: also return each frame's in-window landmarks in W (for recordings).
         calibrate: calibration groups estimated online as window states (issue 16), comma
             separated: ``extrinsics`` (every camera's ``T_BS``), ``time-offset`` (camera-IMU
-            ``t_d``); empty: the calibration file is exact.
+            ``t_d``), ``intrinsics`` (every camera's ``fu, fv, cu, cv`` and distortion; the
+            residuals are then raw pixels, CPI eq. 104); empty: the calibration file is exact.
         calib_sigma_rot, calib_sigma_trans, calib_sigma_td: std [rad], [m], [s] of the prior that
-            the calibration file puts on the estimated groups.
+            the calibration file puts on the estimated groups; calib_sigma_focal (relative, 0.02 =
+            2 % of the focal length), calib_sigma_center [px] and calib_sigma_dist (each distortion
+            coefficient) the same for the intrinsics.
     """
 
     model: str = "cpi2"
@@ -129,6 +133,9 @@ class VioConfig:
     calib_sigma_rot: float = 0.05
     calib_sigma_trans: float = 0.05
     calib_sigma_td: float = 0.02
+    calib_sigma_focal: float = 0.02
+    calib_sigma_center: float = 10.0
+    calib_sigma_dist: float = 0.05
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
@@ -172,9 +179,6 @@ class VioConfig:
         """The groups of :attr:`calibrate`, validated (``VinkitError`` names an unknown one)."""
         groups = tuple(g.strip() for g in self.calibrate.split(",") if g.strip())
         for g in groups:
-            if g == "intrinsics":
-                raise VinkitError("--calibrate intrinsics is not available: the window's residuals are in "
-                                  "normalized coordinates, so the intrinsics are taken from the calibration file")
             if g not in CALIB_GROUPS:
                 raise VinkitError(f"--calibrate: unknown group {g!r}; the groups are {', '.join(CALIB_GROUPS)}")
         return groups

@@ -28,12 +28,19 @@ from vinkit.estimation.vio.config import VioConfig
 from vinkit.estimation.vio.factors import CameraExtrinsics
 from vinkit.estimation.vio.marginalization import marginal_prior
 from vinkit.estimation.vio.solver import WindowProblem, optimize_window
-from vinkit.estimation.vio.window import Calibration, DensePrior, NavState, WindowStore
+from vinkit.estimation.vio.window import (
+    DISTORTION_CODES,
+    Calibration,
+    DensePrior,
+    NavState,
+    WindowStore,
+)
 from vinkit.geometry import gravity_vector
 from vinkit.geometry.so3 import Array
 from vinkit.geometry.so3_nb import mm
 from vinkit.imu import window_slice
-from vinkit.sensors import ImuNoise
+from vinkit.sensors import CameraCalibration, ImuNoise
+from vinkit.vision.camera import CameraModel
 
 __all__ = ["FrameEstimate", "NavState", "SlidingWindowVio"]
 
@@ -68,6 +75,8 @@ class SlidingWindowVio:
         noise: IMU continuous noise densities.
         focal: focal length [px] that converts ``sigma_px`` to normalized coordinates.
         config: window sizes, noise, robust loss, priors.
+        cameras: the cameras' calibrations (intrinsics and distortion); needed only when the
+            intrinsics are estimated (``calibrate`` with ``intrinsics``).
     """
 
     def __init__(
@@ -79,6 +88,7 @@ class SlidingWindowVio:
         noise: ImuNoise,
         focal: float,
         config: VioConfig | None = None,
+        cameras: list[CameraCalibration] | None = None,
     ):
         self.cfg = config or VioConfig()
         self._ext = ext
@@ -89,9 +99,9 @@ class SlidingWindowVio:
         self.g = gravity_vector(self.cfg.gravity)
         self.store = WindowStore()
         groups = self.cfg.calibration_groups()
+        self._cameras: list[CameraModel] = []
         if groups:
-            self.store.calib = Calibration(np.array(ext.R_BC, float), np.array(ext.p_BC, float), getattr(ext, "td", 0.0),
-                                           "extrinsics" in groups, "time-offset" in groups)
+            self.store.calib = self._calibration(ext, groups, cameras)
         self._omega: dict[int, Array] = {}  # frame index -> gyro reading at its time [rad/s]
         self._max_error = np.zeros(0)  # per landmark row, after the last optimization
         self._k = -1
@@ -179,11 +189,33 @@ class SlidingWindowVio:
         return FrameEstimate(t, t_ns, self.state(0), 0, {},
                              self.pose_covariance(0) if self.cfg.covariance else None)
 
+    def _calibration(self, ext, groups: tuple[str, ...], cameras: list[CameraCalibration] | None) -> Calibration:
+        """The calibration states at their starting values (``ext``: the file's, or a previous run's
+        estimate with its ``td`` and intrinsics)."""
+        if "intrinsics" not in groups:
+            return Calibration(np.array(ext.R_BC, float), np.array(ext.p_BC, float), getattr(ext, "td", 0.0),
+                               "extrinsics" in groups, "time-offset" in groups)
+        if cameras is None or len(cameras) < ext.n_cams:
+            raise VinkitError("estimating the intrinsics needs every camera's calibration (cameras=...)")
+        self._cameras = [CameraModel.from_calibration(c) for c in cameras[:ext.n_cams]]
+        intr = np.zeros((ext.n_cams, 8))
+        for j, cam in enumerate(self._cameras):
+            intr[j, :4] = cam.intrinsics
+            intr[j, 4:4 + len(cam.distortion)] = cam.distortion
+        intr = getattr(ext, "intr", intr) if getattr(ext, "intrinsics", False) else intr
+        models = np.array([DISTORTION_CODES[c.distortion_model] for c in self._cameras], np.int64)
+        return Calibration(np.array(ext.R_BC, float), np.array(ext.p_BC, float), getattr(ext, "td", 0.0),
+                           "extrinsics" in groups, "time-offset" in groups, intr, models, True, self.focal)
+
     def _calib_prior(self, kind: str) -> Array:
         """Information of a calibration block's prior from the calibration file (config sigmas)."""
         c = self.cfg
         if kind == "t":
             return np.eye(1) / c.calib_sigma_td**2
+        if kind[0] == "k":
+            fu, fv = self.store.calib.intr[int(kind[1:]), :2]
+            sd = [c.calib_sigma_focal * fu, c.calib_sigma_focal * fv] + [c.calib_sigma_center] * 2
+            return np.diag(np.array(sd + [c.calib_sigma_dist] * 4) ** -2.0)
         return np.diag(np.repeat([c.calib_sigma_rot, c.calib_sigma_trans], 3) ** -2.0)
 
     # ------------------------------------------------------------------------------ processing
@@ -285,9 +317,19 @@ class SlidingWindowVio:
             start = np.array([first0.get(int(f), len(ids)) for f in ids], np.int64)
             known |= np.arange(len(ids)) >= start
         cams, ids, xy = cams[known], ids[known], xy[known]
-        st.add_observations(k, cams, ids, xy)
+        st.add_observations(k, cams, ids, xy, self._raw_pixels(cams, xy) if self._cameras else None)
         touched = np.unique(ids)
         self._create_landmarks(touched[st.landmark_rows(touched) < 0])
+
+    def _raw_pixels(self, cams: np.ndarray, xy: Array) -> Array:
+        """The raw pixels that the file's camera models undistorted into ``xy`` (the measurements
+        of the pixel residual, CPI eq. 104)."""
+        px = np.zeros_like(xy)
+        for j, cam in enumerate(self._cameras):
+            sel = cams == j
+            if sel.any():
+                px[sel] = cam.normalized_to_pixel(xy[sel])
+        return px
 
     def _gyro_at(self, t: float) -> Array:
         """The gyro reading at ``t`` [s], linearly interpolated [rad/s]."""

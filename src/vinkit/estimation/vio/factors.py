@@ -82,7 +82,8 @@ class TrackObservations:
 
 
 @njit(cache=True)
-def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac, td, vel, ext_col, td_col, n_calib):
+def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac, td, vel, ext_col, td_col, n_calib, intr,
+                  models, intr_col):
     """Residuals and Jacobians of N observations of one inverse-depth feature (CPI eq. 106–111).
 
     ``Rs``/``ps`` (F, 3, 3)/(F, 3) are the body poses of the track's frames, slot 0 the anchor;
@@ -120,6 +121,11 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac, td, vel
     with ``A`` the whitened, robust projection Jacobian w.r.t. ``h``, ``W_u = A R_CjB R_k^T R_a``
     and ``D`` the whitening/robust 2x2 factor.
 
+    Intrinsics (``intr_col[j] >= 0`` for camera ``j``): the residual is in raw pixels, ``pi(K_j,
+    d_j; Pi(h) + td z_dot) - z`` (CPI eq. 104) with ``xy`` holding the pixels ``z`` and ``sigma``
+    in pixels; ``D`` then includes ``d pi / d xy`` and the intrinsics' columns are ``D_robust d pi /
+    d [fu, fv, cu, cv, d0..d3]`` (:func:`_distort_project`).
+
     Written with scalar loops over 3-vectors: numba's small-matrix ``@`` allocates and calls BLAS,
     which made the kernel ~5x slower (``benchmarks/vio_bench.py``).
     """
@@ -138,6 +144,7 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac, td, vel
     r = np.zeros(2 * N)
     H = np.zeros((2 * N, 15)) if jac else np.zeros((0, 0))
     Jc = np.zeros((2 * N, n_calib)) if jac else np.zeros((0, 0))
+    Jt = np.zeros((2, 8))
     w = np.empty(3)
     q = np.empty(3)
     h = np.empty(3)
@@ -159,8 +166,12 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac, td, vel
                     + Rc[2, i] * (q[2] - rho * pc[2]))
         hz = h[2] if abs(h[2]) > 1e-9 else 1e-9
         v0, v1 = (vel[n, 0], vel[n, 1]) if td != 0.0 or td_col >= 0 else (0.0, 0.0)
-        e0 = (h[0] / hz - xy[n, 0] + td * v0) / sigma
-        e1 = (h[1] / hz - xy[n, 1] + td * v1) / sigma
+        m0, m1 = h[0] / hz + td * v0, h[1] / hz + td * v1
+        P00, P01, P10, P11 = 1.0, 0.0, 0.0, 1.0  # d (measurement space) / d (normalized xy)
+        if intr_col[c] >= 0:
+            m0, m1, P00, P01, P10, P11 = _distort_project(m0, m1, intr[c], models[c], Jt)
+        e0 = (m0 - xy[n, 0]) / sigma
+        e1 = (m1 - xy[n, 1]) / sigma
         # Cauchy transform r' = g r, dr'/dr = g I + dg r r^T (x = |r|^2 / k^2).
         g, dg = 1.0, 0.0
         if k > 0.0:
@@ -180,8 +191,10 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac, td, vel
         d01 = dg * e0 * e1 / sigma
         d11 = (g + dg * e1 * e1) / sigma
         iz = 1.0 / hz
-        a00, a01, a02 = d00 * iz, d01 * iz, -(d00 * h[0] + d01 * h[1]) * iz * iz
-        a10, a11, a12 = d01 * iz, d11 * iz, -(d01 * h[0] + d11 * h[1]) * iz * iz
+        q00, q01 = d00 * P00 + d01 * P10, d00 * P01 + d01 * P11  # D P: robust, whitened, projected
+        q10, q11 = d01 * P00 + d11 * P10, d01 * P01 + d11 * P11
+        a00, a01, a02 = q00 * iz, q01 * iz, -(q00 * h[0] + q01 * h[1]) * iz * iz
+        a10, a11, a12 = q10 * iz, q11 * iz, -(q10 * h[0] + q11 * h[1]) * iz * iz
         for j in range(3):  # W = A R_CB = A R_BC^T
             W[0, j] = a00 * Rc[j, 0] + a01 * Rc[j, 1] + a02 * Rc[j, 2]
             W[1, j] = a10 * Rc[j, 0] + a11 * Rc[j, 1] + a12 * Rc[j, 2]
@@ -211,14 +224,69 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac, td, vel
                     H[row, col + 3 + j] = -rho * WM[i, j]
                     H[row, 6 + j] = rho * WM[i, j]
         if n_calib > 0:
-            _calib_jacobian(Jc, n, a00, a01, a02, a10, a11, a12, d00, d01, d11, W, WMRa, h, R0, alpha, beta,
+            _calib_jacobian(Jc, n, a00, a01, a02, a10, a11, a12, q00, q01, q10, q11, W, WMRa, h, R0, alpha, beta,
                             rho, v0, v1, ext_col[c], ext_col[0], td_col)
+            ic = intr_col[c]
+            if ic >= 0:
+                for m in range(8):
+                    Jc[2 * n, ic + m] = d00 * Jt[0, m] + d01 * Jt[1, m]
+                    Jc[2 * n + 1, ic + m] = d01 * Jt[0, m] + d11 * Jt[1, m]
     return r, H, Jc
 
 
 @njit(cache=True)
-def _calib_jacobian(Jc, n, a00, a01, a02, a10, a11, a12, d00, d01, d11, W, WMRa, h, R0, alpha, beta, rho, v0, v1,
-                    col_c, col_0, td_col):
+def _distort_project(x, y, th, model, Jt):
+    """Pixels ``(u, v) = K d(x, y)`` of normalized ``(x, y)`` for intrinsics ``th = [fu, fv, cu, cv,
+    d0..d3]`` (model 1 radial-tangential ``k1 k2 p1 p2``, 2 equidistant ``k1..k4``, 0 none; the
+    models of :mod:`vinkit.vision.camera`), their Jacobian ``d(u, v)/d(x, y)`` as four scalars
+    and, in ``Jt`` (2, 8), ``d(u, v)/d th``."""
+    fu, fv = th[0], th[1]
+    for i in range(2):
+        for q in range(8):
+            Jt[i, q] = 0.0
+    if model == 1:
+        k1, k2, p1, p2 = th[4], th[5], th[6], th[7]
+        r2 = x * x + y * y
+        cr = 1.0 + k1 * r2 + k2 * r2 * r2
+        dc = 2.0 * (k1 + 2.0 * k2 * r2)
+        xd = cr * x + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x)
+        yd = cr * y + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y
+        off = dc * x * y + 2.0 * p1 * x + 2.0 * p2 * y
+        j00 = cr + dc * x * x + 2.0 * p1 * y + 6.0 * p2 * x
+        j11 = cr + dc * y * y + 6.0 * p1 * y + 2.0 * p2 * x
+        j01, j10 = off, off
+        Jt[0, 4], Jt[0, 5], Jt[0, 6], Jt[0, 7] = fu * x * r2, fu * x * r2 * r2, fu * 2.0 * x * y, fu * (r2 + 2.0 * x * x)
+        Jt[1, 4], Jt[1, 5], Jt[1, 6], Jt[1, 7] = fv * y * r2, fv * y * r2 * r2, fv * (r2 + 2.0 * y * y), fv * 2.0 * x * y
+    elif model == 2:
+        r = math.sqrt(x * x + y * y)
+        t = math.atan(r)
+        t2 = t * t
+        poly = 1.0 + t2 * (th[4] + t2 * (th[5] + t2 * (th[6] + t2 * th[7])))
+        dpoly = 1.0 + t2 * (3.0 * th[4] + t2 * (5.0 * th[5] + t2 * (7.0 * th[6] + t2 * 9.0 * th[7])))
+        if r < 1e-9:
+            sc, ds, tr = 1.0, 0.0, 1.0
+        else:
+            sc = t * poly / r
+            ds = (dpoly / (1.0 + r * r) - sc) / (r * r)
+            tr = t / r
+        xd, yd = sc * x, sc * y
+        j00, j01, j10, j11 = sc + ds * x * x, ds * x * y, ds * x * y, sc + ds * y * y
+        tp = tr  # theta^(2i+1) / r, i = 1..4
+        for i in range(4):
+            tp *= t2
+            Jt[0, 4 + i] = fu * x * tp
+            Jt[1, 4 + i] = fv * y * tp
+    else:
+        xd, yd = x, y
+        j00, j01, j10, j11 = 1.0, 0.0, 0.0, 1.0
+    Jt[0, 0], Jt[0, 2] = xd, 1.0
+    Jt[1, 1], Jt[1, 3] = yd, 1.0
+    return fu * xd + th[2], fv * yd + th[3], fu * j00, fu * j01, fv * j10, fv * j11
+
+
+@njit(cache=True)
+def _calib_jacobian(Jc, n, a00, a01, a02, a10, a11, a12, q00, q01, q10, q11, W, WMRa, h, R0, alpha, beta, rho, v0,
+                    v1, col_c, col_0, td_col):
     """Observation ``n``'s rows of the calibration Jacobian (see :func:`_track_kernel`)."""
     A = ((a00, a01, a02), (a10, a11, a12))
     for i in range(2):
@@ -240,8 +308,8 @@ def _calib_jacobian(Jc, n, a00, a01, a02, a10, a11, a12, d00, d01, d11, W, WMRa,
             for j in range(3):
                 Jc[row, col_0 + 3 + j] += rho * WMRa[i, j]
     if td_col >= 0:
-        Jc[2 * n, td_col] = d00 * v0 + d01 * v1
-        Jc[2 * n + 1, td_col] = d01 * v0 + d11 * v1
+        Jc[2 * n, td_col] = q00 * v0 + q01 * v1
+        Jc[2 * n + 1, td_col] = q10 * v0 + q11 * v1
 
 
 def dense_track_jacobian(J: Array, slot: np.ndarray, n_frames: int) -> Array:
@@ -316,7 +384,8 @@ class _Track:
         if self._last is None or self._last[0] != x:
             self._last = (x, _track_kernel(lm, Rs, ps, self.slot, self.cams, self.xy, self.ext.R_BC,
                                            self.ext.p_BC, self.sigma, self.k, True, 0.0, self._vel,
-                                           np.full(self.ext.n_cams, -1, np.int64), -1, 0))
+                                           _NO_CALIB[self.ext.n_cams], -1, 0, np.zeros((self.ext.n_cams, 8)),
+                                           _NO_CALIB[self.ext.n_cams], _NO_CALIB[self.ext.n_cams]))
         r, Jc, _ = self._last[1]
         if H is not None:
             J = dense_track_jacobian(Jc, self.slot, len(self.frames) if len(self.keys) > 1 else 1)
@@ -335,6 +404,8 @@ class _Track:
 
 
 _IDENTITY_POSE = (np.eye(3)[None], np.zeros((1, 3)))
+#: Per-camera "not estimated" columns (-1) by number of cameras.
+_NO_CALIB = {n: np.full(n, -1, np.int64) for n in range(1, 9)}
 _UNIT_CACHE: dict[int, gtsam.noiseModel.Base] = {}
 
 

@@ -203,7 +203,7 @@ def run_vio(
         warnings.append(f"{i0} frames before the initialization at t = {t_all[i0]:.3f} s were skipped")
     def start(j: int, s: NavState, c: VioConfig) -> SlidingWindowVio:
         # A restart keeps the calibration estimated so far (with the file's prior sigmas).
-        v = SlidingWindowVio(vio.ext if est else ext, imu.t, imu.gyro, imu.accel, inp.noise, focal, c)
+        v = SlidingWindowVio(vio.ext if est else ext, imu.t, imu.gyro, imu.accel, inp.noise, focal, c, inp.calibs)
         t_ns_j, obs_j = frames[j]
         est.append(v.initialize(t_all[j], t_ns_j, obs_j.cam_id, obs_j.feature_id, obs_j.xy, s))
         kept.append(j)
@@ -281,8 +281,10 @@ def calibration_report(vio: SlidingWindowVio, est: list[FrameEstimate], ext_file
     """The online calibration at the end of a run (issue 16): ``T_BS`` (4x4 per camera), ``td_s``
     (an image stamped ``t`` was taken at IMU time ``t + td``), their marginal standard deviations
     (per axis: ``rot_deg`` of the right perturbation of ``R_BS``, ``trans_m`` in the body frame,
-    ``td_s``), the change from the calibration file, and the per-frame history (``t`` [s],
-    ``T_BS`` (F, C, 4, 4), ``td_s`` (F,)). A change beyond 3 sigma of the file's prior is flagged
+    ``td_s``, ``intrinsics`` in the order of ``intrinsics``), the change from the calibration
+    file, and the per-frame history (``t`` [s], ``T_BS`` (F, C, 4, 4), ``td_s`` (F,)). With the
+    intrinsics: ``intrinsics`` (C, 8) ``[fu, fv, cu, cv]`` [px] and the four distortion
+    coefficients of each camera's model. A change beyond 3 sigma of the file's prior is flagged
     in ``warnings``: the file is then off by more than ``calib_sigma_*`` says it can be."""
     cal = vio.store.calib
     groups = cfg.calibration_groups()
@@ -297,6 +299,9 @@ def calibration_report(vio: SlidingWindowVio, est: list[FrameEstimate], ext_file
         sigma["trans_m"] = e[:, 3:].tolist()
     if cal.time_offset:
         sigma["td_s"] = float(sd[cal.td_col])
+    if cal.intrinsics:
+        o = int(cal.intr_col[0])
+        sigma["intrinsics"] = sd[o:o + 8 * cal.n_cams].reshape(-1, 8).tolist()
     for j, (r, t) in enumerate(zip(rot, trans, strict=True)):
         if cal.extrinsics and (np.radians(r) > 3 * cfg.calib_sigma_rot or t > 3 * cfg.calib_sigma_trans):
             warnings.append(f"camera {j}'s estimated extrinsics differ from the calibration file by {r:.2f} deg / "
@@ -309,6 +314,7 @@ def calibration_report(vio: SlidingWindowVio, est: list[FrameEstimate], ext_file
         "groups": list(groups),
         "T_BS": T,
         "td_s": float(cal.td),
+        **({"intrinsics": cal.intr.tolist()} if cal.intrinsics else {}),
         "sigma": sigma,
         "change_from_file": {"rot_deg": rot, "trans_m": trans},
         "history": {"t": np.array([e.t for e in hist]),

@@ -244,18 +244,21 @@ def _imu_normal(pks, pos0, Rs, ps, vs, bs, frame_off, H, g, jac):
 
 
 @njit(cache=True)
-def _prior_delta(kinds, pos, lin, Rs, ps, vs, bs, R_BC, p_BC, td):
+def _prior_delta(kinds, pos, lin, Rs, ps, vs, bs, R_BC, p_BC, td, intr):
     """``x [-] x_lin`` of every prior block (kind 0 r, 1 p, 2 v, 3 b, 4 extrinsics of camera
-    ``pos``, 5 time offset; ``lin`` rows hold the linearization point, a rotation flattened
-    row-major, an extrinsic's translation after it)."""
+    ``pos``, 5 time offset, 6 intrinsics of camera ``pos``; ``lin`` rows hold the linearization
+    point, a rotation flattened row-major, an extrinsic's translation after it)."""
     n = 0
     for q in range(kinds.shape[0]):
-        n += 6 if kinds[q] >= 3 and kinds[q] != 5 else (1 if kinds[q] == 5 else 3)
+        n += _KIND_DIMS[kinds[q]]
     d = np.empty(n)
     o = 0
     for q in range(kinds.shape[0]):
         i = pos[q]
-        if kinds[q] == 4:
+        if kinds[q] == 6:
+            d[o:o + 8] = intr[i] - lin[q, :8]
+            o += 8
+        elif kinds[q] == 4:
             d[o:o + 3] = Log_nb(mtm(lin[q, :9].copy().reshape(3, 3), R_BC[i]))
             d[o + 3:o + 6] = p_BC[i] - lin[q, 9:12]
             o += 6
@@ -275,10 +278,11 @@ def _prior_delta(kinds, pos, lin, Rs, ps, vs, bs, R_BC, p_BC, td):
 
 
 _KINDS = {"r": 0, "p": 1, "v": 2, "b": 3, "t": 5}
+_KIND_DIMS = np.array([3, 3, 3, 6, 6, 1, 8], np.int64)  # by code of :func:`_kind_code`
 
 
 def _kind_code(kind: str) -> int:
-    return 4 if kind[0] == "x" else _KINDS[kind]
+    return {"x": 4, "k": 6}.get(kind[0], _KINDS.get(kind, -1))
 
 
 def _lin_row(kind: str, lin: Array) -> Array:
@@ -324,7 +328,7 @@ class WindowProblem:
         self.prior = prior
         if prior is not None:
             self.p_kinds = np.array([_kind_code(k) for _, k in prior.blocks], np.int64)
-            self.p_pos = np.array([int(k[1:]) if f < 0 and k[0] == "x" else (0 if f < 0 else store.pos(f))
+            self.p_pos = np.array([int(k[1:]) if f < 0 and k[0] in "xk" else (0 if f < 0 else store.pos(f))
                                    for f, k in prior.blocks], np.int64)
             self.p_lin = np.zeros((len(prior.blocks), 12))
             for q, (blk, lin) in enumerate(zip(prior.blocks, prior.x_lin, strict=True)):
@@ -353,7 +357,7 @@ class WindowProblem:
         Rs, ps, vs, bs = x[:4]
         cal = x[5] if x[5] is not None else self.tracks
         d = _prior_delta(self.p_kinds, self.p_pos, self.p_lin, Rs, ps, vs, bs, cal.R_BC, cal.p_BC,
-                         x[5].td if x[5] is not None else 0.0)
+                         x[5].td if x[5] is not None else 0.0, cal.intr)
         Hd = self.prior.H @ d
         return self.prior.c + self.prior.b @ d + 0.5 * d @ Hd, self.prior.b + Hd
 
@@ -449,22 +453,33 @@ class _PackedTracks:
         n_c = cal.dim if cal is not None else 0
         self.ccols = calib_off + np.arange(n_c, dtype=np.int64)
         self.Hlc = np.zeros((T, 3, n_c))
-        self.ext_col = cal.ext_col if cal is not None else np.full(len(ext.R_BC), -1, np.int64)
+        C = len(ext.R_BC)
+        self.ext_col = cal.ext_col if cal is not None else np.full(C, -1, np.int64)
         self.td_col = cal.td_col if cal is not None else -1
+        self.intr_col = cal.intr_col if cal is not None else np.full(C, -1, np.int64)
+        self.intr = np.zeros((C, 8))  # unused unless the intrinsics are states (then x[5].intr)
+        self.models = np.zeros(C, np.int64)
+        # Pixel residuals (CPI eq. 104) when the intrinsics are states: whitened in pixels.
+        self.pixel = cal is not None and cal.intrinsics
+        self.px_scale = cal.px_scale if self.pixel else 1.0
 
     def _args(self, x: tuple, sigma: float | None = None, k: float | None = None) -> tuple:
         pk = self.pack
         cal = x[5]
         R_BC, p_BC, td = (self.R_BC, self.p_BC, 0.0) if cal is None else (cal.R_BC, cal.p_BC, cal.td)
+        intr, models = (cal.intr, cal.models) if self.pixel else (self.intr, self.models)
         return (np.ascontiguousarray(x[4][self.rows]), x[0], x[1], pk.fr, pk.fr_start, pk.slot, pk.cams,
-                pk.xy, pk.obs_start, R_BC, p_BC, self.sigma if sigma is None else sigma,
-                self.k if k is None else k, self.mean, self.iv, td, pk.vel, self.ext_col, self.td_col)
+                pk.px if self.pixel else pk.xy, pk.obs_start, R_BC, p_BC,
+                (self.sigma if sigma is None else sigma) * self.px_scale,
+                self.k if k is None else k, self.mean, self.iv, td, pk.vel, self.ext_col, self.td_col, intr, models,
+                self.intr_col)
 
     def cost(self, x: tuple) -> float:
         return _tracks_cost(*self._args(x))
 
     def max_error(self, x: tuple) -> Array:
-        """Per track: the largest ``|Pi(h) - z|`` component at ``x`` (T,)."""
+        """Per track: the largest ``|Pi(h) - z|`` component at ``x`` (T,), in normalized units (pixel
+        residuals divided by ``px_scale``)."""
         return _tracks_max_error(*self._args(x, 1.0, 0.0))
 
     def eliminate(self, x: tuple, lam: float, S: Array, s: Array, diag: Array, frame_off) -> tuple[float, float]:
@@ -509,34 +524,34 @@ def _prior_cost(lm, mean, iv):
 
 @njit(cache=True)
 def _tracks_cost(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv, td, vel,
-                 ext_col, td_col):
+                 ext_col, td_col, intr, models, intr_col):
     c = 0.0
     for t in range(lms.shape[0]):
         Rt, pt = _track_poses(Rs, ps, fr, fr_start[t], fr_start[t + 1])
         o0, o1 = obs_start[t], obs_start[t + 1]
         r, _, _ = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, False,
-                                td, vel[o0:o1], ext_col, td_col, 0)
+                                td, vel[o0:o1], ext_col, td_col, 0, intr, models, intr_col)
         c += 0.5 * (r @ r + _prior_cost(lms[t], mean[t], iv[t]))
     return c
 
 
 @njit(cache=True)
 def _tracks_max_error(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv, td,
-                      vel, ext_col, td_col):
+                      vel, ext_col, td_col, intr, models, intr_col):
     out = np.zeros(lms.shape[0])
     for t in range(lms.shape[0]):
         Rt, pt = _track_poses(Rs, ps, fr, fr_start[t], fr_start[t + 1])
         o0, o1 = obs_start[t], obs_start[t + 1]
         r, _, _ = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, False,
-                                td, vel[o0:o1], ext_col, td_col, 0)
+                                td, vel[o0:o1], ext_col, td_col, 0, intr, models, intr_col)
         out[t] = np.max(np.abs(r))
     return out
 
 
 @njit(cache=True)
 def _tracks_eliminate(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv,
-                      td, vel, ext_col, td_col, frame_off, lam, S, s, diag, Hinv, gl_out, Hlp_out, hp_start, Mall,
-                      mall, ccols, Hlc):
+                      td, vel, ext_col, td_col, intr, models, intr_col, frame_off, lam, S, s, diag, Hinv, gl_out,
+                      Hlp_out, hp_start, Mall, mall, ccols, Hlc):
     c = 0.0
     gHg = 0.0
     for t in range(lms.shape[0]):
@@ -544,7 +559,7 @@ def _tracks_eliminate(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC
         Rt, pt = _track_poses(Rs, ps, fr, f0, f1)
         o0, o1 = obs_start[t], obs_start[t + 1]
         r, J, Jc = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, True,
-                                 td, vel[o0:o1], ext_col, td_col, ccols.shape[0])
+                                 td, vel[o0:o1], ext_col, td_col, ccols.shape[0], intr, models, intr_col)
         c += 0.5 * (r @ r + _prior_cost(lms[t], mean[t], iv[t]))
         cols = np.empty(6 * (f1 - f0), np.int64)
         for i in range(f1 - f0):

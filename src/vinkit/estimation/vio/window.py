@@ -24,12 +24,14 @@ window with velocity and biases, the older ones are pose-only clones):
 State blocks are named ``(frame index, kind)`` with kind ``r`` (3, right perturbation of
 ``R_WB``), ``p`` (3), ``v`` (3), ``b`` (6); the solver orders them per frame ``r, p, v, b``.
 Calibration blocks have frame index ``-1``: ``x<j>`` (6, camera ``j``'s extrinsics
-``[dtheta, dp]``, right perturbation of ``R_BC``) and ``t`` (1, the time offset); they follow the
-frames in the solver's rows and are never marginalized (kept, not cloned).
+``[dtheta, dp]``, right perturbation of ``R_BC``), ``t`` (1, the time offset) and ``k<j>`` (8,
+camera ``j``'s intrinsics ``[fu, fv, cu, cv, d0..d3]``); they follow the frames in the solver's
+rows and are never marginalized (kept, not cloned).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -43,14 +45,16 @@ _FRAME_DIMS = {"r": 3, "p": 3, "v": 3, "b": 6}
 #: First row of each block inside its frame's solver rows ``[r, p, v, b]``.
 _BLOCK_ROW = {"r": 0, "p": 3, "v": 6, "b": 9}
 #: The calibration groups the window can estimate (``VioConfig.calibrate``).
-CALIB_GROUPS = ("extrinsics", "time-offset")
+CALIB_GROUPS = ("extrinsics", "time-offset", "intrinsics")
+#: Distortion model codes of the track kernel's pixel projection (``Calibration.models``).
+DISTORTION_CODES = {"none": 0, "radial-tangential": 1, "equidistant": 2}
 
 
 def block_dim(kind: str) -> int:
     """Dimension of a state block of ``kind`` (frame kinds ``r p v b``, calibration ``x<j>``, ``t``)."""
     if kind in _FRAME_DIMS:
         return _FRAME_DIMS[kind]
-    return 6 if kind[0] == "x" else 1
+    return {"x": 6, "k": 8}.get(kind[0], 1)
 
 
 def _boxminus(kind: str, x: Array, lin: Array) -> Array:
@@ -71,9 +75,12 @@ class Calibration:
     ``td`` [s]: camera-IMU time offset, an image stamped ``t`` was taken at IMU time ``t + td``.
     Its effect on an observation is first order, ``z(t) = z(t + td) - td z_dot`` with the feature's
     image velocity ``z_dot`` (normalized coordinates per second), so the track residual is
-    ``Pi(h) - z + td z_dot``. ``extrinsics``/``time_offset`` say which groups are states (the others
-    stay at their values). The solver's calibration rows are ``[dtheta_0, dp_0, dtheta_1, dp_1,
-    ..., dtd]`` (:attr:`ext_col`, :attr:`td_col`).
+    ``Pi(h) - z + td z_dot``. ``intr`` (C, 8): each camera's ``[fu, fv, cu, cv]`` [px] and four
+    distortion coefficients (zeros for ``none``), ``models`` their :data:`DISTORTION_CODES`; with
+    ``intrinsics`` the residuals are raw pixels (CPI eq. 104), whitened by ``sigma * px_scale``.
+    ``extrinsics``/``time_offset``/``intrinsics`` say which groups are states (the others stay at
+    their values). The solver's calibration rows are ``[dtheta_0, dp_0, dtheta_1, dp_1, ..., dtd,
+    k_0 (8), k_1 (8), ...]`` (:attr:`ext_col`, :attr:`td_col`, :attr:`intr_col`).
     """
 
     R_BC: Array
@@ -81,6 +88,10 @@ class Calibration:
     td: float = 0.0
     extrinsics: bool = False
     time_offset: bool = False
+    intr: Array = field(default_factory=lambda: np.zeros((0, 8)))
+    models: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    intrinsics: bool = False
+    px_scale: float = 1.0
 
     @property
     def n_cams(self) -> int:
@@ -89,7 +100,7 @@ class Calibration:
     @property
     def dim(self) -> int:
         """Number of calibration unknowns."""
-        return 6 * self.n_cams * self.extrinsics + int(self.time_offset)
+        return (6 * self.extrinsics + 8 * self.intrinsics) * self.n_cams + int(self.time_offset)
 
     @property
     def ext_col(self) -> np.ndarray:
@@ -102,15 +113,26 @@ class Calibration:
         """Calibration row of the time offset (-1 when it is not estimated)."""
         return 6 * self.n_cams * self.extrinsics if self.time_offset else -1
 
+    @property
+    def intr_col(self) -> np.ndarray:
+        """First calibration row of each camera's intrinsics (-1 where they are not estimated)."""
+        if not self.intrinsics:
+            return np.full(self.n_cams, -1, np.int64)
+        return 6 * self.n_cams * self.extrinsics + int(self.time_offset) + 8 * np.arange(self.n_cams, dtype=np.int64)
+
     def blocks(self) -> list[tuple[int, str]]:
         """The calibration state blocks, in the order of their rows."""
         out = [(-1, f"x{j}") for j in range(self.n_cams)] if self.extrinsics else []
-        return out + ([(-1, "t")] if self.time_offset else [])
+        out += [(-1, "t")] if self.time_offset else []
+        return out + ([(-1, f"k{j}") for j in range(self.n_cams)] if self.intrinsics else [])
 
     def block_value(self, kind: str) -> Array:
-        """A block's value: ``T_BC`` (4x4) of camera ``j`` for ``x<j>``, ``[td]`` for ``t``."""
+        """A block's value: ``T_BC`` (4x4) of camera ``j`` for ``x<j>``, ``[td]`` for ``t``, the 8
+        intrinsics for ``k<j>``."""
         if kind == "t":
             return np.array([self.td])
+        if kind[0] == "k":
+            return self.intr[int(kind[1:])].copy()
         j = int(kind[1:])
         T = np.eye(4)
         T[:3, :3], T[:3, 3] = self.R_BC[j], self.p_BC[j]
@@ -125,7 +147,11 @@ class Calibration:
             p_BC = p_BC + d[:, 3:]
         if self.time_offset:
             td = td + float(dc[self.td_col])
-        return Calibration(R_BC, p_BC, td, self.extrinsics, self.time_offset)
+        intr = self.intr
+        if self.intrinsics:
+            o = int(self.intr_col[0])
+            intr = intr + np.asarray(dc[o:o + 8 * self.n_cams]).reshape(-1, 8)
+        return dataclasses.replace(self, R_BC=R_BC, p_BC=p_BC, td=td, intr=intr)
 
 
 @dataclass
@@ -172,7 +198,7 @@ class TrackPack:
 
     ``rows``: landmark row of each track (T,); ``fr`` frame positions of the tracks' frames
     (anchor first), ``fr_start`` (T+1,); ``slot`` (per observation, 0 = anchor frame), ``cams``,
-    ``xy``, ``vel`` (image velocities [1/s]), ``obs_start`` (T+1,).
+    ``xy``, ``vel`` (image velocities [1/s]), ``px`` (raw pixels), ``obs_start`` (T+1,).
     """
 
     rows: np.ndarray
@@ -183,6 +209,7 @@ class TrackPack:
     xy: Array
     obs_start: np.ndarray
     vel: Array
+    px: Array
 
 
 @dataclass
@@ -205,6 +232,7 @@ class WindowStore:
     o_feat: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     o_xy: Array = field(default_factory=lambda: np.zeros((0, 2)))
     o_vel: Array = field(default_factory=lambda: np.zeros((0, 2)))  # image velocities [1/s] (time offset)
+    o_px: Array = field(default_factory=lambda: np.zeros((0, 2)))  # raw pixels (intrinsics), else zero
     imu: dict = field(default_factory=dict)
     prior: DensePrior | None = None
     calib: Calibration | None = None
@@ -265,7 +293,8 @@ class WindowStore:
         """Solver rows of block ``blk`` given the frames' first rows ``frame_off`` (:meth:`frame_offsets`)."""
         if blk[0] < 0:
             c = self.calib
-            o = self.calib_offset() + (c.td_col if blk[1] == "t" else int(c.ext_col[int(blk[1][1:])]))
+            cols = {"t": [c.td_col], "x": c.ext_col, "k": c.intr_col}[blk[1][0]]
+            o = self.calib_offset() + int(cols[int(blk[1][1:]) if blk[1][0] != "t" else 0])
         else:
             o = int(frame_off[self.pos(blk[0])]) + _BLOCK_ROW[blk[1]]
         return np.arange(o, o + block_dim(blk[1]))
@@ -313,17 +342,20 @@ class WindowStore:
             setattr(self, name, getattr(self, name)[keep])
 
     # ------------------------------------------------------------------------ observations
-    def add_observations(self, k: int, cams: np.ndarray, feats: np.ndarray, xy: Array) -> None:
-        """Append frame ``k``'s observations (image velocity zero until the estimator sets it)."""
+    def add_observations(self, k: int, cams: np.ndarray, feats: np.ndarray, xy: Array,
+                         px: Array | None = None) -> None:
+        """Append frame ``k``'s observations (image velocity zero until the estimator sets it;
+        ``px``: their raw pixels, needed only when the intrinsics are states)."""
         n = len(cams)
         self.o_vel = np.concatenate([self.o_vel, np.zeros((n, 2))])
+        self.o_px = np.concatenate([self.o_px, np.zeros((n, 2)) if px is None else np.asarray(px, float)])
         self.o_frame = np.concatenate([self.o_frame, np.full(n, k, np.int64)])
         self.o_cam = np.concatenate([self.o_cam, cams.astype(np.int64)])
         self.o_feat = np.concatenate([self.o_feat, feats.astype(np.int64)])
         self.o_xy = np.concatenate([self.o_xy, np.asarray(xy, float).reshape(-1, 2)])
 
     def keep_observations(self, keep: np.ndarray) -> None:
-        for name in ("o_frame", "o_cam", "o_feat", "o_xy", "o_vel"):
+        for name in ("o_frame", "o_cam", "o_feat", "o_xy", "o_vel", "o_px"):
             setattr(self, name, getattr(self, name)[keep])
 
     def trim_to_cam0_start(self, feats: np.ndarray) -> None:
@@ -350,7 +382,7 @@ class WindowStore:
         if rows is not None and len(rows) == 0:
             z = np.zeros(0, np.int64)
             return TrackPack(z, z, np.zeros(1, np.int64), z, z, np.zeros((0, 2)), np.zeros(1, np.int64),
-                             np.zeros((0, 2)))
+                             np.zeros((0, 2)), np.zeros((0, 2)))
         lm_of_obs = self.landmark_rows(self.o_feat)
         sel = lm_of_obs >= 0 if rows is None else np.isin(lm_of_obs, rows)
         idx = np.flatnonzero(sel)
@@ -368,4 +400,4 @@ class WindowStore:
         obs_start = np.r_[np.flatnonzero(new_track), len(lm)].astype(np.int64)
         return TrackPack(lm[new_track], fpos[new_pair].astype(np.int64), fr_start, slot.astype(np.int64),
                          self.o_cam[idx], np.ascontiguousarray(self.o_xy[idx]), obs_start,
-                         np.ascontiguousarray(self.o_vel[idx]))
+                         np.ascontiguousarray(self.o_vel[idx]), np.ascontiguousarray(self.o_px[idx]))
