@@ -30,7 +30,6 @@ import time
 import numpy as np
 
 from vinkit.datasets import groundtruth_to_tum, shared_dir
-from vinkit.datasets.recording import shift_tracks
 from vinkit.errors import VinkitError
 from vinkit.estimation.vio.config import VioConfig
 from vinkit.estimation.vio.pipeline import VioInput, run_vio
@@ -38,8 +37,8 @@ from vinkit.eval import associate, ate
 from vinkit.geometry import Log
 from vinkit.sensors import EUROC_IMU_NOISE
 from vinkit.sim import SimConfig, simulate_dataset
+from vinkit.sim.dataset import true_tracks
 from vinkit.threads import limit_threads
-from vinkit.vision.camera import CameraModel
 
 OFFSETS = {"euroc_V1_01_easy": 20.0, "udel_gore": 2.1, "tum_corridor1_512_16_okvis": 0.0}
 RUNS = {"exact": "", "wrong": "", "extrinsics": "extrinsics", "time-offset": "time-offset",
@@ -52,11 +51,8 @@ def _one(data, mono: bool, name: str) -> dict:
     calibs = data.calibs[:n_cams]
     td = data.calib_error.td_ns * 1e-9
     if name == "exact":
-        calibs, feats = data.true_calibs[:n_cams], shift_tracks(feats, td)
-        xy = feats.xy.copy()  # the pixels undistorted with the true lens, not the written one
-        for j, c in enumerate(calibs):
-            xy[feats.cam_id == j] = CameraModel.from_calibration(c).undistort(feats.uv[feats.cam_id == j])
-        feats = dataclasses.replace(feats, xy=xy)
+        calibs = data.true_calibs[:n_cams]
+        feats = true_tracks(data).select(data.tracks.cam_id < n_cams)
     inp = VioInput(data.imu, EUROC_IMU_NOISE, feats, calibs, data.trajectory.t_origin_ns, "sim")
     tic = time.perf_counter()
     try:

@@ -318,13 +318,28 @@ def reported_tracks(tracks: FeatureTracks, calibs: list[CameraCalibration],
                     applied: AppliedCalibError) -> FeatureTracks:
     """``tracks`` (true pixels) as a user of the reported ``calibs`` sees them: times ``t - td``
     and, when the intrinsics are perturbed, normalized coordinates undistorted with ``calibs``."""
+    return _retimed(tracks, calibs, -applied.td_ns, applied.error.intrinsic)
+
+
+def true_tracks(data: SimulatedDataset) -> FeatureTracks:
+    """The written tracks as the TRUE calibration gives them (the inverse of
+    :func:`reported_tracks`): times ``t_written + td`` and normalized coordinates undistorted with
+    the true intrinsics; the written tracks themselves without a ``calib_error``."""
+    if data.calib_error is None:
+        return data.tracks
+    return _retimed(data.tracks, data.true_calibs, data.calib_error.td_ns, data.calib_error.error.intrinsic)
+
+
+def _retimed(tracks: FeatureTracks, calibs: list[CameraCalibration], shift_ns: int, renormalize: bool) -> FeatureTracks:
+    """``tracks`` with ``shift_ns`` added to every time and, with ``renormalize``, their pixels
+    undistorted with ``calibs``."""
     xy = tracks.xy
-    if applied.error.intrinsic:
+    if renormalize:
         xy = np.array(xy, dtype=float)
         for c, calib in enumerate(calibs):
             sel = tracks.cam_id == c
             xy[sel] = undistort(calib, tracks.uv[sel])
-    return dataclasses.replace(tracks, t_ns=tracks.t_ns - np.int64(applied.td_ns), xy=xy)
+    return dataclasses.replace(tracks, t_ns=tracks.t_ns + np.int64(shift_ns), xy=xy)
 
 
 def write_inertial(mav0: Path, imu: ImuData, gt: GroundTruth, noise: str, imu_rate: float) -> None:

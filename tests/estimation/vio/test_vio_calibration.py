@@ -173,19 +173,19 @@ def wrong_calibration(shared_dir: Path):
     if not traj.is_file():
         pytest.skip(f"{traj} is absent")
     cfg = SimConfig(trajectory=str(traj), duration=25.0, t_offset=20.0, n_features=80, seed=2, cam_rate=10.0,
-                    calib_error="rot=2deg,trans=3cm,td=8ms")
+                    calib_error="rot=2deg,trans=3cm,focal=1%,td=8ms")
     return simulate_dataset(cfg)
 
 
 def _run(data, calibrate: str, exact: bool = False):
     from vinkit.datasets import groundtruth_to_tum
-    from vinkit.datasets.recording import shift_tracks
     from vinkit.estimation.vio.pipeline import VioInput, run_vio
     from vinkit.eval import associate, ate
     from vinkit.sensors import EUROC_IMU_NOISE
+    from vinkit.sim.dataset import true_tracks
 
-    # The exact calibration: true extrinsics and the camera times moved by the true offset.
-    feats = shift_tracks(data.tracks, data.calib_error.td_ns * 1e-9) if exact else data.tracks
+    # The exact calibration: the true one, and the tracks as it gives them.
+    feats = true_tracks(data) if exact else data.tracks
     inp = VioInput(data.imu, EUROC_IMU_NOISE, feats, data.true_calibs if exact else data.calibs,
                    data.trajectory.t_origin_ns, "sim")
     res = run_vio(inp, VioConfig(calibrate=calibrate), init="auto")
@@ -194,16 +194,18 @@ def _run(data, calibrate: str, exact: bool = False):
 
 
 def test_stereo_calibration_converges_from_a_wrong_file(wrong_calibration):
-    """2 deg, 3 cm, 8 ms off: the window's estimate approaches the truth (the offset within 3
-    sigma of its covariance), and the trajectory is far better than with the file taken as exact."""
+    """2 deg, 3 cm, 1 % focal, 8 ms off: the window's estimate approaches the truth (the offset
+    within 3 sigma of its covariance), and the trajectory is far better than with the file taken
+    as exact."""
     data = wrong_calibration
-    res, a_cal = _run(data, "extrinsics,time-offset")
+    res, a_cal = _run(data, "extrinsics,time-offset,intrinsics")
     cal = res.calibration
     true_T = [c.T_BS for c in data.true_calibs]
     for j in range(2):
         rot_err = np.degrees(np.linalg.norm(Log(true_T[j][:3, :3].T @ cal["T_BS"][j][:3, :3])))
         trans_err = np.linalg.norm(cal["T_BS"][j][:3, 3] - true_T[j][:3, 3])
-        assert rot_err < 0.3 and trans_err < 0.01, (j, rot_err, trans_err)
+        focal_err = np.abs(np.array(cal["intrinsics"][j][:2]) / data.true_calibs[j].intrinsics[:2] - 1)
+        assert rot_err < 0.3 and trans_err < 0.015 and focal_err.max() < 0.005, (j, rot_err, trans_err, focal_err)
     td_err = cal["td_s"] - data.calib_error.td_ns * 1e-9
     assert abs(td_err) < 1e-3
     assert abs(td_err) < 3 * cal["sigma"]["td_s"]
