@@ -2,7 +2,7 @@
 
 One simulated recording (udel_gore from 20 s, ``--duration`` s, 10 Hz stereo or mono, 200 Hz IMU,
 ``--features`` per camera, 1 px; exact calibration, so every run sees the same tracks), run with
-``calibrate`` = none, ``time-offset``, ``extrinsics`` and both, then none again (the first run
+``calibrate`` = none, each group alone, extrinsics with the offset, all three, then none again (the first run
 also warms the kernels; the ratios use the second). Prints ms per frame (wall clock of the whole
 run, initialization included), the optimization's share, and the ratio to no calibration.
 
@@ -20,7 +20,8 @@ from vinkit.sensors import EUROC_IMU_NOISE
 from vinkit.sim import SimConfig, simulate_dataset
 from vinkit.threads import limit_threads
 
-GROUPS = ("", "time-offset", "extrinsics", "extrinsics,time-offset", "")
+GROUPS = ("", "time-offset", "extrinsics", "intrinsics", "extrinsics,time-offset", "extrinsics,time-offset,intrinsics",
+          "")
 
 
 def main() -> None:

@@ -245,15 +245,18 @@ def test_run_calibrate_writes_the_estimate_as_a_kalibr_camchain(shared_dir: Path
                  "--cam-rate", "10", "--calib-error", "rot=1deg,td=5ms", "--seed", "1", "--out", str(data)]) == 0
     capsys.readouterr()
     out = tmp_path / "traj.txt"
-    assert main(["run", str(data), "--out", str(out), "--calibrate", "extrinsics,time-offset", "--json",
+    assert main(["run", str(data), "--out", str(out), "--calibrate", "extrinsics,time-offset,intrinsics", "--json",
                  "--quiet"]) == 0
     summary = json.loads(capsys.readouterr().out)
     cal = summary["calibration"]
-    assert cal["groups"] == ["extrinsics", "time-offset"] and len(cal["T_BS"]) == 2
+    assert cal["groups"] == ["extrinsics", "time-offset", "intrinsics"] and len(cal["T_BS"]) == 2
     assert len(cal["sigma"]["rot_deg"]) == 2 and cal["sigma"]["td_s"] > 0
     calibs, shifts = read_camchain(cal["camchain"])
     assert Path(cal["camchain"]) == tmp_path / "traj.camchain.yaml"
     np.testing.assert_allclose(calibs[1].T_BS, cal["T_BS"][1], atol=1e-12)
+    np.testing.assert_allclose(calibs[0].intrinsics, cal["intrinsics"][0][:4], rtol=1e-12)
+    np.testing.assert_allclose(calibs[0].distortion, cal["intrinsics"][0][4:], rtol=1e-12)
+    assert len(cal["sigma"]["intrinsics"][1]) == 8
     assert shifts[0] == pytest.approx(cal["td_s"])
     assert abs(cal["td_s"] - 5e-3) < 2e-3  # 4 s are enough to see most of it
 
