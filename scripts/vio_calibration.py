@@ -2,14 +2,15 @@
 
 Simulated along a real path (default udel_gore, 60 s from 2.1 s in, 10 Hz camera, 200 Hz IMU with
 the EuRoC VI-Sensor noise and bias random walks, 250 features per camera, 1 px), the files
-written with ``--calib-error`` (default ``rot=2deg,trans=3cm,td=8ms``: each camera's extrinsics
-rotated and moved, camera times shifted; ``vinkit.sim.calib_error``). Stereo and mono, the VIO on
+written with ``--calib-error`` (default ``rot=2deg,trans=3cm,focal=1%,td=8ms``: each camera's extrinsics
+rotated and moved, focal lengths scaled, camera times shifted; ``vinkit.sim.calib_error``). Stereo and mono, the VIO on
 its own start (no ground truth), five runs each on the same samples:
 
 * ``exact``: the true calibration (true extrinsics, camera times corrected by the true ``td``);
 * ``wrong``: the written calibration taken as exact (what a user without estimation gets);
 * ``extrinsics``, ``time-offset``, ``both``, ``all``: the written calibration as the prior, those
-  groups estimated online (``all``: intrinsics too).
+  groups estimated online (``all``: intrinsics too); ``all-2-passes``: the same twice, the second
+  pass from the first one's estimate (``VioConfig.calib_passes``).
 
 For each: the ATE (position+yaw alignment), the final calibration error (rotation [deg],
 translation [mm] per camera, ``td`` [ms]) with its 1-sigma from the window's covariance and the
@@ -41,8 +42,9 @@ from vinkit.sim.dataset import true_tracks
 from vinkit.threads import limit_threads
 
 OFFSETS = {"euroc_V1_01_easy": 20.0, "udel_gore": 2.1, "tum_corridor1_512_16_okvis": 0.0}
-RUNS = {"exact": "", "wrong": "", "extrinsics": "extrinsics", "time-offset": "time-offset",
-        "both": "extrinsics,time-offset", "all": "extrinsics,time-offset,intrinsics"}
+ALL = "extrinsics,time-offset,intrinsics"
+RUNS = {"exact": ("", 1), "wrong": ("", 1), "extrinsics": ("extrinsics", 1), "time-offset": ("time-offset", 1),
+        "both": ("extrinsics,time-offset", 1), "all": (ALL, 1), "all-2-passes": (ALL, 2)}
 
 
 def _one(data, mono: bool, name: str) -> dict:
@@ -56,7 +58,8 @@ def _one(data, mono: bool, name: str) -> dict:
     inp = VioInput(data.imu, EUROC_IMU_NOISE, feats, calibs, data.trajectory.t_origin_ns, "sim")
     tic = time.perf_counter()
     try:
-        res = run_vio(inp, VioConfig(calibrate=RUNS[name]), init="auto")
+        groups, passes = RUNS[name]
+        res = run_vio(inp, VioConfig(calibrate=groups, calib_passes=passes), init="auto")
     except VinkitError as exc:
         return {"run": name, "error": str(exc)}
     wall = time.perf_counter() - tic
@@ -97,7 +100,7 @@ def main() -> None:
     ap.add_argument("--path", default="udel_gore", choices=sorted(OFFSETS))
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--features", type=int, default=250)
-    ap.add_argument("--calib-error", default="rot=2deg,trans=3cm,td=8ms")
+    ap.add_argument("--calib-error", default="rot=2deg,trans=3cm,focal=1%,td=8ms")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--modes", nargs="+", default=["stereo", "mono"], choices=["stereo", "mono"])
     ap.add_argument("--runs", nargs="+", default=list(RUNS), choices=list(RUNS))

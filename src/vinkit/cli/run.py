@@ -45,6 +45,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "distortion; raw pixel residuals), comma separated; the file's values are the "
                    "prior (VioConfig calib_sigma_*). The summary reports the estimate, its sigma and its "
                    "change from the file; a Kalibr camchain.yaml of it is written (--calib-out)")
+    p.add_argument("--calib-passes", type=int, metavar="N",
+                   help="with --calibrate: run the recording N times, each pass from the calibration the "
+                   "previous one ended with (default 1; 2 removes most of what the first seconds' wrong "
+                   "calibration leaves in the window's prior, at twice the cost)")
     p.add_argument("--calib-out", metavar="FILE",
                    help="with --calibrate: where the estimated Kalibr camchain.yaml goes (default: next to "
                    "--out, OUT_STEM.camchain.yaml); timeshift_cam_imu is the input's shift plus t_d")
@@ -78,7 +82,7 @@ def _config(args: argparse.Namespace):
     given = {name: value for name, value in (
         ("model", args.model), ("inertial_window", args.inertial_window), ("pose_window", args.pose_window),
         ("sigma_px", args.sigma_px), ("imu_noise_scale", args.imu_noise_scale),
-        ("accel_bias", args.accel_bias), ("calibrate", args.calibrate)) if value is not None}
+        ("accel_bias", args.accel_bias), ("calibrate", args.calibrate), ("calib_passes", args.calib_passes)) if value is not None}
     if args.rerun:
         given["record_landmarks"] = True
     return VioConfig.from_yaml(args.config, **given) if args.config else VioConfig(**given)
@@ -127,7 +131,8 @@ def run(args: argparse.Namespace) -> int:
         raise VinkitError("--calib-out needs --calibrate (nothing is estimated otherwise)")
     opts = recording_options(args)
     inp = load_input(args.dataset, mono=args.mono, options=opts)
-    bar = tqdm(total=len(inp.features.timestamps_ns), disable=args.quiet or None, desc="vio", unit="frame")
+    passes = cfg.calib_passes if cfg.calibration_groups() else 1
+    bar = tqdm(total=passes * len(inp.features.timestamps_ns), disable=args.quiet or None, desc="vio", unit="frame")
     res = run_vio(inp, cfg, on_frame=lambda i, n: bar.update(1), init=args.init)
     bar.close()
     out = Path(args.out)

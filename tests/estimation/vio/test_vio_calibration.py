@@ -246,10 +246,11 @@ def test_run_calibrate_writes_the_estimate_as_a_kalibr_camchain(shared_dir: Path
     capsys.readouterr()
     out = tmp_path / "traj.txt"
     assert main(["run", str(data), "--out", str(out), "--calibrate", "extrinsics,time-offset,intrinsics", "--json",
-                 "--quiet"]) == 0
+                 "--quiet", "--calib-passes", "2"]) == 0
     summary = json.loads(capsys.readouterr().out)
     cal = summary["calibration"]
     assert cal["groups"] == ["extrinsics", "time-offset", "intrinsics"] and len(cal["T_BS"]) == 2
+    assert cal["passes"] == 2
     assert len(cal["sigma"]["rot_deg"]) == 2 and cal["sigma"]["td_s"] > 0
     calibs, shifts = read_camchain(cal["camchain"])
     assert Path(cal["camchain"]) == tmp_path / "traj.camchain.yaml"
@@ -271,3 +272,23 @@ def test_run_calibrate_bad_arguments_exit_2(tmp_path: Path, capsys, argv, messag
 
     assert main(["run", str(tmp_path), "--out", str(tmp_path / "t.txt"), *argv]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_recalibrated_input_with_the_true_calibration_gives_the_true_tracks(wrong_calibration):
+    """Re-making the written tracks with the true calibration (what a second pass does with its
+    estimate) gives what the true calibration itself gives: the simulator's own undistortion of
+    the noisy pixels with the true lens, and the true capture times."""
+    from vinkit.estimation.vio.pipeline import VioInput, recalibrated_input
+    from vinkit.sensors import EUROC_IMU_NOISE
+    from vinkit.sim.dataset import true_tracks
+
+    data = wrong_calibration
+    inp = VioInput(data.imu, EUROC_IMU_NOISE, data.tracks, data.calibs, data.trajectory.t_origin_ns, "sim")
+    truth = {"T_BS": [c.T_BS for c in data.true_calibs],
+             "intrinsics": [list(c.intrinsics) + list(c.distortion) for c in data.true_calibs]}
+    out = recalibrated_input(inp, truth, data.calib_error.td_ns * 1e-9)
+    ref = true_tracks(data)
+    np.testing.assert_array_equal(out.features.t_ns, ref.t_ns)
+    assert np.abs(data.tracks.xy - ref.xy).max() > 1e-3  # the focal error moves them
+    np.testing.assert_allclose(out.features.xy, ref.xy, atol=1e-9)
+    np.testing.assert_allclose(out.calibs[1].intrinsics, data.true_calibs[1].intrinsics)

@@ -92,6 +92,8 @@ class VioConfig:
             the calibration file puts on the estimated groups; calib_sigma_focal (relative, 0.02 =
             2 % of the focal length), calib_sigma_center [px] and calib_sigma_dist (each distortion
             coefficient) the same for the intrinsics.
+        calib_passes: with ``calibrate``, run the whole recording this many times, each pass
+            from the calibration the previous one ended with (:func:`~.pipeline.run_vio`).
     """
 
     model: str = "cpi2"
@@ -136,6 +138,7 @@ class VioConfig:
     calib_sigma_focal: float = 0.02
     calib_sigma_center: float = 10.0
     calib_sigma_dist: float = 0.05
+    calib_passes: int = 1
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
@@ -169,6 +172,8 @@ class VioConfig:
             raise VinkitError(f"init_attempts must be >= 1, got {self.init_attempts}")
         if not (isinstance(self.max_restarts, int) and self.max_restarts >= 0):
             raise VinkitError(f"max_restarts must be a whole number >= 0, got {self.max_restarts!r}")
+        if not (isinstance(self.calib_passes, int) and self.calib_passes >= 1):
+            raise VinkitError(f"calib_passes must be a whole number >= 1, got {self.calib_passes!r}")
         if self.calibration_groups() and self.solver != "schur":
             raise VinkitError("--calibrate needs the native solver (solver='schur')")
         if self.max_iterations < 1 or self.min_track_frames < 2:

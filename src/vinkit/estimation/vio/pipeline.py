@@ -171,11 +171,52 @@ def run_vio(
     divergence (non-finite state, speed above ``max_speed``), restarts the estimator on the data
     after it (static where the rig rests, else the closed form; from the last good position and
     yaw), at most ``config.max_restarts`` times, each listed in ``warnings`` and ``init["restarts"]``.
+
+    With ``config.calibrate`` and ``config.calib_passes`` > 1 the whole run is repeated, each pass
+    from the calibration the previous one ended with (:func:`recalibrated_input`); the result is the
+    last pass's, its ``calibration`` relative to ``inp``'s (time offset summed over the passes).
+    Why: the window's marginal prior keeps what the first seconds taught it while the calibration
+    was still far off, and a second pass starts near the truth (``scripts/vio_results.md``).
     """
     cfg = config or VioConfig()
-    imu = inp.imu
     ext_file = CameraExtrinsics.from_T_BS([c.T_BS for c in inp.calibs])
-    ext = ext_file
+    res = _run_pass(inp, cfg, on_frame, init, initial_state, ext_file, 0.0)
+    for _ in range(cfg.calib_passes - 1 if cfg.calibration_groups() else 0):
+        td = res.calibration["td_s"]
+        res = _run_pass(recalibrated_input(inp, res.calibration, td), cfg, on_frame, init, initial_state, ext_file,
+                        td)
+    if res.calibration is not None:
+        res.calibration["passes"] = cfg.calib_passes
+    return res
+
+
+def recalibrated_input(inp: VioInput, calib: dict, td_s: float) -> VioInput:
+    """``inp`` as the calibration ``calib`` (:func:`calibration_report`) describes it: its ``T_BS``
+    and intrinsics, the camera times moved by ``td_s`` [s] (the offset from ``inp``'s times), and
+    the normalized coordinates re-made from the pixels that ``inp``'s lenses imply."""
+    from vinkit.datasets.recording import shift_tracks
+    from vinkit.vision.camera import CameraModel
+
+    calibs = [dataclasses.replace(c, T_BS=np.array(T)) for c, T in zip(inp.calibs, calib["T_BS"], strict=True)]
+    feats = shift_tracks(inp.features, td_s)
+    if "intrinsics" in calib:
+        calibs = [dataclasses.replace(c, intrinsics=tuple(k[:4]), distortion=tuple(k[4:4 + len(c.distortion)]))
+                  for c, k in zip(calibs, calib["intrinsics"], strict=True)]
+        xy = feats.xy.copy()
+        for j, (old, new) in enumerate(zip(inp.calibs, calibs, strict=True)):
+            sel = feats.cam_id == j
+            px = CameraModel.from_calibration(old).normalized_to_pixel(xy[sel])
+            xy[sel] = CameraModel.from_calibration(new).undistort(px)
+        feats = dataclasses.replace(feats, xy=xy)
+    return dataclasses.replace(inp, features=feats, calibs=calibs)
+
+
+def _run_pass(inp: VioInput, cfg: VioConfig, on_frame, init: str, initial_state: NavState | None,
+              ext_file: CameraExtrinsics, td_before: float) -> VioResult:
+    """One pass of :func:`run_vio` (``ext_file``: the extrinsics the calibration's change is
+    reported against; ``td_before`` [s]: the offset already applied to ``inp``'s camera times)."""
+    imu = inp.imu
+    ext = CameraExtrinsics.from_T_BS([c.T_BS for c in inp.calibs])
     focal = float(inp.calibs[0].intrinsics[0])
     frames = list(inp.features.frames())
     if not frames:
@@ -253,7 +294,7 @@ def run_vio(
     timing = {k: np.array([e.timing.get(k, 0.0) for e in est]) for k in TIMING_KEYS}
     if restarts:
         init_info = {**init_info, "restarts": restarts}
-    calib = calibration_report(vio, est, ext_file, cfg, warnings) if cfg.calibration_groups() else None
+    calib = calibration_report(vio, est, ext_file, cfg, warnings, td_before) if cfg.calibration_groups() else None
     return VioResult(
         t=t_all[np.array(kept)],  # the processed frames (those before a (re)start are skipped)
         t_ns=np.array([e.t_ns for e in est], dtype=np.int64),
@@ -277,7 +318,7 @@ def run_vio(
 
 
 def calibration_report(vio: SlidingWindowVio, est: list[FrameEstimate], ext_file: CameraExtrinsics,
-                       cfg: VioConfig, warnings: list[str]) -> dict:
+                       cfg: VioConfig, warnings: list[str], td_before: float = 0.0) -> dict:
     """The online calibration at the end of a run (issue 16): ``T_BS`` (4x4 per camera), ``td_s``
     (an image stamped ``t`` was taken at IMU time ``t + td``), their marginal standard deviations
     (per axis: ``rot_deg`` of the right perturbation of ``R_BS``, ``trans_m`` in the body frame,
@@ -285,8 +326,11 @@ def calibration_report(vio: SlidingWindowVio, est: list[FrameEstimate], ext_file
     file, and the per-frame history (``t`` [s], ``T_BS`` (F, C, 4, 4), ``td_s`` (F,)). With the
     intrinsics: ``intrinsics`` (C, 8) ``[fu, fv, cu, cv]`` [px] and the four distortion
     coefficients of each camera's model. A change beyond 3 sigma of the file's prior is flagged
-    in ``warnings``: the file is then off by more than ``calib_sigma_*`` says it can be."""
+    in ``warnings``: the file is then off by more than ``calib_sigma_*`` says it can be.
+    ``td_before`` [s], the offset an earlier pass applied to the camera times, is added to
+    ``td_s``."""
     cal = vio.store.calib
+    td = float(cal.td) + td_before
     groups = cfg.calibration_groups()
     sd = np.sqrt(np.clip(np.diag(vio.calibration_covariance()), 0.0, None))
     T = [cal.block_value(f"x{j}") for j in range(cal.n_cams)]
@@ -306,20 +350,20 @@ def calibration_report(vio: SlidingWindowVio, est: list[FrameEstimate], ext_file
         if cal.extrinsics and (np.radians(r) > 3 * cfg.calib_sigma_rot or t > 3 * cfg.calib_sigma_trans):
             warnings.append(f"camera {j}'s estimated extrinsics differ from the calibration file by {r:.2f} deg / "
                             f"{100 * t:.1f} cm, beyond 3 sigma of its prior: check the calibration")
-    if cal.time_offset and abs(cal.td) > 3 * cfg.calib_sigma_td:
-        warnings.append(f"the estimated camera-IMU time offset {1e3 * cal.td:.1f} ms is beyond 3 sigma of its "
+    if cal.time_offset and abs(td) > 3 * cfg.calib_sigma_td:
+        warnings.append(f"the estimated camera-IMU time offset {1e3 * td:.1f} ms is beyond 3 sigma of its "
                         "prior: check the time stamps")
     hist = [e for e in est if e.calibration is not None]
     return {
         "groups": list(groups),
         "T_BS": T,
-        "td_s": float(cal.td),
+        "td_s": td,
         **({"intrinsics": cal.intr.tolist()} if cal.intrinsics else {}),
         "sigma": sigma,
         "change_from_file": {"rot_deg": rot, "trans_m": trans},
         "history": {"t": np.array([e.t for e in hist]),
                     "T_BS": np.array([[e.calibration.block_value(f"x{j}") for j in range(cal.n_cams)] for e in hist]),
-                    "td_s": np.array([e.calibration.td for e in hist])},
+                    "td_s": np.array([e.calibration.td + td_before for e in hist])},
     }
 
 
