@@ -17,6 +17,8 @@ import argparse
 
 
 def main() -> None:
+    import numpy as np
+
     from vinkit.datasets import read_tum, shared_dir, write_tum
     from vinkit.estimation.vio.config import VioConfig
     from vinkit.estimation.vio.pipeline import load_input, run_vio
@@ -28,11 +30,12 @@ def main() -> None:
     ap.add_argument("--pose-window", type=int, default=8)
     ap.add_argument("--out", help="write the TUM trajectory here")
     ap.add_argument("--calibrate", default="", help="calibration groups estimated online (VioConfig.calibrate)")
+    ap.add_argument("--calib-passes", type=int, default=1, help="passes over the recording (VioConfig.calib_passes)")
     args = ap.parse_args()
     folder = shared_dir() / "data" / "euroc_v101_tracks30s"
     res = run_vio(load_input(folder / "eqvio_processed_30s.csv"),
                   VioConfig(model=args.model, imu_noise_scale=args.imu_noise_scale, pose_window=args.pose_window,
-                            calibrate=args.calibrate))
+                            calibrate=args.calibrate, calib_passes=args.calib_passes))
     if args.out:
         write_tum(args.out, res.trajectory())
     est, ref = associate(res.trajectory(), read_tum(folder / "groundtruth_imu.txt"))
@@ -51,6 +54,9 @@ def main() -> None:
               f"{c['change_from_file']['rot_deg'][0]:.3f} deg / {1e3 * c['change_from_file']['trans_m'][0]:.1f} mm, "
               f"sigma {c['sigma']}")
         print(f"T_BS estimated: {c['T_BS'][0].round(5).tolist()}")
+        if "intrinsics" in c:
+            print(f"intrinsics estimated: {np.round(c['intrinsics'][0], 5).tolist()} "
+                  f"(sigma {np.round(c['sigma']['intrinsics'][0], 5).tolist()})")
     for w in s["warnings"]:
         print(f"warning: {w}")
 
