@@ -44,3 +44,19 @@ def test_poses_and_landmarks_round_trip(tmp_path):
 def test_mismatched_landmarks_are_refused(tmp_path):
     with pytest.raises(VinkitError, match="one entry per pose"):
         write_rerun(tmp_path / "x.rrd", np.arange(3.0), np.stack([np.eye(3)] * 3), np.zeros((3, 3)), [np.zeros((1, 3))])
+
+
+def test_keyframes_and_graph_edges_round_trip(tmp_path):
+    n = 5
+    p = np.column_stack([np.arange(n, dtype=float), np.zeros(n), np.zeros(n)])
+    R = np.stack([np.eye(3)] * n)
+    chain = np.stack([p[[0, 2]], p[[2, 4]]])  # (2, 2, 3)
+    loop = p[[0, 4]][None]  # (1, 2, 3)
+    path = write_rerun(tmp_path / "g.rrd", np.arange(n, dtype=float), R, p, keyframes=p[[0, 2, 4]],
+                       edges={"keyframes": chain, "loop_closures": loop})
+    cols = _columns(path)
+    np.testing.assert_allclose(np.array(cols[("/world/keyframes", "Points3D:positions")][0]), p[[0, 2, 4]])
+    strips = cols[("/world/graph/keyframes", "LineStrips3D:strips")][0]
+    np.testing.assert_allclose(np.array(strips), chain)
+    np.testing.assert_allclose(np.array(cols[("/world/graph/loop_closures", "LineStrips3D:strips")][0]), loop)
+    assert ("/world/landmarks", "Points3D:positions") not in cols
