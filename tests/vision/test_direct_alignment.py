@@ -21,7 +21,7 @@ from vinkit.vision.direct import (
     make_keyframe,
 )
 from vinkit.vision.direct.alignment import _evaluate, residual_variance
-from vinkit.vision.direct.stereo import KeyframeLevel, Pinhole, bilinear
+from vinkit.vision.direct.stereo import PYR_NOISE_GAIN, KeyframeLevel, Pinhole, bilinear
 
 
 @pytest.fixture(scope="module")
@@ -167,3 +167,36 @@ def test_stereo_pair_of_different_sizes_is_a_clear_error(scene):
     img = np.zeros((240, 376), np.uint8)
     with pytest.raises(VinkitError, match="right image is"):
         rig.rectify(img, np.zeros((200, 320), np.uint8), source="frame 3")
+
+
+def test_eq117_disparity_variance_holds_at_every_pyramid_level(scene):
+    """Keyframe disparities against the renderer's exact depth: normalized by eq. 117's variance
+    (with each level's noise from its stereo match residuals, ``level_noise``) their robust std
+    is within 50 % of 1 at every level, also where the white-noise value of ``pyrDown`` is far too
+    small (2x and 10x at levels 1 and 2 here, which would give robust stds of ~3 and ~12)."""
+    renderer, rig = scene
+    rng = np.random.default_rng(5)
+    T_CR = T_inv(rig.left.T_BC) @ rig.T_BR
+    K = rig.intrinsics
+    z = {lv: [] for lv in range(3)}
+    white = {}
+    for _ in range(3):
+        R_WB, p_WB = body_pose(rng)
+        kf = make_keyframe(*rig.rectify(*stereo_images(renderer, R_WB, p_WB, rng)), K, rig.baseline, DepthConfig())
+        R_WC, p_WC = renderer.camera_pose(0, R_WB, p_WB)
+        for lv in z:
+            kl = kf.levels[lv]
+            u0, v0 = ((kl.uv + 0.5) * 2 ** lv - 0.5).T  # level-0 rectified pixels
+            ray = np.column_stack([(u0 - K.cu) / K.f, (v0 - K.cv) / K.f, np.ones(len(u0))])
+            P_W = renderer.world_points(0, R_WC, p_WC, rig.left.project(ray @ T_CR[:3, :3].T))
+            P_R = ((P_W - p_WC) @ R_WC - T_CR[:3, 3]) @ T_CR[:3, :3]
+            err = (kl.disparity - kl.cam.f * rig.baseline / P_R[:, 2]) / np.sqrt(kl.var_disparity)
+            z[lv].append(err[np.isfinite(err)])
+            white[lv] = kl.sigma_int / (2.0 * PYR_NOISE_GAIN ** lv)
+    out = {}
+    for lv, parts in z.items():
+        robust_std = 1.4826 * np.median(np.abs(np.concatenate(parts)))
+        print(f"level {lv}: normalized disparity error robust std {robust_std:.2f}, noise {white[lv]:.2f}x white")
+        out[lv] = robust_std
+    for lv, s in out.items():
+        assert 0.7 < s < 1.5, (lv, s)

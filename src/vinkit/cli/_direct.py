@@ -8,8 +8,7 @@ import argparse
 from pathlib import Path
 
 #: ``vinkit run`` options of the sliding-window VIO that mean nothing to the direct VINS.
-_VIO_ONLY = ("config", "mono", "inertial_window", "pose_window", "sigma_px", "accel_bias", "calibrate",
-             "calib_out")
+_VIO_ONLY = ("config", "mono", "inertial_window", "pose_window", "sigma_px", "calibrate", "calib_out")
 
 
 def run_direct_command(args: argparse.Namespace) -> int:
@@ -41,7 +40,8 @@ def run_direct_command(args: argparse.Namespace) -> int:
     if args.dataset is None or args.out is None:
         raise VinkitError("the DATASET argument and --out are required")
     cfg = DirectConfig(model=args.model or "cpi2", loop_closure=not args.no_loop_closure,
-                       imu_noise_scale=args.imu_noise_scale or 1.0, init=args.init)
+                       imu_noise_scale=args.imu_noise_scale or 1.0, init=args.init,
+                       accel_bias=None if args.accel_bias is None else tuple(float(b) for b in args.accel_bias))
     inp = load_direct_input(args.dataset, recording_options(args))
     bar = tqdm(total=len(inp.t_ns[::cfg.frame_stride]), disable=args.quiet or None, desc="direct", unit="frame")
     res = run_direct(inp, cfg, on_frame=lambda i, n: bar.update(1))
@@ -57,10 +57,9 @@ def run_direct_command(args: argparse.Namespace) -> int:
     if args.rerun:
         from vinkit.eval.recording import write_rerun
 
-        # the keyframes made so far at each pose, as the recording's landmark points
-        kf = np.asarray(res.keyframes)
-        nodes = [res.p[kf[kf <= i]] for i in range(len(res.p))]
-        summary["rerun"] = str(write_rerun(args.rerun, res.t_ns * 1e-9, res.R, res.p, nodes, name="vinkit-direct"))
+        summary["rerun"] = str(write_rerun(args.rerun, res.t_ns * 1e-9, res.R, res.p, name="vinkit-direct",
+                                           keyframes=res.p[np.asarray(res.keyframes, dtype=int)],
+                                           edges=res.graph_edges()))
     lc = summary["loop_closures"]
     return finish_run(summary, args.json,
                       f"{summary['frames_processed']} frames ({summary['keyframes']} keyframes, {lc['accepted']} "

@@ -3,10 +3,12 @@ test of a loop-closure measurement against the predicted relative pose."""
 
 from __future__ import annotations
 
+import gtsam
 import numpy as np
 from _motion import G, constant_rate_motion
 
-from vinkit.estimation.direct.graph import DirectGraph
+from vinkit.estimation.direct.factor import relative_pose_residual
+from vinkit.estimation.direct.graph import DirectGraph, X
 from vinkit.estimation.vio.window import NavState
 from vinkit.geometry import Exp
 from vinkit.imu import preintegrate
@@ -61,3 +63,54 @@ def test_chi2_accepts_the_true_relative_pose_and_rejects_a_wrong_one():
     assert bad_t > 100 and bad_r > 100
     # the predicted relative pose's own uncertainty enters: it is at least the measurement's
     assert np.isfinite(good)
+
+
+def _frame5_cov(mode: str, var_k: float = 1e-6, var_q: float = 1e-6) -> np.ndarray:
+    """Frame 5's pose marginal (6x6, GTSAM tangent) after measurements of frames 1..5 against
+    keyframe 0, each error the keyframe's share (``var_k`` per axis, the same draw for all) plus
+    its own (``var_q``). ``shared``: one ``c_0`` (add_relative's ``cov_keyframe``);
+    ``independent``: the share counted once per factor; ``joint``: the exact model, one factor of
+    all five residuals with their 30x30 covariance (``var_q`` on the diagonal blocks, ``var_k`` in
+    every block)."""
+    graph, truth, times = _graph()
+    pose = {j: truth[times[j]][:2] for j in range(6)}
+    cov_q, cov_k = np.eye(6) * var_q, np.eye(6) * var_k
+    meas = {j: (pose[0][0].T @ pose[j][0], pose[0][0].T @ (pose[j][1] - pose[0][1])) for j in range(1, 6)}
+    if mode == "joint":
+        cov = np.kron(np.eye(5), cov_q) + np.kron(np.ones((5, 5)), cov_k)
+
+        def error(this, values, H):
+            Tk = values.atPose3(X(0))
+            Rk = Tk.rotation().matrix()
+            e, Hk, Hj = [], [], []
+            for j in range(1, 6):
+                Tj = values.atPose3(X(j))
+                ej, J = relative_pose_residual(Rk, Tk.translation(), Tj.rotation().matrix(), Tj.translation(), *meas[j])
+                e.append(ej)
+                Hk.append(np.hstack([J["theta_k"], J["p_k"] @ Rk]))
+                Hj.append(np.hstack([J["theta_j"], J["p_j"] @ Tj.rotation().matrix()]))
+            if H is not None:
+                H[0] = np.vstack(Hk)
+                for j in range(1, 6):
+                    H[j] = np.zeros((30, 6))
+                    H[j][6 * (j - 1):6 * j] = Hj[j - 1]
+            return np.concatenate(e)
+
+        graph._graph.add(gtsam.CustomFactor(gtsam.noiseModel.Gaussian.Covariance(cov), [X(j) for j in range(6)],
+                                            error))
+    for j in range(1, 6) if mode != "joint" else ():
+        if mode == "shared":
+            graph.add_relative(0, j, *meas[j], cov_q, cov_keyframe=cov_k)
+        else:
+            graph.add_relative(0, j, *meas[j], cov_q + cov_k)
+    graph.update()
+    return graph.isam.marginalCovariance(X(5))
+
+
+def test_the_keyframes_shared_error_is_the_exact_correlated_model():
+    """Five frames aligned against one keyframe share its error: with the shared ``c_k`` the graph
+    holds exactly the information of the correlated model (marginalizing ``c_k`` out of
+    ``e_j + c_k`` gives its covariance); independent factors give another answer."""
+    shared, independent, joint = (_frame5_cov(m) for m in ("shared", "independent", "joint"))
+    np.testing.assert_allclose(shared, joint, rtol=1e-6, atol=1e-6 * np.abs(joint).max())
+    assert np.abs(independent - joint).max() > 0.03 * np.abs(joint).max()

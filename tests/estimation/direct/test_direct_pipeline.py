@@ -120,4 +120,16 @@ def test_summary_json_reports_keyframes_loop_closures_and_time_split(euroc_start
     assert s["keyframes"] >= 1 and s["model"] == "discrete" and s["config"]["loop_closure"] is False
     assert set(s["loop_closures"]) >= {"accepted", "rejected", "rejected_by"}
     assert set(s["time_split_s"]) >= {"alignment", "keyframes", "isam2", "preintegration", "other"}
-    assert Path(s["rerun"]).stat().st_size > 0
+    from rerun.chunk import RrdReader
+
+    cols = {}
+    for chunk in RrdReader(s["rerun"]).stream():
+        rb = chunk.to_record_batch()
+        for name in rb.schema.names:
+            cols.setdefault((chunk.entity_path, name), []).extend(rb.column(name).to_pylist())
+    traj = np.loadtxt(tmp_path / "t.txt")
+    kf = np.array(cols[("/world/keyframes", "Points3D:positions")][0])
+    assert len(kf) == s["keyframes"]
+    np.testing.assert_allclose(kf[0], traj[s["keyframe_frames"][0], 1:4], atol=1e-6)
+    assert len(cols[("/world/graph/keyframes", "LineStrips3D:strips")][0]) == s["keyframes"] - 1
+    assert len(cols[("/world/graph/loop_closures", "LineStrips3D:strips")][0]) == s["loop_closures"]["accepted"]

@@ -55,7 +55,7 @@ def relative_pose_residual(R_Wk: Array, p_Wk: Array, R_Wj: Array, p_Wj: Array, R
 
 
 def relative_pose_factor(key_k: int, key_j: int, R_kj_m: Array, p_kj_m: Array, cov: Array,
-                         robust_k: float | None = None) -> gtsam.CustomFactor:
+                         robust_k: float | None = None, key_c: int | None = None) -> gtsam.CustomFactor:
     """``gtsam.CustomFactor`` of eq. 125 between ``Pose3`` keys ``key_k`` (keyframe) and ``key_j``.
 
     Args:
@@ -63,6 +63,9 @@ def relative_pose_factor(key_k: int, key_j: int, R_kj_m: Array, p_kj_m: Array, c
         R_kj_m, p_kj_m: measured relative pose [-, m].
         cov: 6x6 covariance ``Sigma_i`` of ``[dtheta, dp]`` (eq. 124).
         robust_k: Huber threshold (in sigmas) on the whitened residual, or None (Gaussian).
+        key_c: key of the keyframe's ``Vector6`` error ``c_k`` [rad, m] (the part of the
+            measurement error that every alignment against keyframe k shares), or None. With it the
+            residual is ``e + c_k`` (``d/dc_k = I``) and ``cov`` is the rest of the error.
     """
     R_m, p_m = np.array(R_kj_m, float), np.array(p_kj_m, float)
     noise = gtsam.noiseModel.Gaussian.Covariance(np.ascontiguousarray(0.5 * (cov + cov.T)))
@@ -76,6 +79,9 @@ def relative_pose_factor(key_k: int, key_j: int, R_kj_m: Array, p_kj_m: Array, c
         if H is not None:
             H[0] = np.ascontiguousarray(np.hstack([J["theta_k"], J["p_k"] @ Rk]))
             H[1] = np.ascontiguousarray(np.hstack([J["theta_j"], J["p_j"] @ Rj]))
-        return e
+            if key_c is not None:
+                H[2] = np.eye(6)
+        return e + values.atVector(key_c) if key_c is not None else e
 
-    return gtsam.CustomFactor(noise, [key_k, key_j], error)
+    keys = [key_k, key_j] if key_c is None else [key_k, key_j, key_c]
+    return gtsam.CustomFactor(noise, keys, error)

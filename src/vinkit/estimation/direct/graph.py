@@ -35,6 +35,11 @@ def B(i: int) -> int:
     return gtsam.symbol("b", i)
 
 
+def C(k: int) -> int:
+    """Key of keyframe ``k``'s shared alignment error ``c_k`` (``Vector6``)."""
+    return gtsam.symbol("c", k)
+
+
 def _values(i: int, s: NavState) -> gtsam.Values:
     vals = gtsam.Values()
     vals.insert(X(i), gtsam.Pose3(gtsam.Rot3(s.R), np.asarray(s.p, float)))
@@ -70,6 +75,7 @@ class DirectGraph:
             gtsam.noiseModel.Diagonal.Sigmas(np.r_[[s["ba"]] * 3, [s["bg"]] * 3])))
         self.n = 1
         self.relative_factors = 0
+        self._anchors: dict[int, Array] = {}
 
     def add_frame(self, pim: PreintegratedImu, predicted: NavState) -> int:
         """Frame ``n`` after frame ``n - 1``, joined by the CPI factor of ``pim``; returns ``n``."""
@@ -79,9 +85,30 @@ class DirectGraph:
         self.n += 1
         return i
 
-    def add_relative(self, k: int, j: int, R_kj: Array, p_kj: Array, cov: Array) -> None:
-        """Relative-pose factor (eq. 125) of frame ``j`` in frame ``k`` with covariance ``cov``."""
-        self._graph.add(relative_pose_factor(X(k), X(j), R_kj, p_kj, cov))
+    def add_relative(self, k: int, j: int, R_kj: Array, p_kj: Array, cov: Array,
+                     cov_keyframe: Array | None = None) -> None:
+        """Relative-pose factor (eq. 125) of frame ``j`` in keyframe ``k`` [-, m].
+
+        Without ``cov_keyframe``, one independent measurement with covariance ``cov``. With it,
+        ``cov`` is the error of this alignment alone and ``cov_keyframe`` the part every alignment
+        against keyframe ``k`` shares (its pixel noise and disparities): the factors share one
+        ``Vector6`` variable ``c_k`` with prior ``N(0, cov_keyframe)``, set by the first of them, so
+        that N frames aligned against one keyframe do not count its errors N times. A later
+        alignment's share can exceed the prior (a longer baseline weighs the disparities more):
+        the excess (``cov_keyframe - prior``, its positive eigen-part) is counted as independent.
+        """
+        key_c = None
+        if cov_keyframe is not None:
+            key_c = C(k)
+            cov_keyframe = 0.5 * (cov_keyframe + cov_keyframe.T)
+            if k not in self._anchors:
+                self._anchors[k] = cov_keyframe
+                self._values.insert(key_c, np.zeros(6))
+                self._graph.add(gtsam.PriorFactorVector(key_c, np.zeros(6), gtsam.noiseModel.Gaussian.Covariance(
+                    np.ascontiguousarray(cov_keyframe))))
+            lam, U = np.linalg.eigh(cov_keyframe - self._anchors[k])
+            cov = cov + (U * np.maximum(lam, 0.0)) @ U.T
+        self._graph.add(relative_pose_factor(X(k), X(j), R_kj, p_kj, cov, key_c=key_c))
         self.relative_factors += 1
 
     def update(self) -> None:

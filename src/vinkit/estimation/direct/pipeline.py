@@ -72,7 +72,9 @@ class DirectConfig:
     Attributes:
         model: preintegration model, one of ``cpi1``, ``cpi2``, ``discrete``.
         frame_stride: process every ``frame_stride``-th stereo frame.
-        levels: pyramid levels; ``finest_level``: the finest one aligned (1: half resolution).
+        levels: pyramid levels; ``finest_level``: the finest one aligned (0: full resolution, where
+            eq. 117 and 122 hold; at half resolution the estimates are 3x worse and eq. 122 is 5-10x
+            too small, README).
         sigma_int: image noise [DN] of one raw pixel (eq. 114, 117).
         min_overlap: FOV constraint for tracking against the current keyframe.
         min_inlier_fraction: photometric test of a frame-to-keyframe alignment.
@@ -87,12 +89,15 @@ class DirectConfig:
         sigma0: prior std of the first state (``rot`` rad, ``pos`` m, ``vel`` m/s, ``bg`` rad/s,
             ``ba`` m/s^2).
         gravity: [m/s^2].
+        accel_bias: accelerometer bias [m/s^2] of a static start (a calibration, e.g. the final
+            ``b_a`` of a moving run; ``vinkit run --accel-bias``): at rest it cannot be told from
+            the tilt, so without it the tilt absorbs it (as the sliding-window VIO's static start).
     """
 
     model: str = "cpi2"
     frame_stride: int = 2
     levels: int = 4
-    finest_level: int = 1
+    finest_level: int = 0
     sigma_int: float = 2.0
     min_overlap: float = 0.6
     min_inlier_fraction: float = 0.5
@@ -106,6 +111,7 @@ class DirectConfig:
     init: str = "auto"
     sigma0: dict = field(default_factory=lambda: {"rot": 1e-3, "pos": 1e-3, "vel": 0.05, "bg": 1e-3, "ba": 0.05})
     gravity: float = 9.81
+    accel_bias: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
@@ -189,6 +195,15 @@ class DirectResult:
         """Final smoothed poses with absolute times [s] (TUM convention)."""
         return PoseTrajectory(self.t_ns.astype(np.float64) * 1e-9, self.p, self.R)
 
+    def graph_edges(self) -> dict[str, Array]:
+        """The keyframe graph as segments (M, 2, 3) between final positions ``p_WB`` [m]:
+        ``keyframes``, each keyframe to the next one made (the chain of keyframe-to-keyframe
+        alignments), and ``loop_closures``, old keyframe to new for every accepted loop closure."""
+        kf = np.asarray(self.keyframes, dtype=int)
+        loops = np.asarray(self.loops_accepted, dtype=int).reshape(-1, 2)
+        return {"keyframes": np.stack([self.p[kf[:-1]], self.p[kf[1:]]], axis=1),
+                "loop_closures": np.stack([self.p[loops[:, 0]], self.p[loops[:, 1]]], axis=1)}
+
     def summary(self) -> dict:
         """JSON-ready summary: frames, keyframes, loop closures, time split, real-time factor."""
         duration = float(self.t_ns[-1] - self.t_ns[0]) * 1e-9 if len(self.t_ns) > 1 else 0.0
@@ -233,7 +248,7 @@ def _initial_state(inp: DirectInput, t0: float, cfg: DirectConfig) -> tuple[NavS
     ds = inp.ds
     if cfg.init in ("auto", "static"):
         try:
-            st = static_initialization(ds.imu, t0)
+            st = static_initialization(ds.imu, t0, accel_bias=cfg.accel_bias)
             return st.state, {"method": "static", "rest_interval_s": st.interval}
         except DegenerateProblemError as exc:
             if cfg.init == "static" or ds.ground_truth is None:
@@ -289,8 +304,10 @@ class _Runner:
         R0, p0 = self._relative(s_k, s_j)
         return align(key.kf, query, R0, p0, self.cfg.alignment())
 
-    def _imu_measurement(self, a: Alignment) -> tuple[Array, Array, Array]:
-        return camera_to_imu(a.R_KQ, a.p_KQ, a.cov, self.T_BR)
+    def _imu_measurement(self, a: Alignment) -> tuple[Array, Array, Array, Array]:
+        """``(R_kj, p_kj, Sigma_query, Sigma_keyframe)`` in the IMU frames (eq. 123-124)."""
+        R_kj, p_kj, cov_q = camera_to_imu(a.R_KQ, a.p_KQ, a.cov_query, self.T_BR)
+        return R_kj, p_kj, cov_q, camera_to_imu(a.R_KQ, a.p_KQ, a.cov_keyframe, self.T_BR)[2]
 
 
 def run_direct(inp: DirectInput, config: DirectConfig | None = None, on_frame=None,
@@ -370,7 +387,8 @@ def run_direct(inp: DirectInput, config: DirectConfig | None = None, on_frame=No
                 _close_loops(r, graph, key, QueryFrame(prev_pair[0], cfg.levels), s_prev)
                 r._clock("loop_closure", time.perf_counter() - tic)
         if a is not None:
-            graph.add_relative(key.node, j, *r._imu_measurement(a))
+            R_kj, p_kj, cov_q, cov_k = r._imu_measurement(a)
+            graph.add_relative(key.node, j, R_kj, p_kj, cov_q, cov_keyframe=cov_k)
         else:
             r.failures += 1
         tic = time.perf_counter()
@@ -411,7 +429,10 @@ def _close_loops(r: _Runner, graph: DirectGraph, new: _Key, query: QueryFrame, s
         if a.inlier_fraction < cfg.loop_inlier_fraction:
             r.rejected["photometric"] += 1
             continue
-        R_kj, p_kj, cov = r._imu_measurement(a)
+        # the old keyframe's share is not that of its tracking factors (a wider baseline weighs its
+        # disparities more): one independent measurement with the whole covariance
+        R_kj, p_kj, cov_q, cov_k = r._imu_measurement(a)
+        cov = cov_q + cov_k
         if graph.relative_chi2(old.node, new.node, R_kj, p_kj, cov) > r.chi2_limit:
             r.rejected["chi2"] += 1
             continue

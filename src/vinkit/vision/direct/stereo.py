@@ -18,8 +18,10 @@ per-pixel photometric variance of eq. 114-115 depends on the relative pose, so t
 (:func:`vinkit.vision.direct.alignment.residual_variance`).
 
 Intensities are in the image's own units (DN for 8-bit images); ``sigma_int`` [DN] is the white
-noise of one raw pixel. Pyramid levels average pixels, so level ``l`` carries
-``sigma_int * PYR_NOISE_GAIN^l`` (the 5x5 binomial kernel of ``pyrDown``).
+noise of one raw pixel. Pyramid levels average pixels, so the white noise of level ``l`` is
+``sigma_int * PYR_NOISE_GAIN^l`` (the 5x5 binomial kernel of ``pyrDown``); what the level's stereo
+match residuals show is used where it is larger (:func:`level_noise`), and that noise is the
+level's ``sigma_int`` in eq. 114 and 117.
 """
 
 from __future__ import annotations
@@ -287,7 +289,8 @@ def refine_disparity(left: np.ndarray, right: np.ndarray, grad_right: np.ndarray
     minimum) keep SGBM's value and the one-pixel variance of the match.
 
     Returns:
-        ``(d, sum I_Rx^2)`` per pixel.
+        ``(d, sum I_Rx^2, s2)`` per pixel, ``s2`` the mean squared residual ``e_d^2`` of the window
+        at ``d`` (``n - 1`` degrees of freedom; NaN where SGBM's value is kept) [intensity^2].
     """
     offs = np.arange(-half, half + 1, dtype=float)
     du, dv = (a.ravel() for a in np.meshgrid(offs, offs))
@@ -299,11 +302,33 @@ def refine_disparity(left: np.ndarray, right: np.ndarray, grad_right: np.ndarray
         g = bilinear(grad_right, X, V.ravel()).reshape(U.shape)
         e = IL - bilinear(right, X, V.ravel()).reshape(U.shape)
         d = d - (g * e).sum(axis=1) / np.maximum((g * g).sum(axis=1), 1e-9)
-    g2 = (bilinear(grad_right, (U - d[:, None]).ravel(), V.ravel()).reshape(U.shape) ** 2).sum(axis=1)
+    X = (U - d[:, None]).ravel()
+    g2 = (bilinear(grad_right, X, V.ravel()).reshape(U.shape) ** 2).sum(axis=1)
+    s2 = ((IL - bilinear(right, X, V.ravel()).reshape(U.shape)) ** 2).sum(axis=1) / max(U.shape[1] - 1, 1)
     bad = ~(np.abs(d - d0) <= 1.0)
     d[bad] = d0[bad]
     g2[bad] = bilinear(grad_right, u[bad] - d0[bad], v[bad]) ** 2
-    return d, g2
+    s2[bad] = np.nan
+    return d, g2, s2
+
+
+def level_noise(sigma_white: float, s2: np.ndarray) -> float:
+    """Intensity noise std [DN] of one pyramid level: the larger of the white-noise value
+    ``sigma_white`` (``sigma_int PYR_NOISE_GAIN^l``) and the one the level's stereo match shows,
+    ``sqrt(median(s2) / 2)`` (eq. 116-117: ``sigma_rd^2 = 2 sigma_int^2`` is the variance of the
+    match residual ``e_d``; ``s2`` from :func:`refine_disparity`).
+
+    ``pyrDown`` divides only white noise by ``PYR_NOISE_GAIN``; what it does not average (aliasing of
+    the texture by the subsampling, bilinear interpolation error, noise made spatially correlated by
+    the rectification's remap) does not shrink, so at coarser levels the white-noise value is too
+    small (measured on rendered V1_01 keyframes: 1.3x at level 1, 5x at level 2), and eq. 114 and
+    117 with it make the disparities and eq. 122 overconfident. The match residual contains all of
+    it; the median keeps occlusions and wrong matches out.
+    """
+    s2 = s2[np.isfinite(s2)]
+    if s2.size == 0:
+        return float(sigma_white)
+    return float(max(sigma_white, np.sqrt(0.5 * np.median(s2))))
 
 
 def make_keyframe(left: np.ndarray, right: np.ndarray, cam: Pinhole, baseline: float,
@@ -338,11 +363,12 @@ def make_keyframe(left: np.ndarray, right: np.ndarray, cam: Pinhole, baseline: f
             idx = idx[np.argpartition(-np.abs(gx.ravel()[idx]), config.max_pixels)[:config.max_pixels]]
             idx.sort()
         uu, vv, dd = u.ravel()[idx].astype(float), v.ravel()[idx].astype(float), d.ravel()[idx].astype(float)
-        dd, g2 = refine_disparity(L, R, gxr, uu, vv, dd, config.window // 2)
+        dd, g2, s2 = refine_disparity(L, R, gxr, uu, vv, dd, config.window // 2)
+        sig_l = level_noise(sigma, s2)
         # eq. 117 with sigma_rd^2 = 2 sigma_int^2; a flat right match would give an infinite variance
-        var_d = 2.0 * sigma ** 2 / np.maximum(g2, (0.25 * config.min_gradient * sigma / config.sigma_int) ** 2)
+        var_d = 2.0 * sig_l ** 2 / np.maximum(g2, (0.25 * config.min_gradient * sigma / config.sigma_int) ** 2)
         z = c.f * baseline / dd
         pts = np.column_stack([(uu - c.cu) / c.f * z, (vv - c.cv) / c.f * z, z])
         out.append(KeyframeLevel(c, np.column_stack([uu, vv]), pts, bilinear(L, uu, vv).astype(float), dd, var_d,
-                                 sigma, L))
+                                 sig_l, L))
     return Keyframe(out, float(baseline))
