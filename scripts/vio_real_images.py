@@ -15,6 +15,16 @@ passed as ``VioConfig.accel_bias`` (``vinkit run --accel-bias``).
 from __future__ import annotations
 
 
+def moving_accel_bias() -> tuple[float, float, float]:
+    """The final ``b_a`` [m/s^2] of the monocular VIO on the moving tracks of V1_01 (no ground truth)."""
+    from vinkit.datasets import shared_dir
+    from vinkit.estimation.vio import VioConfig, load_input, run_vio
+
+    moving = run_vio(load_input(shared_dir() / "data" / "euroc_v101_tracks30s" / "eqvio_processed_30s.csv"),
+                     VioConfig(imu_noise_scale=3.0))
+    return tuple(float(b) for b in moving.ba[-1])
+
+
 def main() -> None:
     import numpy as np
 
@@ -23,9 +33,7 @@ def main() -> None:
 
     data = shared_dir() / "data"
     folder = data / "euroc_v101_start"
-    moving = run_vio(load_input(data / "euroc_v101_tracks30s" / "eqvio_processed_30s.csv"),
-                     VioConfig(imu_noise_scale=3.0))
-    ba = tuple(float(b) for b in moving.ba[-1])
+    ba = moving_accel_bias()
     print(f"accelerometer bias from the moving mono run: {np.round(ba, 4).tolist()} m/s^2")
     gt = load_euroc(folder, load_features=False).ground_truth
     inp = load_input(folder)

@@ -24,7 +24,8 @@ query image; every alignment against one keyframe shares the first, which the gr
 once per frame (:meth:`vinkit.estimation.direct.graph.DirectGraph.add_relative`). Both are
 inflated by :func:`cluster_inflation`, the cluster-robust (sandwich) estimate of what residual
 errors shared by nearby pixels add. Measured on 600 tracking alignments of a rendered V1_01
-sequence at full resolution, the NEES against the true relative pose is 8-13 (median; 6 expected).
+sequence at full resolution, the NEES against the true relative pose has median 7.0 and mean 8.7
+(6 expected).
 
 Every step is vectorized over the pixels (one bilinear gather samples the image and its gradients).
 """
