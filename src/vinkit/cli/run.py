@@ -49,6 +49,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="with --calibrate: run the recording N times, each pass from the calibration the "
                    "previous one ended with (default 1; 2 removes most of what the first seconds' wrong "
                    "calibration leaves in the window's prior, at twice the cost)")
+    p.add_argument("--calib-plot", metavar="FILE.png",
+                   help="with --calibrate: a figure of how the calibration moved from the file's, frame by frame")
     p.add_argument("--calib-out", metavar="FILE",
                    help="with --calibrate: where the estimated Kalibr camchain.yaml goes (default: next to "
                    "--out, OUT_STEM.camchain.yaml); timeshift_cam_imu is the input's shift plus t_d")
@@ -104,6 +106,20 @@ def _write_camchain(args: argparse.Namespace, out: Path, calibs: list, calib: di
     return path
 
 
+def _plot_calibration(path: str, calibs: list, calib: dict) -> Path:
+    """``--calib-plot``: the estimate's history against the file (:func:`vinkit.eval.plot.plot_calibration`)."""
+    import numpy as np
+
+    from vinkit.eval.plot import plot_calibration
+
+    h = calib["history"]
+    intr = h.get("intrinsics")
+    file_k = np.array([list(c.intrinsics) + [0.0] * 4 for c in calibs]) if intr is not None else None
+    plot_calibration(h["t"], h["T_BS"], np.array([c.T_BS for c in calibs]), path,
+                     h["td_s"] if "time-offset" in calib["groups"] else None, intr, file_k)
+    return Path(path)
+
+
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -127,8 +143,9 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.dataset is None or args.out is None:
         raise VinkitError("the DATASET argument and --out are required (unless --dump-config)")
-    if args.calib_out and not cfg.calibration_groups():
-        raise VinkitError("--calib-out needs --calibrate (nothing is estimated otherwise)")
+    for name in ("calib_out", "calib_plot"):
+        if getattr(args, name) and not cfg.calibration_groups():
+            raise VinkitError(f"--{name.replace('_', '-')} needs --calibrate (nothing is estimated otherwise)")
     opts = recording_options(args)
     inp = load_input(args.dataset, mono=args.mono, options=opts)
     passes = cfg.calib_passes if cfg.calibration_groups() else 1
@@ -146,6 +163,8 @@ def run(args: argparse.Namespace) -> int:
     if res.calibration is not None:
         summary["calibration"]["camchain"] = str(_write_camchain(args, out, inp.calibs, res.calibration,
                                                                  opts.time_shift_s))
+        if args.calib_plot:
+            summary["calibration"]["plot"] = str(_plot_calibration(args.calib_plot, inp.calibs, res.calibration))
     if args.rerun:
         from vinkit.eval.recording import write_rerun
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from vinkit.datasets.types import PoseTrajectory
 from vinkit.eval.metrics import AteResult
 
@@ -47,6 +49,52 @@ def plot_ate(ests: list[PoseTrajectory], gt: PoseTrajectory, results: list[AteRe
     ax1.set_title("ATE")
     ax1.legend(fontsize=8)
     ax1.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_calibration(t: np.ndarray, T_BS: np.ndarray, T_file: np.ndarray, path: str | Path,
+                     td_s: np.ndarray | None = None, intrinsics: np.ndarray | None = None,
+                     intrinsics_file: np.ndarray | None = None) -> None:
+    """How an online calibration moved from the file's values, frame by frame (issue 16).
+
+    ``t`` (F,) [s]; ``T_BS`` (F, C, 4, 4) the estimates, ``T_file`` (C, 4, 4) the file's; the
+    panels show each camera's rotation change (angle of ``R_file^T R`` [deg]) and translation change
+    [mm], and, when given, ``td_s`` (F,) [ms] and the focal lengths' change (``intrinsics`` (F, C,
+    8) against ``intrinsics_file`` (C, 8)) [%]."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from vinkit.geometry import Log
+
+    panels = 2 + (td_s is not None) + (intrinsics is not None)
+    fig, axes = plt.subplots(1, panels, figsize=(4.2 * panels, 3.6))
+    for j in range(T_BS.shape[1]):
+        rot = [np.degrees(np.linalg.norm(Log(T_file[j, :3, :3].T @ T[:3, :3]))) for T in T_BS[:, j]]
+        axes[0].plot(t, rot, f"C{j}-", label=f"cam{j}")
+        axes[1].plot(t, 1e3 * np.linalg.norm(T_BS[:, j, :3, 3] - T_file[j, :3, 3], axis=1), f"C{j}-", label=f"cam{j}")
+    axes[0].set_ylabel("rotation change [deg]")
+    axes[1].set_ylabel("translation change [mm]")
+    k = 2
+    if td_s is not None:
+        axes[k].plot(t, 1e3 * td_s, "C2-")
+        axes[k].set_ylabel("time offset t_d [ms]")
+        k += 1
+    if intrinsics is not None:
+        for j in range(intrinsics.shape[1]):
+            for q, style in ((0, "-"), (1, "--")):
+                axes[k].plot(t, 100 * (intrinsics[:, j, q] / intrinsics_file[j, q] - 1), f"C{j}{style}",
+                             label=f"cam{j} {'fu' if q == 0 else 'fv'}")
+        axes[k].set_ylabel("focal length change [%]")
+    for ax in axes:
+        ax.set_xlabel("time [s]")
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+    fig.suptitle("online calibration: change from the calibration file")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -246,11 +246,12 @@ def test_run_calibrate_writes_the_estimate_as_a_kalibr_camchain(shared_dir: Path
     capsys.readouterr()
     out = tmp_path / "traj.txt"
     assert main(["run", str(data), "--out", str(out), "--calibrate", "extrinsics,time-offset,intrinsics", "--json",
-                 "--quiet", "--calib-passes", "2"]) == 0
+                 "--quiet", "--calib-passes", "2", "--calib-plot", str(tmp_path / "calib.png")]) == 0
     summary = json.loads(capsys.readouterr().out)
     cal = summary["calibration"]
     assert cal["groups"] == ["extrinsics", "time-offset", "intrinsics"] and len(cal["T_BS"]) == 2
     assert cal["passes"] == 2
+    assert (tmp_path / "calib.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert len(cal["sigma"]["rot_deg"]) == 2 and cal["sigma"]["td_s"] > 0
     calibs, shifts = read_camchain(cal["camchain"])
     assert Path(cal["camchain"]) == tmp_path / "traj.camchain.yaml"
@@ -264,6 +265,7 @@ def test_run_calibrate_writes_the_estimate_as_a_kalibr_camchain(shared_dir: Path
 
 @pytest.mark.parametrize(("argv", "message"), [
     (["--calib-out", "x.yaml"], "--calib-out needs --calibrate"),
+    (["--calib-plot", "x.png"], "--calib-plot needs --calibrate"),
     (["--calibrate", "intrinsics,focal"], "unknown group 'focal'"),
     (["--calibrate", "extrinsic"], "unknown group 'extrinsic'"),
 ])

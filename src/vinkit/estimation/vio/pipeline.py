@@ -323,7 +323,8 @@ def calibration_report(vio: SlidingWindowVio, est: list[FrameEstimate], ext_file
     (an image stamped ``t`` was taken at IMU time ``t + td``), their marginal standard deviations
     (per axis: ``rot_deg`` of the right perturbation of ``R_BS``, ``trans_m`` in the body frame,
     ``td_s``, ``intrinsics`` in the order of ``intrinsics``), the change from the calibration
-    file, and the per-frame history (``t`` [s], ``T_BS`` (F, C, 4, 4), ``td_s`` (F,)). With the
+    file, and the per-frame history (``t`` [s], ``T_BS`` (F, C, 4, 4), ``td_s`` (F,), with the
+    intrinsics ``intrinsics`` (F, C, 8)). With the
     intrinsics: ``intrinsics`` (C, 8) ``[fu, fv, cu, cv]`` [px] and the four distortion
     coefficients of each camera's model. A change beyond 3 sigma of the file's prior is flagged
     in ``warnings``: the file is then off by more than ``calib_sigma_*`` says it can be.
@@ -363,7 +364,8 @@ def calibration_report(vio: SlidingWindowVio, est: list[FrameEstimate], ext_file
         "change_from_file": {"rot_deg": rot, "trans_m": trans},
         "history": {"t": np.array([e.t for e in hist]),
                     "T_BS": np.array([[e.calibration.block_value(f"x{j}") for j in range(cal.n_cams)] for e in hist]),
-                    "td_s": np.array([e.calibration.td + td_before for e in hist])},
+                    "td_s": np.array([e.calibration.td + td_before for e in hist]),
+                    **({"intrinsics": np.array([e.calibration.intr for e in hist])} if cal.intrinsics else {})},
     }
 
 
