@@ -113,11 +113,13 @@ def test_direct_rejects_options_of_the_sliding_window_vio(euroc_start: Path, tmp
 
 def test_summary_json_reports_keyframes_loop_closures_and_time_split(euroc_start: Path, tmp_path: Path, capsys):
     pytest.importorskip("rerun")
-    rc = main(["run", str(euroc_start), "--direct", "--no-loop-closure", "--model", "discrete",
-               "--out", str(tmp_path / "t.txt"), "--rerun", str(tmp_path / "g.rrd"), "--json", "--quiet"])
+    rc = main(["run", str(euroc_start), "--direct", "--no-loop-closure", "--model", "discrete", "--accel-bias",
+               "0.01,0.02,0.03", "--out", str(tmp_path / "t.txt"), "--rerun", str(tmp_path / "g.rrd"), "--json",
+               "--quiet"])
     assert rc == 0
     s = json.loads(capsys.readouterr().out)
     assert s["keyframes"] >= 1 and s["model"] == "discrete" and s["config"]["loop_closure"] is False
+    assert s["config"]["accel_bias"] == [0.01, 0.02, 0.03]
     assert set(s["loop_closures"]) >= {"accepted", "rejected", "rejected_by"}
     assert set(s["time_split_s"]) >= {"alignment", "keyframes", "isam2", "preintegration", "other"}
     from rerun.chunk import RrdReader
