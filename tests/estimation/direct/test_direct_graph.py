@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import gtsam
 import numpy as np
+import pytest
 from _motion import G, constant_rate_motion
 
 from vinkit.estimation.direct.factor import relative_pose_residual
@@ -114,3 +115,46 @@ def test_the_keyframes_shared_error_is_the_exact_correlated_model():
     shared, independent, joint = (_frame5_cov(m) for m in ("shared", "independent", "joint"))
     np.testing.assert_allclose(shared, joint, rtol=1e-6, atol=1e-6 * np.abs(joint).max())
     assert np.abs(independent - joint).max() > 0.03 * np.abs(joint).max()
+
+
+def test_graph_of_only_cpi_factors_stays_solvable_where_vision_is_lost():
+    """70 frames 0.1 s apart held by CPI factors alone (every alignment failed): with the pipeline's
+    first-state prior the system is well posed, but the stiff bias random walk against the drifting
+    IMU-only position made iSAM2's Cholesky fail at frame 45 (IndeterminateSystemException). The
+    estimate stays solvable, its marginals (used by the loop-closure test) too, and follows the
+    noise-free truth."""
+    sigma0 = {"rot": 1e-3, "pos": 1e-3, "vel": 0.05, "bg": 1e-3, "ba": 0.05}  # DirectConfig's defaults
+    n, dt = 70, 0.1
+    t, gyro, accel, truth = constant_rate_motion(n * dt)
+    times = [round(i * dt, 6) for i in range(n)]
+    R0, p0, v0 = truth[0.0]
+    graph = DirectGraph(NavState(R0, p0, v0, np.zeros(3), np.zeros(3)), sigma0)
+    graph.update()
+    s = graph.state(0)
+    for i in range(1, n):
+        pim = preintegrate(t, gyro, accel, times[i - 1], times[i], "cpi2", s.bg, s.ba, noise=EUROC_IMU_NOISE,
+                           R_lin=s.R, gravity=G)
+        R, p, v = truth[times[i]]
+        graph.add_frame(pim, NavState(R, p, v, s.bg, s.ba))
+        graph.update()
+        s = graph.state(i)
+    assert np.linalg.norm(s.p - truth[times[-1]][1]) < 0.05
+    sigma_p = np.sqrt(np.diag(graph.isam.marginalCovariance(X(n - 1)))[3:])
+    assert np.all(sigma_p > 0.5)  # 7 s of IMU only: metres of position uncertainty, yet solvable
+    assert np.isfinite(graph.relative_chi2(0, n - 1, R0.T @ R, R0.T @ (p - p0), np.eye(6) * 1e-6))
+
+
+def test_a_gtsam_failure_is_a_degenerate_problem_error_naming_the_frame_and_the_lost_vision():
+    """A really indeterminate graph (two poses tied only to each other) fails in iSAM2: the
+    pipeline's guard names the frame, its time and how long vision had been lost."""
+    from vinkit.errors import DegenerateProblemError
+    from vinkit.estimation.direct.pipeline import _gtsam_errors
+
+    graph, _, _ = _graph()
+    graph._values.insert(X(7), gtsam.Pose3())
+    graph._values.insert(X(8), gtsam.Pose3())
+    graph._graph.add(gtsam.BetweenFactorPose3(X(7), X(8), gtsam.Pose3(), gtsam.noiseModel.Isotropic.Sigma(6, 0.1)))
+    with pytest.raises(DegenerateProblemError) as err, _gtsam_errors("the iSAM2 update", 8, 12.5, (44, 4.4)):
+        graph.update()
+    msg = str(err.value)
+    assert "Indeterminate" in msg and "frame 8 (t = 12.500 s)" in msg and "44 frames (4.40 s)" in msg

@@ -105,6 +105,40 @@ def test_stereo_pair_of_different_sizes_is_a_clear_error(euroc_start: Path, tmp_
     assert "same resolution" in err or "640x480" in err
 
 
+def test_vision_lost_for_4_s_runs_on_the_imu_and_warns(euroc_start: Path, tmp_path: Path, capsys):
+    """V1_01's first 4.75 s with every stereo pair but the first two and the last three replaced by
+    constant (textureless) images: no alignment is accepted for ~45 frames (where iSAM2 threw
+    IndeterminateSystemException on the IMU-only graph). The run finishes on the IMU, recovers on
+    the textured frames at the end, counts the IMU-only stretch and warns about it."""
+    import cv2
+
+    folder = _copy(euroc_start, tmp_path / "blank")
+    t0, t1 = (np.loadtxt(folder / "mav0" / c / "data.csv", delimiter=",", dtype=np.int64, usecols=0)
+              for c in ("cam0", "cam1"))
+    common = np.intersect1d(t0, t1)
+    textured = set(common[:2]) | set(common[-3:])
+    for cam in ("cam0", "cam1"):
+        for img in (folder / "mav0" / cam / "data").iterdir():
+            if int(img.stem) not in textured:
+                shape = cv2.imread(str(img), cv2.IMREAD_GRAYSCALE).shape
+                img.unlink()  # a link to the shared image: write a new file in its place
+                cv2.imwrite(str(img), np.full(shape, 128, np.uint8))
+    out = tmp_path / "t.txt"
+    rc = main(["run", str(folder), "--direct", "--no-loop-closure", "--out", str(out), "--json", "--quiet"])
+    assert rc == 0
+    s = json.loads(capsys.readouterr().out)
+    lost = s["imu_only"]
+    print(f"\nvision lost: {lost}, {s['time_split_s']}")
+    assert lost["frames"] == s["tracking_failures"] >= 44
+    assert lost["longest_frames"] >= 44 and lost["longest_s"] > 4.0 and lost["stretches_over_limit"] == 1
+    assert lost["frames"] < s["frames_processed"] - 1  # the last textured frames are aligned again
+    assert any("vision lost for" in w and f"{lost['longest_frames']} frames" in w for w in s["warnings"])
+    traj = np.loadtxt(out)
+    assert len(traj) == s["frames_processed"] and np.all(np.isfinite(traj))
+    # static start, 4.5 s on the IMU alone: drift well under a metre
+    assert np.linalg.norm(traj[:, 1:4] - traj[0, 1:4], axis=1).max() < 1.0
+
+
 def test_direct_rejects_options_of_the_sliding_window_vio(euroc_start: Path, tmp_path: Path, capsys):
     rc = main(["run", str(euroc_start), "--direct", "--mono", "--out", str(tmp_path / "t.txt")])
     assert rc == 2

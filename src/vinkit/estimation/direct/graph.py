@@ -60,6 +60,14 @@ class DirectGraph:
 
     def __init__(self, state0: NavState, sigma0: dict[str, float], relinearize_threshold: float = 0.01):
         params = gtsam.ISAM2Params()
+        # QR, not iSAM2's default Cholesky: Cholesky factors the Hessian, whose condition number is
+        # the square of the Jacobian's. Where no alignment is accepted the graph holds only CPI
+        # factors: the bias random walk between 0.1 s frames is stiff (EuRoC gyro: 6e-6 rad/s,
+        # information 3e10) while the IMU-only position drifts (information < 1 /m^2 after ~4 s),
+        # so the Hessian's condition number passes 1e11 after ~44 frames and Cholesky meets a
+        # non-positive pivot (IndeterminateSystemException) although the system is well posed
+        # (priors on the first state, CPI factors on every later one). QR works on the Jacobian.
+        params.setFactorization("QR")
         params.setRelinearizeThreshold(relinearize_threshold)
         params.relinearizeSkip = 1
         self.isam = gtsam.ISAM2(params)

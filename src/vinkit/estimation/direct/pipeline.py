@@ -19,6 +19,12 @@ For each processed stereo frame ``j`` (every ``frame_stride``-th of the recordin
    are counted by reason.
 5. One iSAM2 update.
 
+A frame without an accepted alignment is held by its CPI factor alone (IMU only): the estimate
+drifts there but stays well posed. The summary counts those frames and the longest stretch of
+them; a stretch longer than ``imu_only_warn_s`` is a warning. A GTSAM failure (e.g. iSAM2's
+``IndeterminateSystemException``) is raised as :class:`DegenerateProblemError` naming the frame
+and how long vision had been lost before it.
+
 The trajectory written is the graph's final (smoothed) estimate of every processed frame.
 Initialization: at rest (``static``: gravity from the mean specific force, as the indirect VIO)
 or from the recording's ground truth at the first frame (``groundtruth``; the paper's Table 4
@@ -28,6 +34,7 @@ runs: "initialized with the ground truth state"); ``auto`` tries rest first.
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -92,6 +99,8 @@ class DirectConfig:
         accel_bias: accelerometer bias [m/s^2] of a static start (a calibration, e.g. the final
             ``b_a`` of a moving run; ``vinkit run --accel-bias``): at rest it cannot be told from
             the tilt, so without it the tilt absorbs it (as the sliding-window VIO's static start).
+        imu_only_warn_s: a stretch of consecutive frames without an accepted alignment (IMU only)
+            longer than this [s] is a warning in the summary.
     """
 
     model: str = "cpi2"
@@ -112,6 +121,7 @@ class DirectConfig:
     sigma0: dict = field(default_factory=lambda: {"rot": 1e-3, "pos": 1e-3, "vel": 0.05, "bg": 1e-3, "ba": 0.05})
     gravity: float = 9.81
     accel_bias: tuple[float, float, float] | None = None
+    imu_only_warn_s: float = 1.0
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
@@ -190,6 +200,23 @@ class DirectResult:
     config: DirectConfig
     warnings: list[str] = field(default_factory=list)
     isam2_update_s: Array = field(default_factory=lambda: np.zeros(0))
+    imu_only_stretches: list[tuple[int, int]] = field(default_factory=list)
+
+    def imu_only(self) -> dict:
+        """Frames without an accepted alignment (IMU only): their number, the longest run of
+        consecutive ones (frames and its duration [s], from the last aligned frame before it to the
+        first after it or the end) and the runs longer than ``config.imu_only_warn_s``."""
+        spans = [(a, b, self._span_s(a, b)) for a, b in self.imu_only_stretches]
+        longest = max(spans, key=lambda x: x[2], default=None)
+        return {"frames": self.tracking_failures,
+                "longest_frames": 0 if longest is None else longest[1] - longest[0],
+                "longest_s": 0.0 if longest is None else longest[2],
+                "stretches_over_limit": sum(d > self.config.imu_only_warn_s for _, _, d in spans)}
+
+    def _span_s(self, a: int, b: int) -> float:
+        """Time [s] from the frame before ``a`` (the last one aligned) to frame ``b``, or the last
+        frame when the stretch ``[a, b)`` runs to the end."""
+        return float(self.t_ns[min(b, len(self.t_ns) - 1)] - self.t_ns[max(a - 1, 0)]) * 1e-9
 
     def trajectory(self) -> PoseTrajectory:
         """Final smoothed poses with absolute times [s] (TUM convention)."""
@@ -222,6 +249,7 @@ class DirectResult:
                               "rejected_by": dict(self.loops_rejected),
                               "pairs": [list(p) for p in self.loops_accepted]},
             "tracking_failures": self.tracking_failures,
+            "imu_only": self.imu_only(),
             "init": self.init,
             "config": asdict(self.config),
             "warnings": self.warnings,
@@ -279,10 +307,21 @@ class _Runner:
         self.loops: list[tuple[int, int]] = []
         self.rejected = {"alignment": 0, "photometric": 0, "chi2": 0}
         self.failures = 0
+        # [first, end) node ranges of consecutive frames without an accepted alignment
+        self.stretches: list[list[int]] = []
         self.timing = {k: [] for k in TIMING_KEYS}
         from scipy.stats import chi2
 
         self.chi2_limit = float(chi2.ppf(cfg.loop_chi2_prob, 6))
+
+    def lost_for(self, j: int, t_ns: np.ndarray) -> tuple[int, float]:
+        """Frames without an accepted alignment in the stretch up to frame ``j`` (``j`` included,
+        once its own alignment is decided) and the time [s] from the last aligned frame to ``j``
+        (``t_ns``: every processed frame's time [ns]); ``(0, 0.0)`` when vision is not lost."""
+        if not self.stretches or self.stretches[-1][1] not in (j, j + 1):
+            return 0, 0.0
+        a, b = self.stretches[-1]
+        return b - a, float(t_ns[j] - t_ns[a - 1]) * 1e-9
 
     def _clock(self, key: str, dt: float) -> None:
         self.timing[key][-1] += dt
@@ -310,9 +349,28 @@ class _Runner:
         return R_kj, p_kj, cov_q, camera_to_imu(a.R_KQ, a.p_KQ, a.cov_keyframe, self.T_BR)[2]
 
 
+@contextmanager
+def _gtsam_errors(what: str, n: int, t_s: float, lost: tuple[int, float]):
+    """Raise GTSAM's RuntimeError (e.g. iSAM2's ``IndeterminateSystemException``) in ``what`` at
+    processed frame ``n`` (``t_s`` [s] from the recording's origin) as
+    :class:`DegenerateProblemError`, with ``lost``: the frames and time [s] without an accepted
+    alignment just before it (:meth:`_Runner.lost_for`)."""
+    try:
+        yield
+    except RuntimeError as exc:
+        lines = [ln.strip() for ln in str(exc).strip().splitlines() if ln.strip()]
+        detail = " ".join(lines[:2]).rstrip(".") if lines else type(exc).__name__
+        k, dt = lost
+        why = (f"{k} frames ({dt:.2f} s) without an accepted alignment (IMU only) before it" if k else
+               "vision was not lost before it")
+        raise DegenerateProblemError(f"GTSAM failed in {what} at frame {n} (t = {t_s:.3f} s): {detail}; {why}",
+                                     source="direct VINS") from None
+
+
 def run_direct(inp: DirectInput, config: DirectConfig | None = None, on_frame=None,
                max_frames: int | None = None) -> DirectResult:
-    """Run the direct VINS over ``inp`` (module docstring).
+    """Run the direct VINS over ``inp`` (module docstring). Raises :class:`DegenerateProblemError`
+    when GTSAM fails on the graph (naming the frame and how long vision was lost before it).
 
     Args:
         inp: :func:`load_direct_input`.
@@ -365,7 +423,8 @@ def run_direct(inp: DirectInput, config: DirectConfig | None = None, on_frame=No
         a = None
         key = r.current
         tic = time.perf_counter()
-        s_key = s_prev if key.node == j - 1 else graph.state(key.node)
+        with _gtsam_errors("the keyframe's estimate", j, t_j, r.lost_for(j, inp.t_ns[sel])):
+            s_key = s_prev if key.node == j - 1 else graph.state(key.node)
         if predicted_overlap(key.kf, *r._relative(s_key, pred)) >= cfg.min_overlap:
             a = r._align(key, query, s_key, pred)
             if not (a.ok and a.inlier_fraction >= cfg.min_inlier_fraction):
@@ -384,29 +443,44 @@ def run_direct(inp: DirectInput, config: DirectConfig | None = None, on_frame=No
             r._clock("alignment", time.perf_counter() - tic)
             if cfg.loop_closure:
                 tic = time.perf_counter()
-                _close_loops(r, graph, key, QueryFrame(prev_pair[0], cfg.levels), s_prev)
+                with _gtsam_errors("loop closure", j, t_j, r.lost_for(j, inp.t_ns[sel])):
+                    _close_loops(r, graph, key, QueryFrame(prev_pair[0], cfg.levels), s_prev)
                 r._clock("loop_closure", time.perf_counter() - tic)
         if a is not None:
             R_kj, p_kj, cov_q, cov_k = r._imu_measurement(a)
             graph.add_relative(key.node, j, R_kj, p_kj, cov_q, cov_keyframe=cov_k)
         else:
             r.failures += 1
+            if r.stretches and r.stretches[-1][1] == j:
+                r.stretches[-1][1] = j + 1
+            else:
+                r.stretches.append([j, j + 1])
         tic = time.perf_counter()
-        graph.update()
-        s_prev = graph.state(j)
+        with _gtsam_errors("the iSAM2 update", j, t_j, r.lost_for(j, inp.t_ns[sel])):
+            graph.update()
+            s_prev = graph.state(j)
         dt = time.perf_counter() - tic
         update_s.append(dt)
         r._clock("isam2", dt)
         prev_pair = pair
         if on_frame is not None:
             on_frame(n, len(sel))
-    R, p = graph.poses()
+    last = len(sel) - 1
+    with _gtsam_errors("the final estimate", last, float(t_all[sel[last]]), r.lost_for(last, inp.t_ns[sel])):
+        R, p = graph.poses()
     wall = time.perf_counter() - wall0
     if r.failures > 0.2 * len(sel):
         warnings.append(f"{r.failures} of {len(sel)} frames had no accepted alignment: IMU only there")
-    return DirectResult(inp.t_ns[sel], R, p, [k.node for k in r.keys], r.loops, r.rejected,
-                        {k: np.array(v) for k, v in r.timing.items()}, wall, len(inp.t_ns), init, r.failures, cfg,
-                        warnings, np.array(update_s))
+    res = DirectResult(inp.t_ns[sel], R, p, [k.node for k in r.keys], r.loops, r.rejected,
+                       {k: np.array(v) for k, v in r.timing.items()}, wall, len(inp.t_ns), init, r.failures, cfg,
+                       warnings, np.array(update_s), [(a, b) for a, b in r.stretches])
+    for a, b in res.imu_only_stretches:
+        d = res._span_s(a, b)
+        if d > cfg.imu_only_warn_s:
+            t_a = float(t_all[sel[a]])
+            res.warnings.append(f"vision lost for {d:.2f} s ({b - a} frames without an accepted alignment from "
+                                f"t = {t_a:.3f} s): IMU only there, the estimate drifts")
+    return res
 
 
 def _close_loops(r: _Runner, graph: DirectGraph, new: _Key, query: QueryFrame, s_new: NavState) -> None:
