@@ -4,13 +4,14 @@ Simulated along a real path (default udel_gore, 60 s from 2.1 s in, 10 Hz camera
 the EuRoC VI-Sensor noise and bias random walks, 250 features per camera, 1 px), the files
 written with ``--calib-error`` (default ``rot=2deg,trans=3cm,focal=1%,td=8ms``: each camera's extrinsics
 rotated and moved, focal lengths scaled, camera times shifted; ``vinkit.sim.calib_error``). Stereo and mono, the VIO on
-its own start (no ground truth), five runs each on the same samples:
+its own start (no ground truth), every run on the same samples:
 
 * ``exact``: the true calibration (true extrinsics, camera times corrected by the true ``td``);
 * ``wrong``: the written calibration taken as exact (what a user without estimation gets);
 * ``extrinsics``, ``time-offset``, ``both``, ``all``: the written calibration as the prior, those
   groups estimated online (``all``: intrinsics too); ``all-2-passes``: the same twice, the second
-  pass from the first one's estimate (``VioConfig.calib_passes``).
+  pass from the first one's estimate (``VioConfig.calib_passes``); ``exact+all``: the exact
+  calibration, all groups estimated all the same (what estimating costs when nothing is wrong).
 
 For each: the ATE (position+yaw alignment), the final calibration error (rotation [deg],
 translation [mm] per camera, ``td`` [ms]) with its 1-sigma from the window's covariance and the
@@ -44,7 +45,7 @@ from vinkit.threads import limit_threads
 OFFSETS = {"euroc_V1_01_easy": 20.0, "udel_gore": 2.1, "tum_corridor1_512_16_okvis": 0.0}
 ALL = "extrinsics,time-offset,intrinsics"
 RUNS = {"exact": ("", 1), "wrong": ("", 1), "extrinsics": ("extrinsics", 1), "time-offset": ("time-offset", 1),
-        "both": ("extrinsics,time-offset", 1), "all": (ALL, 1), "all-2-passes": (ALL, 2)}
+        "both": ("extrinsics,time-offset", 1), "all": (ALL, 1), "all-2-passes": (ALL, 2), "exact+all": (ALL, 1)}
 
 
 def _one(data, mono: bool, name: str) -> dict:
@@ -52,7 +53,7 @@ def _one(data, mono: bool, name: str) -> dict:
     feats = data.tracks.select(data.tracks.cam_id < n_cams)
     calibs = data.calibs[:n_cams]
     td = data.calib_error.td_ns * 1e-9
-    if name == "exact":
+    if name.startswith("exact"):
         calibs = data.true_calibs[:n_cams]
         feats = true_tracks(data).select(data.tracks.cam_id < n_cams)
     inp = VioInput(data.imu, EUROC_IMU_NOISE, feats, calibs, data.trajectory.t_origin_ns, "sim")
