@@ -179,11 +179,10 @@ def run_vio(
     was still far off, and a second pass starts near the truth (``scripts/vio_results.md``).
     """
     cfg = config or VioConfig()
-    ext_file = CameraExtrinsics.from_T_BS([c.T_BS for c in inp.calibs])
-    res = _run_pass(inp, cfg, on_frame, init, initial_state, ext_file, 0.0)
+    res = _run_pass(inp, cfg, on_frame, init, initial_state, inp.calibs, 0.0)
     for _ in range(cfg.calib_passes - 1 if cfg.calibration_groups() else 0):
         td = res.calibration["td_s"]
-        res = _run_pass(recalibrated_input(inp, res.calibration, td), cfg, on_frame, init, initial_state, ext_file,
+        res = _run_pass(recalibrated_input(inp, res.calibration, td), cfg, on_frame, init, initial_state, inp.calibs,
                         td)
     if res.calibration is not None:
         res.calibration["passes"] = cfg.calib_passes
@@ -212,9 +211,9 @@ def recalibrated_input(inp: VioInput, calib: dict, td_s: float) -> VioInput:
 
 
 def _run_pass(inp: VioInput, cfg: VioConfig, on_frame, init: str, initial_state: NavState | None,
-              ext_file: CameraExtrinsics, td_before: float) -> VioResult:
-    """One pass of :func:`run_vio` (``ext_file``: the extrinsics the calibration's change is
-    reported against; ``td_before`` [s]: the offset already applied to ``inp``'s camera times)."""
+              file_calibs: list[CameraCalibration], td_before: float) -> VioResult:
+    """One pass of :func:`run_vio` (``file_calibs``: the calibration file the calibration's change
+    is reported against; ``td_before`` [s]: the offset already applied to ``inp``'s camera times)."""
     imu = inp.imu
     ext = CameraExtrinsics.from_T_BS([c.T_BS for c in inp.calibs])
     focal = float(inp.calibs[0].intrinsics[0])
@@ -294,7 +293,7 @@ def _run_pass(inp: VioInput, cfg: VioConfig, on_frame, init: str, initial_state:
     timing = {k: np.array([e.timing.get(k, 0.0) for e in est]) for k in TIMING_KEYS}
     if restarts:
         init_info = {**init_info, "restarts": restarts}
-    calib = calibration_report(vio, est, ext_file, cfg, warnings, td_before) if cfg.calibration_groups() else None
+    calib = calibration_report(vio, est, file_calibs, cfg, warnings, td_before) if cfg.calibration_groups() else None
     return VioResult(
         t=t_all[np.array(kept)],  # the processed frames (those before a (re)start are skipped)
         t_ns=np.array([e.t_ns for e in est], dtype=np.int64),
@@ -317,7 +316,7 @@ def _run_pass(inp: VioInput, cfg: VioConfig, on_frame, init: str, initial_state:
     )
 
 
-def calibration_report(vio: SlidingWindowVio, est: list[FrameEstimate], ext_file: CameraExtrinsics,
+def calibration_report(vio: SlidingWindowVio, est: list[FrameEstimate], file_calibs: list[CameraCalibration],
                        cfg: VioConfig, warnings: list[str], td_before: float = 0.0) -> dict:
     """The online calibration at the end of a run (issue 16): ``T_BS`` (4x4 per camera), ``td_s``
     (an image stamped ``t`` was taken at IMU time ``t + td``), their marginal standard deviations
@@ -332,6 +331,7 @@ def calibration_report(vio: SlidingWindowVio, est: list[FrameEstimate], ext_file
     ``td_s``."""
     cal = vio.store.calib
     td = float(cal.td) + td_before
+    ext_file = CameraExtrinsics.from_T_BS([c.T_BS for c in file_calibs])
     groups = cfg.calibration_groups()
     sd = np.sqrt(np.clip(np.diag(vio.calibration_covariance()), 0.0, None))
     T = [cal.block_value(f"x{j}") for j in range(cal.n_cams)]
@@ -351,6 +351,13 @@ def calibration_report(vio: SlidingWindowVio, est: list[FrameEstimate], ext_file
         if cal.extrinsics and (np.radians(r) > 3 * cfg.calib_sigma_rot or t > 3 * cfg.calib_sigma_trans):
             warnings.append(f"camera {j}'s estimated extrinsics differ from the calibration file by {r:.2f} deg / "
                             f"{100 * t:.1f} cm, beyond 3 sigma of its prior: check the calibration")
+    for j, k in enumerate(cal.intr if cal.intrinsics else ()):
+        k0 = np.array(file_calibs[j].intrinsics, float)
+        focal = np.abs(k[:2] / k0[:2] - 1)
+        if focal.max() > 3 * cfg.calib_sigma_focal or np.abs(k[2:4] - k0[2:4]).max() > 3 * cfg.calib_sigma_center:
+            warnings.append(f"camera {j}'s estimated intrinsics differ from the calibration file by {100 * focal.max():.1f} % "
+                            f"(focal) / {np.abs(k[2:4] - k0[2:4]).max():.1f} px (principal point), beyond 3 sigma of "
+                            "its prior: check the calibration")
     if cal.time_offset and abs(td) > 3 * cfg.calib_sigma_td:
         warnings.append(f"the estimated camera-IMU time offset {1e3 * td:.1f} ms is beyond 3 sigma of its "
                         "prior: check the time stamps")
