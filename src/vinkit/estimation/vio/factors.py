@@ -364,7 +364,8 @@ class _Track:
         self.slot[obs.frames == obs.anchor] = 0
         self.cams = np.asarray(obs.cams, np.int64)
         self.xy = np.ascontiguousarray(obs.xy, float)
-        self._vel = np.zeros_like(self.xy)
+        self._vel = np.zeros_like(self.xy)  # the GTSAM reference has no calibration states
+        self._none = np.full(ext.n_cams, -1, np.int64)
         self._last: tuple | None = None
         self.keys = [lm_key]
         if len(others):
@@ -383,9 +384,8 @@ class _Track:
         x = lm.tobytes() + Rs.tobytes() + ps.tobytes()
         if self._last is None or self._last[0] != x:
             self._last = (x, _track_kernel(lm, Rs, ps, self.slot, self.cams, self.xy, self.ext.R_BC,
-                                           self.ext.p_BC, self.sigma, self.k, True, 0.0, self._vel,
-                                           _NO_CALIB[self.ext.n_cams], -1, 0, np.zeros((self.ext.n_cams, 8)),
-                                           _NO_CALIB[self.ext.n_cams], _NO_CALIB[self.ext.n_cams]))
+                                           self.ext.p_BC, self.sigma, self.k, True, 0.0, self._vel, self._none, -1, 0,
+                                           np.zeros((self.ext.n_cams, 8)), self._none, self._none))
         r, Jc, _ = self._last[1]
         if H is not None:
             J = dense_track_jacobian(Jc, self.slot, len(self.frames) if len(self.keys) > 1 else 1)
@@ -404,8 +404,6 @@ class _Track:
 
 
 _IDENTITY_POSE = (np.eye(3)[None], np.zeros((1, 3)))
-#: Per-camera "not estimated" columns (-1) by number of cameras.
-_NO_CALIB = {n: np.full(n, -1, np.int64) for n in range(1, 9)}
 _UNIT_CACHE: dict[int, gtsam.noiseModel.Base] = {}
 
 
