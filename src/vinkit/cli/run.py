@@ -92,16 +92,12 @@ def _config(args: argparse.Namespace):
 
 def _write_camchain(args: argparse.Namespace, out: Path, calibs: list, calib: dict, shift_s: float) -> Path:
     """The estimated calibration as a Kalibr ``camchain.yaml`` (``--calib-out``, else next to ``out``)."""
-    import dataclasses
-
     from vinkit.datasets.kalibr import write_camchain
+    from vinkit.estimation.vio.pipeline import estimated_calibrations
 
     path = Path(args.calib_out) if args.calib_out else out.with_name(out.stem + ".camchain.yaml")
     path.parent.mkdir(parents=True, exist_ok=True)
-    est = [dataclasses.replace(c, T_BS=T) for c, T in zip(calibs, calib["T_BS"], strict=True)]
-    if "intrinsics" in calib:
-        est = [dataclasses.replace(c, intrinsics=tuple(k[:4]), distortion=tuple(k[4:4 + len(c.distortion)]))
-               for c, k in zip(est, calib["intrinsics"], strict=True)]
+    est = estimated_calibrations(calibs, calib)
     write_camchain(path, est, [shift_s + calib["td_s"]] * len(est))
     return path
 

@@ -189,6 +189,16 @@ def run_vio(
     return res
 
 
+def estimated_calibrations(calibs: list[CameraCalibration], calib: dict) -> list[CameraCalibration]:
+    """``calibs`` with the ``T_BS`` and, when estimated, the intrinsics and distortion of the
+    calibration ``calib`` (:func:`calibration_report`)."""
+    out = [dataclasses.replace(c, T_BS=np.array(T)) for c, T in zip(calibs, calib["T_BS"], strict=True)]
+    if "intrinsics" in calib:
+        out = [dataclasses.replace(c, intrinsics=tuple(k[:4]), distortion=tuple(k[4:4 + len(c.distortion)]))
+               for c, k in zip(out, calib["intrinsics"], strict=True)]
+    return out
+
+
 def recalibrated_input(inp: VioInput, calib: dict, td_s: float) -> VioInput:
     """``inp`` as the calibration ``calib`` (:func:`calibration_report`) describes it: its ``T_BS``
     and intrinsics, the camera times moved by ``td_s`` [s] (the offset from ``inp``'s times), and
@@ -196,11 +206,9 @@ def recalibrated_input(inp: VioInput, calib: dict, td_s: float) -> VioInput:
     from vinkit.datasets.recording import shift_tracks
     from vinkit.vision.camera import CameraModel
 
-    calibs = [dataclasses.replace(c, T_BS=np.array(T)) for c, T in zip(inp.calibs, calib["T_BS"], strict=True)]
+    calibs = estimated_calibrations(inp.calibs, calib)
     feats = shift_tracks(inp.features, td_s)
     if "intrinsics" in calib:
-        calibs = [dataclasses.replace(c, intrinsics=tuple(k[:4]), distortion=tuple(k[4:4 + len(c.distortion)]))
-                  for c, k in zip(calibs, calib["intrinsics"], strict=True)]
         xy = feats.xy.copy()
         for j, (old, new) in enumerate(zip(inp.calibs, calibs, strict=True)):
             sel = feats.cam_id == j

@@ -277,19 +277,18 @@ def _prior_delta(kinds, pos, lin, Rs, ps, vs, bs, R_BC, p_BC, td, intr):
     return d
 
 
-_KINDS = {"r": 0, "p": 1, "v": 2, "b": 3, "t": 5}
+_KINDS = {"r": 0, "p": 1, "v": 2, "b": 3, "t": 5, "x": 4, "k": 6}
 _KIND_DIMS = np.array([3, 3, 3, 6, 6, 1, 8], np.int64)  # by code of :func:`_kind_code`
 
 
 def _kind_code(kind: str) -> int:
-    return {"x": 4, "k": 6}.get(kind[0], _KINDS.get(kind, -1))
+    return _KINDS[kind[0]]
 
 
-def _lin_row(kind: str, lin: Array) -> Array:
-    """A prior block's linearization point as one row of :func:`_prior_delta`'s ``lin``."""
-    if kind[0] == "x":
-        return np.concatenate([lin[:3, :3].ravel(), lin[:3, 3]])
-    return np.ravel(lin)
+def _lin_row(T: Array) -> Array:
+    """An extrinsics block's linearization point ``T_BC`` (4x4) as one row of
+    :func:`_prior_delta`'s ``lin`` (rotation row-major, then translation)."""
+    return np.concatenate([T[:3, :3].ravel(), T[:3, 3]])
 
 
 def _solve_spd(A: Array, b: Array) -> tuple[bool, Array]:
@@ -316,7 +315,7 @@ class WindowProblem:
                  with_prior: bool = True):
         self.store = store
         self.frame_off, self.n = store.frame_offsets()
-        self.calib_off = store.calib_offset()
+        self.calib_off = self.n - (store.calib.dim if store.calib is not None else 0)
         self.first_inertial = store.first_inertial
         self.pack = store.tracks() if pack is None else pack
         self.tracks = _PackedTracks(self.pack, store, ext, sigma, cauchy_k, self.calib_off)
@@ -332,8 +331,10 @@ class WindowProblem:
                                    for f, k in prior.blocks], np.int64)
             self.p_lin = np.zeros((len(prior.blocks), 12))
             for q, (blk, lin) in enumerate(zip(prior.blocks, prior.x_lin, strict=True)):
-                row = _lin_row(blk[1], lin)
-                self.p_lin[q, :row.size] = row
+                if blk[1][0] == "x":
+                    self.p_lin[q, :12] = _lin_row(lin)
+                else:
+                    self.p_lin[q, :lin.size] = np.ravel(lin)
             self.p_rows = np.concatenate([store.block_rows(blk, self.frame_off) for blk in prior.blocks])
 
     def states(self) -> tuple:
@@ -354,10 +355,8 @@ class WindowProblem:
         """Prior cost and gradient ``b + H d`` at ``x``."""
         if self.prior is None:
             return 0.0, np.zeros(0)
-        Rs, ps, vs, bs = x[:4]
-        cal = x[5] if x[5] is not None else self.tracks
-        d = _prior_delta(self.p_kinds, self.p_pos, self.p_lin, Rs, ps, vs, bs, cal.R_BC, cal.p_BC,
-                         x[5].td if x[5] is not None else 0.0, cal.intr)
+        R_BC, p_BC, td, intr, _ = self.tracks.calib_values(x)
+        d = _prior_delta(self.p_kinds, self.p_pos, self.p_lin, *x[:4], R_BC, p_BC, td, intr)
         Hd = self.prior.H @ d
         return self.prior.c + self.prior.b @ d + 0.5 * d @ Hd, self.prior.b + Hd
 
@@ -463,11 +462,18 @@ class _PackedTracks:
         self.pixel = cal is not None and cal.intrinsics
         self.px_scale = cal.px_scale if self.pixel else 1.0
 
+    def calib_values(self, x: tuple) -> tuple:
+        """``(R_BC, p_BC, td, intr, models)`` of the state tuple ``x`` (the rig's, a zero offset and
+        unused intrinsics without calibration states)."""
+        cal = x[5]
+        if cal is None:
+            return self.R_BC, self.p_BC, 0.0, self.intr, self.models
+        intr, models = (cal.intr, cal.models) if self.pixel else (self.intr, self.models)
+        return cal.R_BC, cal.p_BC, cal.td, intr, models
+
     def _args(self, x: tuple, sigma: float | None = None, k: float | None = None) -> tuple:
         pk = self.pack
-        cal = x[5]
-        R_BC, p_BC, td = (self.R_BC, self.p_BC, 0.0) if cal is None else (cal.R_BC, cal.p_BC, cal.td)
-        intr, models = (cal.intr, cal.models) if self.pixel else (self.intr, self.models)
+        R_BC, p_BC, td, intr, models = self.calib_values(x)
         return (np.ascontiguousarray(x[4][self.rows]), x[0], x[1], pk.fr, pk.fr_start, pk.slot, pk.cams,
                 pk.px if self.pixel else pk.xy, pk.obs_start, R_BC, p_BC,
                 (self.sigma if sigma is None else sigma) * self.px_scale,

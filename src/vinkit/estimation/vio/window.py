@@ -120,6 +120,12 @@ class Calibration:
             return np.full(self.n_cams, -1, np.int64)
         return 6 * self.n_cams * self.extrinsics + int(self.time_offset) + 8 * np.arange(self.n_cams, dtype=np.int64)
 
+    def block_col(self, kind: str) -> int:
+        """First calibration row of the block ``kind`` (``x<j>``, ``t`` or ``k<j>``)."""
+        if kind == "t":
+            return self.td_col
+        return int((self.ext_col if kind[0] == "x" else self.intr_col)[int(kind[1:])])
+
     def blocks(self) -> list[tuple[int, str]]:
         """The calibration state blocks, in the order of their rows."""
         out = [(-1, f"x{j}") for j in range(self.n_cams)] if self.extrinsics else []
@@ -231,8 +237,10 @@ class WindowStore:
     o_cam: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     o_feat: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     o_xy: Array = field(default_factory=lambda: np.zeros((0, 2)))
-    o_vel: Array = field(default_factory=lambda: np.zeros((0, 2)))  # image velocities [1/s] (time offset)
-    o_px: Array = field(default_factory=lambda: np.zeros((0, 2)))  # raw pixels (intrinsics), else zero
+    # Image velocities [1/s] (time-offset state) and raw pixels (intrinsics states), one row per
+    # observation while those states are estimated, else empty (:meth:`_obs_fields`).
+    o_vel: Array = field(default_factory=lambda: np.zeros((0, 2)))
+    o_px: Array = field(default_factory=lambda: np.zeros((0, 2)))
     imu: dict = field(default_factory=dict)
     prior: DensePrior | None = None
     calib: Calibration | None = None
@@ -293,8 +301,7 @@ class WindowStore:
         """Solver rows of block ``blk`` given the frames' first rows ``frame_off`` (:meth:`frame_offsets`)."""
         if blk[0] < 0:
             c = self.calib
-            cols = {"t": [c.td_col], "x": c.ext_col, "k": c.intr_col}[blk[1][0]]
-            o = self.calib_offset() + int(cols[int(blk[1][1:]) if blk[1][0] != "t" else 0])
+            o = self.calib_offset() + c.block_col(blk[1])
         else:
             o = int(frame_off[self.pos(blk[0])]) + _BLOCK_ROW[blk[1]]
         return np.arange(o, o + block_dim(blk[1]))
@@ -307,7 +314,7 @@ class WindowStore:
 
     def calib_offset(self) -> int:
         """First solver row of the calibration states (they follow every frame's)."""
-        return int(np.sum(np.where(np.arange(self.n_frames) >= self.first_inertial, 15, 6)))
+        return self.frame_offsets()[1] - (self.calib.dim if self.calib is not None else 0)
 
     def copy_states(self) -> tuple:
         """``(R, p, v, b, lms, calib)``: the solver's state tuple (``calib`` is immutable)."""
@@ -347,16 +354,26 @@ class WindowStore:
         """Append frame ``k``'s observations (image velocity zero until the estimator sets it;
         ``px``: their raw pixels, needed only when the intrinsics are states)."""
         n = len(cams)
-        self.o_vel = np.concatenate([self.o_vel, np.zeros((n, 2))])
-        self.o_px = np.concatenate([self.o_px, np.zeros((n, 2)) if px is None else np.asarray(px, float)])
+        fields = self._obs_fields()
+        if "o_vel" in fields:
+            self.o_vel = np.concatenate([self.o_vel, np.zeros((n, 2))])
+        if "o_px" in fields:
+            self.o_px = np.concatenate([self.o_px, np.asarray(px, float)])
         self.o_frame = np.concatenate([self.o_frame, np.full(n, k, np.int64)])
         self.o_cam = np.concatenate([self.o_cam, cams.astype(np.int64)])
         self.o_feat = np.concatenate([self.o_feat, feats.astype(np.int64)])
         self.o_xy = np.concatenate([self.o_xy, np.asarray(xy, float).reshape(-1, 2)])
 
     def keep_observations(self, keep: np.ndarray) -> None:
-        for name in ("o_frame", "o_cam", "o_feat", "o_xy", "o_vel", "o_px"):
+        for name in self._obs_fields():
             setattr(self, name, getattr(self, name)[keep])
+
+    def _obs_fields(self) -> tuple[str, ...]:
+        """The per-observation arrays in use: velocities and raw pixels only while the time offset
+        or the intrinsics are states (the default run does not pay for them)."""
+        c = self.calib
+        return (("o_frame", "o_cam", "o_feat", "o_xy") + (("o_vel",) if c is not None and c.time_offset else ())
+                + (("o_px",) if c is not None and c.intrinsics else ()))
 
     def trim_to_cam0_start(self, feats: np.ndarray) -> None:
         """Drop leading frames without a camera-0 observation from the segments of ``feats``
@@ -400,4 +417,5 @@ class WindowStore:
         obs_start = np.r_[np.flatnonzero(new_track), len(lm)].astype(np.int64)
         return TrackPack(lm[new_track], fpos[new_pair].astype(np.int64), fr_start, slot.astype(np.int64),
                          self.o_cam[idx], np.ascontiguousarray(self.o_xy[idx]), obs_start,
-                         np.ascontiguousarray(self.o_vel[idx]), np.ascontiguousarray(self.o_px[idx]))
+                         *(np.ascontiguousarray(getattr(self, f)[idx]) if f in self._obs_fields() else np.zeros((0, 2))
+                           for f in ("o_vel", "o_px")))
