@@ -47,7 +47,7 @@ def _threads_option(parser: argparse.ArgumentParser, default) -> None:
 
 
 #: Options that name an output file, and the (command, option) pairs that name an output folder.
-_FILE_OUTPUTS = ("out", "plot", "timing", "rerun", "landmarks_out")
+_FILE_OUTPUTS = ("out", "plot", "timing", "rerun", "landmarks_out", "calib_out", "calib_plot")
 _DIR_OUTPUTS = {("simulate", "out"), ("demo", "out_dir"), ("track", "png"), ("render", "out")}
 #: Options that name a folder for some inputs only: (command, option) -> test on the arguments.
 _DIR_OUTPUTS_IF = {("convert", "out"): lambda args: _is_bag(args.source)}  # a bag converts into a folder

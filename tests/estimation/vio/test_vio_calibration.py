@@ -294,3 +294,14 @@ def test_recalibrated_input_with_the_true_calibration_gives_the_true_tracks(wron
     assert np.abs(data.tracks.xy - ref.xy).max() > 1e-3  # the focal error moves them
     np.testing.assert_allclose(out.features.xy, ref.xy, atol=1e-9)
     np.testing.assert_allclose(out.calibs[1].intrinsics, data.true_calibs[1].intrinsics)
+
+
+@pytest.mark.parametrize("option", ["--calib-out", "--calib-plot"])
+def test_run_calibration_outputs_under_a_file_exit_2(tmp_path: Path, capsys, option):
+    from vinkit.cli.main import main
+
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    assert main(["run", str(tmp_path), "--out", str(tmp_path / "t.txt"), "--calibrate", "extrinsics", option,
+                 str(blocker / "x")]) == 2
+    assert f"{option} {blocker / 'x'}: {blocker} is a file, not a folder" in capsys.readouterr().err
