@@ -94,6 +94,11 @@ class VioConfig:
             coefficient) the same for the intrinsics.
         calib_passes: with ``calibrate``, run the whole recording this many times, each pass
             from the calibration the previous one ended with (:func:`~.pipeline.run_vio`).
+        slam_landmarks: at most this many long-lived landmarks kept as states across
+            marginalizations (OpenVINS' SLAM features; :class:`~.window.WindowStore`): a landmark
+            of the frame about to leave the window that is still tracked stays, re-anchored,
+            instead of being marginalized with the frame; 0: every landmark leaves with its
+            anchor frame (a 1.4 s memory).
     """
 
     model: str = "cpi2"
@@ -139,6 +144,7 @@ class VioConfig:
     calib_sigma_center: float = 10.0
     calib_sigma_dist: float = 0.05
     calib_passes: int = 1
+    slam_landmarks: int = 0
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
@@ -174,6 +180,10 @@ class VioConfig:
             raise VinkitError(f"max_restarts must be a whole number >= 0, got {self.max_restarts!r}")
         if not (isinstance(self.calib_passes, int) and self.calib_passes >= 1):
             raise VinkitError(f"calib_passes must be a whole number >= 1, got {self.calib_passes!r}")
+        if not (isinstance(self.slam_landmarks, int) and self.slam_landmarks >= 0):
+            raise VinkitError(f"slam_landmarks must be a whole number >= 0, got {self.slam_landmarks!r}")
+        if self.slam_landmarks and self.solver != "schur":
+            raise VinkitError("slam_landmarks > 0 needs the native solver (solver='schur')")
         if self.calibration_groups() and self.solver != "schur":
             raise VinkitError("--calibrate needs the native solver (solver='schur')")
         if self.max_iterations < 1 or self.min_track_frames < 2:

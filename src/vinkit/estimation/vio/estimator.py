@@ -34,6 +34,7 @@ from vinkit.estimation.vio.window import (
     DensePrior,
     NavState,
     WindowStore,
+    rows_of,
 )
 from vinkit.geometry import gravity_vector
 from vinkit.geometry.so3 import Array
@@ -108,6 +109,8 @@ class SlidingWindowVio:
         self._gate_count = (0, 0)  # this frame's (dropped, checked) by :meth:`_gate`
         self._gated_last = np.zeros(0, np.int64)  # features whose observation the gate dropped last frame
         self._imu_cost = float("nan")
+        # SLAM landmarks' observations (store rows) and their errors after the last optimization.
+        self._slam_obs, self._slam_error = np.zeros(0, np.int64), np.zeros(0)
 
     # ------------------------------------------------------------------------------ outputs
     @property
@@ -131,19 +134,23 @@ class SlidingWindowVio:
         return self.store.state(k)
 
     def landmarks_world(self) -> tuple[np.ndarray, Array]:
-        """Feature ids (M,) and positions (M, 3) in W [m] of the landmarks in the window (eq. 108
-        inverted: ``p_C = [alpha, beta, 1] / rho`` in the anchor's camera 0, then ``p_W = R_WB
-        (R_BC p_C + p_BC) + p_WB`` with the anchor frame's current pose)."""
-        rows, p_W = self._world_points()
-        return self.store.lm_feat[rows].copy(), p_W
+        """Feature ids (M,) and positions (M, 3) in W [m] of the landmarks in the window, SLAM
+        landmarks last (eq. 108 inverted: ``p_C = [alpha, beta, 1] / rho`` in the anchor's camera
+        0, then ``p_W = R_WB (R_BC p_C + p_BC) + p_WB`` with the anchor frame's current pose, or
+        ``p_W = R_WC p_C + p_WC`` with a SLAM landmark's fixed anchor camera)."""
+        return self._world_points()
 
     def _world_points(self) -> tuple[np.ndarray, Array]:
-        """Landmark rows with a track in the window and their positions in W [m]."""
+        """Feature ids of the landmarks with a track in the window and of the SLAM landmarks, and
+        their positions in W [m]."""
         st = self.store
         pack = st.tracks()
-        if len(pack.rows) == 0:
-            return np.zeros(0, np.int64), np.zeros((0, 3))
-        return pack.rows, self._anchored_to_world(st.lm_x[pack.rows], pack.fr[pack.fr_start[:-1]])
+        p_lm = (self._anchored_to_world(st.lm_x[pack.rows], pack.fr[pack.fr_start[:-1]]) if len(pack.rows)
+                else np.zeros((0, 3)))
+        x = st.sl_x
+        p_C = np.column_stack([x[:, 0], x[:, 1], np.ones(len(x))]) / x[:, 2:3]
+        p_sl = np.einsum("nij,nj->ni", st.sl_R, p_C) + st.sl_p
+        return np.r_[st.lm_feat[pack.rows], st.sl_feat], np.vstack([p_lm, p_sl])
 
     def _anchored_to_world(self, x: Array, anchor: np.ndarray) -> Array:
         """``p_W`` [m] of inverse-depth points ``x = [alpha, beta, rho]`` (N, 3) anchored in camera 0
@@ -255,7 +262,7 @@ class SlidingWindowVio:
         self._check_divergence(t)
         # The window's fit: what the landmarks that survived the outlier test still miss by.
         fit = float(np.median(self._max_error)) * self.focal if len(self._max_error) else float("nan")
-        est = FrameEstimate(t, t_ns, self.state(k), len(st.lm_feat), timing,
+        est = FrameEstimate(t, t_ns, self.state(k), len(st.lm_feat) + len(st.sl_feat), timing,
                             self.pose_covariance(k) if self.cfg.covariance else None,
                             self.landmarks_world() if self.cfg.record_landmarks else None, fit, self._gate_count,
                             self._imu_cost, st.calib)
@@ -308,7 +315,7 @@ class SlidingWindowVio:
         ok = cams < self.ext.n_cams
         ok[ok] = self._gate(k, cams[ok], ids[ok], xy[ok])
         cams, ids, xy = cams[ok], ids[ok], xy[ok]
-        known = np.isin(ids, st.o_feat)
+        known = np.isin(ids, st.o_feat) | np.isin(ids, st.sl_feat)
         if not known.all():
             # Position of each new feature's first camera-0 observation in this frame.
             first0 = {}
@@ -319,7 +326,7 @@ class SlidingWindowVio:
         cams, ids, xy = cams[known], ids[known], xy[known]
         st.add_observations(k, cams, ids, xy, self._raw_pixels(cams, xy) if self._cameras else None)
         touched = np.unique(ids)
-        self._create_landmarks(touched[st.landmark_rows(touched) < 0])
+        self._create_landmarks(touched[(st.landmark_rows(touched) < 0) & (st.slam_rows(touched) < 0)])
 
     def _raw_pixels(self, cams: np.ndarray, xy: Array) -> Array:
         """The raw pixels that the file's camera models undistorted into ``xy`` (the measurements
@@ -348,13 +355,10 @@ class SlidingWindowVio:
         error is the state's, far smaller. ``omega`` is the bias-corrected gyro at the frame time,
         ``v_W`` a pose-only frame's last inertial estimate."""
         st = self.store
-        rows, p_W = self._world_points()
+        feats, p_W = self._world_points()
         vel = np.zeros((len(st.o_feat), 2))
-        if len(rows):
-            at = np.full(len(st.lm_feat), -1)
-            at[rows] = np.arange(len(rows))
-            j = st.landmark_rows(st.o_feat)
-            j = np.where(j >= 0, at[j], -1)
+        if len(feats):
+            j = rows_of(feats, st.o_feat)
             obs = np.flatnonzero(j >= 0)
             pos = st.o_frame[obs] - st.fid[0]
             R = st.R[pos]
@@ -380,13 +384,10 @@ class SlidingWindowVio:
         self._gate_count = (0, 0)
         if self.cfg.gate_px is None:
             return keep
-        rows, p_W = self._world_points()
-        if len(rows) == 0:
+        feats, p_W = self._world_points()
+        if len(feats) == 0:
             return keep
-        at = np.full(len(self.store.lm_feat), -1)
-        at[rows] = np.arange(len(rows))
-        j = self.store.landmark_rows(ids)
-        j = np.where(j >= 0, at[j], -1)
+        j = rows_of(feats, ids)
         has = j >= 0
         if has.sum() < 5:
             return keep
@@ -399,7 +400,9 @@ class SlidingWindowVio:
         # Off twice running: the track has moved to another point for good (a drifting or
         # switched tracker), so its landmark goes and the track restarts here.
         again = np.isin(bad_feats, self._gated_last)
-        self._restart_tracks(self.store.landmark_rows(np.unique(bad_feats[again])))
+        again_feats = np.unique(bad_feats[again])
+        self._restart_tracks(self.store.landmark_rows(again_feats))
+        self._drop_slam(self.store.slam_rows(again_feats))
         keep[np.flatnonzero(has)[bad][~again]] = False
         self._gated_last = bad_feats[~again]
         self._gate_count = (int(bad.sum()), int(has.sum()))
@@ -482,8 +485,27 @@ class SlidingWindowVio:
         st = self.store
         thr = self.cfg.max_reproj_px * self.sigma / self.cfg.sigma_px
         rho = st.lm_x[:, 2]
+        if len(st.sl_feat):
+            # A SLAM landmark keeps its past (in the prior); a bad observation in the window just goes.
+            st.keep_observations(~np.isin(np.arange(len(st.o_feat)), self._slam_obs[self._slam_error > thr]))
+            r = st.sl_x[:, 2]
+            self._drop_slam(np.flatnonzero((r < 0.5 / self.cfg.max_depth) | (r > 1.0 / self.cfg.min_depth)))
         bad = (rho < 0.5 / self.cfg.max_depth) | (rho > 1.0 / self.cfg.min_depth) | (self._max_error > thr)
         self._restart_tracks(np.flatnonzero(bad))
+
+    def _drop_slam(self, rows: np.ndarray) -> None:
+        """Remove the SLAM landmarks ``rows``: marginalized out of the prior (what they taught the
+        window stays), their in-window observations dropped; a later observation of the feature
+        starts a new track."""
+        rows = rows[rows >= 0]
+        if len(rows) == 0:
+            return
+        st = self.store
+        feats = st.sl_feat[rows]
+        st.prior = st.prior.eliminate({(int(f), "l") for f in feats})
+        st.remove_slam(rows)
+        st.keep_observations(~np.isin(st.o_feat, feats) | (st.o_frame == self._k))
+        st.trim_to_cam0_start(feats)
 
     def _restart_tracks(self, rows: np.ndarray) -> None:
         """Remove the landmarks ``rows``; their tracks restart from frame ``k`` (the older
@@ -512,9 +534,10 @@ class SlidingWindowVio:
 
             states = optimize_gtsam(self.store, prob.pack, self.ext, self.sigma, self.cfg, self.g)
             err = prob.tracks.max_error(states)
-        self.store.set_states((*(np.array(a) for a in states[:5]), states[5]))
+        self.store.set_states((*(np.array(a) for a in states[:5]), states[5], np.array(states[6])))
         self._max_error = np.zeros(len(self.store.lm_feat))
         self._max_error[prob.pack.rows] = err
+        self._slam_obs, self._slam_error = prob.slam.pack.idx, prob.slam.errors(states)
         self._imu_cost = prob.imu_cost(prob.states())
 
     # -------------------------------------------------------------------------- marginalization
@@ -530,21 +553,58 @@ class SlidingWindowVio:
         if st.n_frames - st.n_inertial > cfg.pose_window:
             k = int(st.fid[0])
             feats = np.unique(st.o_feat[st.o_frame == k])
+            self._promote(st.landmark_rows(feats))
             rows = st.landmark_rows(feats)
             rows = rows[rows >= 0]
             marg = [(k, "r"), (k, "p")]
             try:
-                st.prior = marginal_prior(st, self.ext, self.sigma, cfg.cauchy_k, marg, [], rows)
+                st.prior = marginal_prior(st, self.ext, self.sigma, cfg.cauchy_k, marg, [], rows, slam_frame=k)
             except DegenerateProblemError:
                 # Keep the estimator running: drop (not marginalize) the landmarks, retry the pose.
-                st.prior = marginal_prior(st, self.ext, self.sigma, cfg.cauchy_k, marg, [], np.zeros(0, np.int64))
+                st.prior = marginal_prior(st, self.ext, self.sigma, cfg.cauchy_k, marg, [], np.zeros(0, np.int64),
+                                          slam_frame=k)
             # The landmarks and all their in-window observations are now in the prior; a later
-            # observation of the same feature id starts a new segment.
+            # observation of the same feature id starts a new segment. The SLAM landmarks' frame-k
+            # observations are in the prior too; those left with none in the window leave it.
             lm_feats = st.lm_feat[rows]
             st.remove_landmarks(rows)
             st.keep_observations(~(np.isin(st.o_feat, lm_feats) | (st.o_frame == k)))
-            st.trim_to_cam0_start(np.setdiff1d(feats, lm_feats))
+            st.trim_to_cam0_start(np.setdiff1d(feats, np.r_[lm_feats, st.sl_feat]))
             st.drop_oldest_frame()
+            gone = np.flatnonzero(~np.isin(st.sl_feat, st.o_feat))
+            if len(gone):
+                st.prior = st.prior.eliminate({(int(f), "l") for f in st.sl_feat[gone]})
+                st.remove_slam(gone)
+
+    def _promote(self, rows: np.ndarray) -> None:
+        """Make up to ``slam_landmarks`` of the landmarks ``rows`` (those of the frame about to be
+        marginalized) long-lived states: those still tracked by camera 0 in the newest frame and
+        fitting within half the outlier threshold, longest tracks first. Each keeps its value,
+        re-anchored in its anchor frame's camera-0 pose frozen at the current estimate, and its
+        landmark prior moves into the dense prior (:class:`~.window.WindowStore`)."""
+        st = self.store
+        room = self.cfg.slam_landmarks - len(st.sl_feat)
+        rows = rows[rows >= 0]
+        if room <= 0 or len(rows) == 0 or len(self._max_error) != len(st.lm_feat):
+            return
+        live = st.o_feat[(st.o_frame == st.fid[-1]) & (st.o_cam == 0)]
+        thr = self.cfg.max_reproj_px * self.sigma / self.cfg.sigma_px
+        rows = rows[np.isin(st.lm_feat[rows], live) & (self._max_error[rows] < 0.5 * thr)]
+        if len(rows) == 0:
+            return
+        n_obs = np.array([np.count_nonzero(st.o_feat == f) for f in st.lm_feat[rows].tolist()])
+        rows = np.sort(rows[np.argsort(-n_obs, kind="stable")[:room]])
+        pack = st.tracks(rows)
+        rows = pack.rows
+        a = pack.fr[pack.fr_start[:-1]]
+        R_WC = st.R[a] @ self.ext.R_BC[0]
+        p_WC = st.R[a] @ self.ext.p_BC[0] + st.p[a]
+        feats = st.lm_feat[rows]
+        st.add_slam(feats, st.lm_x[rows], R_WC, p_WC)
+        st.prior = st.prior.with_diagonal([(int(f), "l") for f in feats], list(st.lm_x[rows]), st.lm_mean[rows],
+                                          st.lm_iv[rows])
+        st.remove_landmarks(rows)
+        self._max_error = np.delete(self._max_error, rows)
 
 
 @njit(cache=True)

@@ -41,7 +41,8 @@ from vinkit.estimation.vio.window import DensePrior, WindowStore
 __all__ = ["marginal_prior", "marginalize"]
 
 def marginal_prior(store: WindowStore, ext, sigma: float, cauchy_k: float | None,
-                   marg: list[tuple[int, str]], imu_frames: list[int], track_rows: np.ndarray) -> DensePrior:
+                   marg: list[tuple[int, str]], imu_frames: list[int], track_rows: np.ndarray,
+                   slam_frame: int | None = None) -> DensePrior:
     """Prior on the separator after eliminating the blocks ``marg`` (module docstring).
 
     Args:
@@ -50,25 +51,27 @@ def marginal_prior(store: WindowStore, ext, sigma: float, cauchy_k: float | None
         marg: state blocks ``(frame index, kind)`` to eliminate.
         imu_frames: frames ``k`` whose IMU factor ``k -> k+1`` is marginalized.
         track_rows: landmark rows whose tracks (and landmarks) are marginalized.
+        slam_frame: frame index whose observations of SLAM landmarks are marginalized (the
+            landmarks stay: they are in the old prior, hence in the separator).
 
     Raises:
         DegenerateProblemError: when the eliminated block is not positive definite.
     """
     pack = store.tracks(np.asarray(track_rows, np.int64))
-    prob = WindowProblem(store, ext, sigma, cauchy_k, pack=pack, imu_frames=imu_frames)
+    slam = store.slam_tracks(-1 if slam_frame is None else slam_frame)
+    prob = WindowProblem(store, ext, sigma, cauchy_k, pack=pack, imu_frames=imu_frames, slam_pack=slam)
     H, g, c, gHg = prob.system(prob.states())
     c -= 0.5 * gHg  # the landmarks' own minimum
     involved = set(store.prior.blocks) if store.prior is not None else set()
     for k in imu_frames:
         involved |= {(f, kind) for f in (k, k + 1) for kind in "rpvb"}
-    involved |= {(int(store.fid[f]), kind) for f in np.unique(pack.fr).tolist() for kind in "rp"}
+    involved |= {(int(store.fid[f]), kind) for f in np.unique(np.r_[pack.fr, slam.fr]).tolist() for kind in "rp"}
     if store.calib is not None:
         involved |= set(store.calib.blocks())  # kept in every prior (issue 16), never marginalized
     sep, rows_m, rows_s = [], [], []
-    for blk in store.blocks():
-        if blk not in involved:
-            continue
-        rows = store.block_rows(blk, prob.frame_off).tolist()
+    blocks = [blk for blk in store.blocks() if blk in involved]
+    for blk, rows in zip(blocks, store.block_rows(blocks, prob.frame_off), strict=True):
+        rows = rows.tolist()
         if blk in marg:
             rows_m += rows
         else:

@@ -107,7 +107,7 @@ def optimize_gtsam(store: WindowStore, pack: TrackPack, ext, sigma: float, cfg, 
 
 def states_of(store: WindowStore, pack: TrackPack, values: gtsam.Values) -> tuple:
     """The store's state tuple with the blocks read from ``values``."""
-    Rs, ps, vs, bs, lms, cal = store.copy_states()
+    Rs, ps, vs, bs, lms, cal, slam = store.copy_states()
     for i, k in enumerate(store.fid.tolist()):
         Rs[i] = values.atRot3(R(k)).matrix()
         ps[i] = values.atVector(P(k))
@@ -116,4 +116,4 @@ def states_of(store: WindowStore, pack: TrackPack, values: gtsam.Values) -> tupl
             bs[i] = values.atVector(B(k))
     for row in pack.rows.tolist():
         lms[row] = values.atVector(L(row))
-    return Rs, ps, vs, bs, lms, cal
+    return Rs, ps, vs, bs, lms, cal, slam

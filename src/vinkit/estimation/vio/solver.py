@@ -244,10 +244,11 @@ def _imu_normal(pks, pos0, Rs, ps, vs, bs, frame_off, H, g, jac):
 
 
 @njit(cache=True)
-def _prior_delta(kinds, pos, lin, Rs, ps, vs, bs, R_BC, p_BC, td, intr):
+def _prior_delta(kinds, pos, lin, Rs, ps, vs, bs, R_BC, p_BC, td, intr, sl):
     """``x [-] x_lin`` of every prior block (kind 0 r, 1 p, 2 v, 3 b, 4 extrinsics of camera
-    ``pos``, 5 time offset, 6 intrinsics of camera ``pos``; ``lin`` rows hold the linearization
-    point, a rotation flattened row-major, an extrinsic's translation after it)."""
+    ``pos``, 5 time offset, 6 intrinsics of camera ``pos``, 7 SLAM landmark row ``pos``; ``lin``
+    rows hold the linearization point, a rotation flattened row-major, an extrinsic's translation
+    after it)."""
     n = 0
     for q in range(kinds.shape[0]):
         n += _KIND_DIMS[kinds[q]]
@@ -255,7 +256,10 @@ def _prior_delta(kinds, pos, lin, Rs, ps, vs, bs, R_BC, p_BC, td, intr):
     o = 0
     for q in range(kinds.shape[0]):
         i = pos[q]
-        if kinds[q] == 6:
+        if kinds[q] == 7:
+            d[o:o + 3] = sl[i] - lin[q, :3]
+            o += 3
+        elif kinds[q] == 6:
             d[o:o + 8] = intr[i] - lin[q, :8]
             o += 8
         elif kinds[q] == 4:
@@ -277,8 +281,8 @@ def _prior_delta(kinds, pos, lin, Rs, ps, vs, bs, R_BC, p_BC, td, intr):
     return d
 
 
-_KINDS = {"r": 0, "p": 1, "v": 2, "b": 3, "t": 5, "x": 4, "k": 6}
-_KIND_DIMS = np.array([3, 3, 3, 6, 6, 1, 8], np.int64)  # by code of :func:`_kind_code`
+_KINDS = {"r": 0, "p": 1, "v": 2, "b": 3, "t": 5, "x": 4, "k": 6, "l": 7}
+_KIND_DIMS = np.array([3, 3, 3, 6, 6, 1, 8, 3], np.int64)  # by code of :func:`_kind_code`
 
 
 def _kind_code(kind: str) -> int:
@@ -312,13 +316,16 @@ class WindowProblem:
 
     def __init__(self, store: WindowStore, ext, sigma: float, cauchy_k: float | None,
                  pack: TrackPack | None = None, imu_frames: list[int] | None = None,
-                 with_prior: bool = True):
+                 with_prior: bool = True, slam_pack: TrackPack | None = None):
         self.store = store
         self.frame_off, self.n = store.frame_offsets()
-        self.calib_off = self.n - (store.calib.dim if store.calib is not None else 0)
+        self.slam_off = store.slam_offset()
+        self.calib_off = self.slam_off - (store.calib.dim if store.calib is not None else 0)
         self.first_inertial = store.first_inertial
         self.pack = store.tracks() if pack is None else pack
         self.tracks = _PackedTracks(self.pack, store, ext, sigma, cauchy_k, self.calib_off)
+        self.slam = _SlamTracks(store.slam_tracks() if slam_pack is None else slam_pack, store, self.tracks,
+                                self.slam_off, self.frame_off)
         frames = store.fid[self.first_inertial:-1].tolist() if imu_frames is None else imu_frames
         self.imu_pos = np.array([store.pos(k) for k in frames], np.int64)
         self.imu_pk = (np.stack([store.imu[k][1] for k in frames]) if frames
@@ -327,7 +334,9 @@ class WindowProblem:
         self.prior = prior
         if prior is not None:
             self.p_kinds = np.array([_kind_code(k) for _, k in prior.blocks], np.int64)
-            self.p_pos = np.array([int(k[1:]) if f < 0 and k[0] in "xk" else (0 if f < 0 else store.pos(f))
+            slam_row = {f: i for i, f in enumerate(store.sl_feat.tolist())}
+            self.p_pos = np.array([slam_row[f] if k == "l" else
+                                   int(k[1:]) if f < 0 and k[0] in "xk" else (0 if f < 0 else store.pos(f))
                                    for f, k in prior.blocks], np.int64)
             self.p_lin = np.zeros((len(prior.blocks), 12))
             for q, (blk, lin) in enumerate(zip(prior.blocks, prior.x_lin, strict=True)):
@@ -335,15 +344,15 @@ class WindowProblem:
                     self.p_lin[q, :12] = _lin_row(lin)
                 else:
                     self.p_lin[q, :lin.size] = np.ravel(lin)
-            self.p_rows = np.concatenate([store.block_rows(blk, self.frame_off) for blk in prior.blocks])
+            self.p_rows = np.concatenate(store.block_rows(prior.blocks, self.frame_off))
 
     def states(self) -> tuple:
         s = self.store
-        return s.R, s.p, s.v, s.b, s.lm_x, s.calib
+        return s.R, s.p, s.v, s.b, s.lm_x, s.calib, s.sl_x
 
     def cost(self, x: tuple) -> float:
         """Total cost ``0.5 sum |whitened r|^2`` (robust for the tracks) at states ``x``."""
-        return self.imu_cost(x) + self._prior_terms(x)[0] + self.tracks.cost(x)
+        return self.imu_cost(x) + self._prior_terms(x)[0] + self.tracks.cost(x) + self.slam.system(x, None, None)
 
     def imu_cost(self, x: tuple) -> float:
         """The IMU factors' part of :meth:`cost` (CPI eq. 97 residuals, whitened)."""
@@ -356,7 +365,7 @@ class WindowProblem:
         if self.prior is None:
             return 0.0, np.zeros(0)
         R_BC, p_BC, td, intr, _ = self.tracks.calib_values(x)
-        d = _prior_delta(self.p_kinds, self.p_pos, self.p_lin, *x[:4], R_BC, p_BC, td, intr)
+        d = _prior_delta(self.p_kinds, self.p_pos, self.p_lin, *x[:4], R_BC, p_BC, td, intr, x[6])
         Hd = self.prior.H @ d
         return self.prior.c + self.prior.b @ d + 0.5 * d @ Hd, self.prior.b + Hd
 
@@ -366,6 +375,7 @@ class WindowProblem:
         H = np.zeros((self.n, self.n))
         g = np.zeros(self.n)
         c = _imu_normal(self.imu_pk, self.imu_pos, Rs, ps, vs, bs, self.frame_off, H, g, True)
+        c += self.slam.system(x, H, g)
         if self.prior is not None:
             cp, grad = self._prior_terms(x)
             r = self.p_rows
@@ -387,8 +397,8 @@ class WindowProblem:
     def retract(self, x: tuple, dx: Array) -> tuple:
         out = _retract(*x[:4], x[4], dx, self.frame_off, self.first_inertial,
                        self.tracks.back_substitute(dx, self.frame_off))
-        cal = x[5].retract(dx[self.calib_off:]) if x[5] is not None and x[5].dim else x[5]
-        return (*out, cal)
+        cal = x[5].retract(dx[self.calib_off:self.slam_off]) if x[5] is not None and x[5].dim else x[5]
+        return (*out, cal, x[6] + dx[self.slam_off:].reshape(-1, 3))
 
 
 def optimize_window(prob: WindowProblem, max_iterations: int, rel_tol: float = 1e-4) -> tuple[tuple, Array]:
@@ -451,6 +461,7 @@ class _PackedTracks:
         cal = store.calib
         n_c = cal.dim if cal is not None else 0
         self.ccols = calib_off + np.arange(n_c, dtype=np.int64)
+        self.n_dense = calib_off + n_c  # the frame and calibration rows
         self.Hlc = np.zeros((T, 3, n_c))
         C = len(ext.R_BC)
         self.ext_col = cal.ext_col if cal is not None else np.full(C, -1, np.int64)
@@ -493,13 +504,15 @@ class _PackedTracks:
         ``x`` and ``sum g_l^T H_ll^-1 g_l``."""
         T = len(self.rows)
         # All tracks' rank-3 updates in one product: the window's tracks mostly span all its
-        # frames, so M is nearly dense and BLAS beats scattering each track's n_p^2 block.
-        M = np.zeros((3 * T, S.shape[0]))
+        # frames, so M is nearly dense and BLAS beats scattering each track's n_p^2 block. The
+        # SLAM landmarks' rows (last) never couple to an eliminated landmark.
+        n0 = self.n_dense
+        M = np.zeros((3 * T, n0))
         m = np.zeros(3 * T)
         out = _tracks_eliminate(*self._args(x), frame_off, lam, S, s, diag, self.Hinv, self.gl, self.Hlp,
                                 self.hp_start, M, m, self.ccols, self.Hlc)
-        S -= M.T @ M
-        s -= M.T @ m
+        S[:n0, :n0] -= M.T @ M
+        s[:n0] -= M.T @ m
         return out
 
     def back_substitute(self, dx: Array, frame_off) -> Array:
@@ -509,6 +522,104 @@ class _PackedTracks:
         dl = np.zeros((self._n_landmarks, 3))
         dl[self.rows] = dl_t
         return dl
+
+
+class _SlamTracks:
+    """The SLAM landmarks' tracks (:meth:`~.window.WindowStore.slam_tracks`): their landmarks are
+    dense states (rows ``slam_off + 3 * row``), so their normal equations go straight into the
+    frame system (no elimination). Each is evaluated by the same :func:`_track_kernel` as the
+    eliminated tracks, with the fixed anchor camera as a virtual camera ``-1`` of identity
+    extrinsics at slot 0 (its pose and extrinsic columns are constants, dropped)."""
+
+    def __init__(self, pack: TrackPack, store: WindowStore, tracks: _PackedTracks, slam_off: int,
+                 frame_off: np.ndarray):
+        self.pack = pack
+        self.frame_off = frame_off
+        self.tracks = tracks
+        self.aR = store.sl_R[pack.rows]
+        self.ap = store.sl_p[pack.rows]
+        self.lcols = slam_off + 3 * pack.rows
+
+    def _args(self, x: tuple, sigma: float, k: float) -> tuple:
+        tr, pk = self.tracks, self.pack
+        R_BC, p_BC, td, intr, models = tr.calib_values(x)
+        return (np.ascontiguousarray(x[6][pk.rows]), self.aR, self.ap, x[0], x[1], pk.fr, pk.fr_start, pk.slot,
+                pk.cams + 1, pk.px if tr.pixel else pk.xy, pk.obs_start,
+                np.concatenate([np.eye(3)[None], R_BC]), np.concatenate([np.zeros((1, 3)), p_BC]),
+                sigma * tr.px_scale, k, td, pk.vel, np.r_[-1, tr.ext_col], tr.td_col,
+                np.concatenate([np.zeros((1, 8)), intr]), np.r_[0, models], np.r_[-1, tr.intr_col])
+
+    def system(self, x: tuple, H: Array | None, g: Array | None) -> float:
+        """Cost of the SLAM tracks at ``x``; with ``H``, ``g`` their normal equations are added."""
+        if len(self.pack.rows) == 0:
+            return 0.0
+        tr = self.tracks
+        jac = H is not None
+        return _slam_kernel(*self._args(x, tr.sigma, tr.k), self.frame_off, self.lcols, tr.ccols,
+                            H if jac else np.zeros((0, 0)), g if jac else np.zeros(0), jac, np.zeros(0))
+
+    def errors(self, x: tuple) -> Array:
+        """Per observation of the pack (its order): the larger ``|Pi(h) - z|`` component, in
+        normalized units (as :meth:`_PackedTracks.max_error`)."""
+        out = np.zeros(len(self.pack.slot))
+        if len(out):
+            _slam_kernel(*self._args(x, 1.0, 0.0), self.frame_off, self.lcols, self.tracks.ccols,
+                         np.zeros((0, 0)), np.zeros(0), False, out)
+        return out
+
+
+@njit(cache=True)
+def _slam_kernel(xs, aR, ap, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, td, vel,
+                 ext_col, td_col, intr, models, intr_col, frame_off, lcols, ccols, H, g, jac, err):
+    """Cost of the SLAM tracks (see :class:`_SlamTracks`); with ``jac`` their normal equations
+    ``J^T J``, ``-J^T r`` are added to ``H``, ``g`` over the columns landmark (3), observing pose
+    (6) and calibration; a non-empty ``err`` receives each observation's larger absolute residual
+    component."""
+    c = 0.0
+    C = ccols.shape[0] if jac else 0
+    nc = 9 + C
+    idx = np.empty(nc, np.int64)
+    val = np.empty(nc)
+    for t in range(xs.shape[0]):
+        f0, f1 = fr_start[t], fr_start[t + 1]
+        Rt = np.empty((f1 - f0 + 1, 3, 3))
+        pt = np.empty((f1 - f0 + 1, 3))
+        Rt[0], pt[0] = aR[t], ap[t]
+        for i in range(f1 - f0):
+            Rt[i + 1], pt[i + 1] = Rs[fr[f0 + i]], ps[fr[f0 + i]]
+        o0, o1 = obs_start[t], obs_start[t + 1]
+        r, J, Jc = _track_kernel(xs[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, jac,
+                                 td, vel[o0:o1], ext_col, td_col, C, intr, models, intr_col)
+        c += 0.5 * (r @ r)
+        if err.shape[0] > 0:
+            for n in range(o1 - o0):
+                err[o0 + n] = max(abs(r[2 * n]), abs(r[2 * n + 1]))
+        if not jac:
+            continue
+        for i in range(3):
+            idx[i] = lcols[t] + i
+        for i in range(C):
+            idx[9 + i] = ccols[i]
+        for n in range(o1 - o0):
+            fo = frame_off[fr[f0 + slot[o0 + n] - 1]]
+            for i in range(6):
+                idx[3 + i] = fo + i
+            for row in (2 * n, 2 * n + 1):
+                for a in range(3):
+                    val[a] = J[row, a]
+                for a in range(6):
+                    val[3 + a] = J[row, 9 + a]
+                for a in range(C):
+                    val[9 + a] = Jc[row, a]
+                rr = r[row]
+                for a in range(nc):
+                    va = val[a]
+                    if va == 0.0:
+                        continue
+                    g[idx[a]] -= va * rr
+                    for b in range(nc):
+                        H[idx[a], idx[b]] += va * val[b]
+    return c
 
 
 @njit(cache=True)

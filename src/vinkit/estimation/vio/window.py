@@ -19,14 +19,22 @@ window with velocity and biases, the older ones are pose-only clones):
 * ``imu``: frame index ``k`` -> preintegrated measurement of ``[t_k, t_k+1]`` (inertial frames);
 * ``prior``: the dense marginal prior (:class:`DensePrior`, CPI eq. 28–35);
 * ``calib``: the camera-IMU calibration the window estimates (:class:`Calibration`), or ``None``
-  when the calibration file is taken as exact.
+  when the calibration file is taken as exact;
+* long-lived (*SLAM*) landmarks ``sl_feat`` (S,) feature id, ``sl_x`` (S, 3) inverse depth
+  ``[alpha, beta, rho]`` in a *fixed* anchor camera ``sl_R`` (S, 3, 3) ``R_WC``, ``sl_p`` (S, 3)
+  ``p_WC`` [m] (the camera-0 pose of the landmark's anchor frame when it became a state, frozen:
+  a change of variables, so the anchor frame can leave the window while the landmark stays).
+  They are states of the dense system, kept in every prior across marginalizations like
+  OpenVINS' SLAM features, and leave it (marginalized out of the prior) once their track has no
+  observation left in the window. Their observations are the rows of ``o_*`` with their ids.
 
 State blocks are named ``(frame index, kind)`` with kind ``r`` (3, right perturbation of
 ``R_WB``), ``p`` (3), ``v`` (3), ``b`` (6); the solver orders them per frame ``r, p, v, b``.
 Calibration blocks have frame index ``-1``: ``x<j>`` (6, camera ``j``'s extrinsics
 ``[dtheta, dp]``, right perturbation of ``R_BC``), ``t`` (1, the time offset) and ``k<j>`` (8,
 camera ``j``'s intrinsics ``[fu, fv, cu, cv, d0..d3]``); they follow the frames in the solver's
-rows and are never marginalized (kept, not cloned).
+rows and are never marginalized (kept, not cloned). A SLAM landmark's block is ``(feature id,
+"l")`` (3, ``[alpha, beta, rho]``); these follow the calibration rows.
 """
 
 from __future__ import annotations
@@ -39,7 +47,7 @@ import numpy as np
 from vinkit.geometry import Exp, Log
 from vinkit.geometry.so3 import Array
 
-__all__ = ["CALIB_GROUPS", "Calibration", "DensePrior", "NavState", "TrackPack", "WindowStore", "block_dim"]
+__all__ = ["CALIB_GROUPS", "Calibration", "DensePrior", "NavState", "TrackPack", "WindowStore", "block_dim", "rows_of"]
 
 _FRAME_DIMS = {"r": 3, "p": 3, "v": 3, "b": 6}
 #: First row of each block inside its frame's solver rows ``[r, p, v, b]``.
@@ -54,7 +62,7 @@ def block_dim(kind: str) -> int:
     """Dimension of a state block of ``kind`` (frame kinds ``r p v b``, calibration ``x<j>``, ``t``)."""
     if kind in _FRAME_DIMS:
         return _FRAME_DIMS[kind]
-    return {"x": 6, "k": 8}.get(kind[0], 1)
+    return {"x": 6, "k": 8, "l": 3}.get(kind[0], 1)
 
 
 def _boxminus(kind: str, x: Array, lin: Array) -> Array:
@@ -197,6 +205,39 @@ class DensePrior:
         parts = [_boxminus(blk[1], value_of(blk), lin) for blk, lin in zip(self.blocks, self.x_lin, strict=True)]
         return np.concatenate(parts) if parts else np.zeros(0)
 
+    def with_diagonal(self, blocks: list[tuple[int, str]], x: list[Array], mean: Array, inv_var: Array) -> DensePrior:
+        """This prior plus the independent diagonal priors ``0.5 sum inv_var (x - mean)^2`` of new
+        vector blocks (rows of ``mean``/``inv_var``), linearized at their values ``x`` (exact: they
+        are quadratic)."""
+        d = np.concatenate([np.asarray(v, float) - m for v, m in zip(x, mean, strict=True)])
+        iv = np.concatenate(list(inv_var))
+        H = np.zeros((len(self.b) + len(iv),) * 2)
+        H[:len(self.b), :len(self.b)] = self.H
+        H[len(self.b):, len(self.b):] = np.diag(iv)
+        return DensePrior(self.blocks + list(blocks), self.x_lin + [np.array(v, float) for v in x], H,
+                          np.concatenate([self.b, iv * d]), self.c + 0.5 * float(iv @ d**2))
+
+    def eliminate(self, drop: set[tuple[int, str]]) -> DensePrior:
+        """The prior with the blocks ``drop`` marginalized out (Schur complement of the quadratic,
+        CPI eq. 28: ``H_ss - H_sm H_mm^-1 H_ms``, ``b_s - H_sm H_mm^-1 b_m``, ``c - 0.5 b_m^T
+        H_mm^-1 b_m``)."""
+        offs = self.offsets()
+        m, s, keep = [], [], []
+        for q, blk in enumerate(self.blocks):
+            rows = list(range(offs[q], offs[q] + block_dim(blk[1])))
+            if blk in drop:
+                m += rows
+            else:
+                s += rows
+                keep.append(q)
+        if not m:
+            return self
+        L = np.linalg.cholesky(self.H[np.ix_(m, m)])
+        K = np.linalg.solve(L, np.column_stack([self.H[np.ix_(m, s)], self.b[m]]))
+        S = self.H[np.ix_(s, s)] - K[:, :-1].T @ K[:, :-1]
+        return DensePrior([self.blocks[q] for q in keep], [self.x_lin[q] for q in keep], 0.5 * (S + S.T),
+                          self.b[s] - K[:, :-1].T @ K[:, -1], self.c - 0.5 * float(K[:, -1] @ K[:, -1]))
+
 
 @dataclass
 class TrackPack:
@@ -204,7 +245,8 @@ class TrackPack:
 
     ``rows``: landmark row of each track (T,); ``fr`` frame positions of the tracks' frames
     (anchor first), ``fr_start`` (T+1,); ``slot`` (per observation, 0 = anchor frame), ``cams``,
-    ``xy``, ``vel`` (image velocities [1/s]), ``px`` (raw pixels), ``obs_start`` (T+1,).
+    ``xy``, ``vel`` (image velocities [1/s]), ``px`` (raw pixels), ``obs_start`` (T+1,), ``idx``
+    (the store's observation row of each).
     """
 
     rows: np.ndarray
@@ -216,6 +258,7 @@ class TrackPack:
     obs_start: np.ndarray
     vel: Array
     px: Array
+    idx: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # store row of each observation
 
 
 @dataclass
@@ -244,6 +287,10 @@ class WindowStore:
     imu: dict = field(default_factory=dict)
     prior: DensePrior | None = None
     calib: Calibration | None = None
+    sl_feat: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    sl_x: Array = field(default_factory=lambda: np.zeros((0, 3)))
+    sl_R: Array = field(default_factory=lambda: np.zeros((0, 3, 3)))
+    sl_p: Array = field(default_factory=lambda: np.zeros((0, 3)))
 
     # ------------------------------------------------------------------------------- frames
     @property
@@ -285,6 +332,8 @@ class WindowStore:
                         self.b[j, 3:].copy())
 
     def block_value(self, blk: tuple[int, str]) -> Array:
+        if blk[1] == "l":
+            return self.sl_x[self.slam_rows(np.array([blk[0]]))[0]]
         if blk[0] < 0:
             return self.calib.block_value(blk[1])
         i = self.pos(blk[0])
@@ -295,46 +344,53 @@ class WindowStore:
         out = []
         for i, k in enumerate(self.fid.tolist()):
             out += [(k, "r"), (k, "p")] + ([(k, "v"), (k, "b")] if i >= self.first_inertial else [])
-        return out + (self.calib.blocks() if self.calib is not None else [])
+        out += self.calib.blocks() if self.calib is not None else []
+        return out + [(f, "l") for f in self.sl_feat.tolist()]
 
-    def block_rows(self, blk: tuple[int, str], frame_off: np.ndarray) -> np.ndarray:
-        """Solver rows of block ``blk`` given the frames' first rows ``frame_off`` (:meth:`frame_offsets`)."""
-        if blk[0] < 0:
-            c = self.calib
-            o = self.calib_offset() + c.block_col(blk[1])
-        else:
-            o = int(frame_off[self.pos(blk[0])]) + _BLOCK_ROW[blk[1]]
-        return np.arange(o, o + block_dim(blk[1]))
+    def block_rows(self, blocks: list[tuple[int, str]], frame_off: np.ndarray) -> list[np.ndarray]:
+        """Solver rows of each block of ``blocks`` given the frames' first rows ``frame_off``
+        (:meth:`frame_offsets`)."""
+        slam0 = self.slam_offset()
+        calib0 = slam0 - (self.calib.dim if self.calib is not None else 0)
+        slam_row = {f: i for i, f in enumerate(self.sl_feat.tolist())}
+        out = []
+        for blk in blocks:
+            if blk[1] == "l":
+                o = slam0 + 3 * slam_row[blk[0]]
+            elif blk[0] < 0:
+                o = calib0 + self.calib.block_col(blk[1])
+            else:
+                o = int(frame_off[self.pos(blk[0])]) + _BLOCK_ROW[blk[1]]
+            out.append(np.arange(o, o + block_dim(blk[1])))
+        return out
 
     def frame_offsets(self) -> tuple[np.ndarray, int]:
-        """First solver row of each frame and the number of state unknowns (calibration included)."""
+        """First solver row of each frame and the number of state unknowns (calibration and SLAM
+        landmarks included)."""
         dims = np.where(np.arange(self.n_frames) >= self.first_inertial, 15, 6)
         off = np.concatenate([[0], np.cumsum(dims)]).astype(np.int64)
-        return off[:-1], int(off[-1]) + (self.calib.dim if self.calib is not None else 0)
+        return off[:-1], int(off[-1]) + (self.calib.dim if self.calib is not None else 0) + 3 * len(self.sl_feat)
 
     def calib_offset(self) -> int:
         """First solver row of the calibration states (they follow every frame's)."""
-        return self.frame_offsets()[1] - (self.calib.dim if self.calib is not None else 0)
+        return self.slam_offset() - (self.calib.dim if self.calib is not None else 0)
+
+    def slam_offset(self) -> int:
+        """First solver row of the SLAM landmarks (they follow the calibration's)."""
+        return self.frame_offsets()[1] - 3 * len(self.sl_feat)
 
     def copy_states(self) -> tuple:
-        """``(R, p, v, b, lms, calib)``: the solver's state tuple (``calib`` is immutable)."""
-        return self.R.copy(), self.p.copy(), self.v.copy(), self.b.copy(), self.lm_x.copy(), self.calib
+        """``(R, p, v, b, lms, calib, slam)``: the solver's state tuple (``calib`` is immutable)."""
+        return (self.R.copy(), self.p.copy(), self.v.copy(), self.b.copy(), self.lm_x.copy(), self.calib,
+                self.sl_x.copy())
 
     def set_states(self, states: tuple) -> None:
-        self.R, self.p, self.v, self.b, self.lm_x, self.calib = states
+        self.R, self.p, self.v, self.b, self.lm_x, self.calib, self.sl_x = states
 
     # --------------------------------------------------------------------------- landmarks
     def landmark_rows(self, feats: np.ndarray) -> np.ndarray:
         """Landmark row of each feature id in ``feats`` (-1 where the feature has none)."""
-        out = np.full(len(feats), -1, np.int64)
-        if len(self.lm_feat) == 0 or len(feats) == 0:
-            return out
-        order = np.argsort(self.lm_feat, kind="stable")
-        srt = self.lm_feat[order]
-        i = np.minimum(np.searchsorted(srt, feats), len(srt) - 1)
-        hit = srt[i] == feats
-        out[hit] = order[i[hit]]
-        return out
+        return rows_of(self.lm_feat, feats)
 
     def add_landmark(self, feat: int, x: Array, inv_var: Array) -> None:
         self.lm_feat = np.append(self.lm_feat, feat)
@@ -347,6 +403,34 @@ class WindowStore:
         keep[rows] = False
         for name in ("lm_feat", "lm_x", "lm_mean", "lm_iv"):
             setattr(self, name, getattr(self, name)[keep])
+
+    # ----------------------------------------------------------------------- SLAM landmarks
+    def slam_rows(self, feats: np.ndarray) -> np.ndarray:
+        """SLAM landmark row of each feature id in ``feats`` (-1 where it is not one)."""
+        return rows_of(self.sl_feat, feats)
+
+    def add_slam(self, feats: np.ndarray, x: Array, R_WC: Array, p_WC: Array) -> None:
+        """New SLAM landmarks (ids, ``[alpha, beta, rho]``, fixed anchor camera poses)."""
+        self.sl_feat = np.concatenate([self.sl_feat, np.asarray(feats, np.int64)])
+        self.sl_x = np.concatenate([self.sl_x, np.asarray(x, float).reshape(-1, 3)])
+        self.sl_R = np.concatenate([self.sl_R, np.asarray(R_WC, float).reshape(-1, 3, 3)])
+        self.sl_p = np.concatenate([self.sl_p, np.asarray(p_WC, float).reshape(-1, 3)])
+
+    def remove_slam(self, rows: np.ndarray) -> None:
+        keep = np.ones(len(self.sl_feat), bool)
+        keep[rows] = False
+        for name in ("sl_feat", "sl_x", "sl_R", "sl_p"):
+            setattr(self, name, getattr(self, name)[keep])
+
+    def slam_tracks(self, frame: int | None = None) -> TrackPack:
+        """The SLAM landmarks' observations (all, or only those of frame index ``frame``) as flat
+        tracks: ``rows`` SLAM rows, ``fr`` the observing frames' positions, ``slot`` 1-based
+        (slot 0 is the fixed anchor, no frame)."""
+        rows_of_obs = self.slam_rows(self.o_feat)
+        sel = rows_of_obs >= 0
+        if frame is not None:
+            sel &= self.o_frame == frame
+        return _pack(self, np.flatnonzero(sel), rows_of_obs, anchor_slot=True)
 
     # ------------------------------------------------------------------------ observations
     def add_observations(self, k: int, cams: np.ndarray, feats: np.ndarray, xy: Array,
@@ -396,26 +480,42 @@ class WindowStore:
 
     def tracks(self, rows: np.ndarray | None = None) -> TrackPack:
         """The landmark tracks as flat arrays (all landmarks, or the landmark ``rows``)."""
-        if rows is not None and len(rows) == 0:
-            z = np.zeros(0, np.int64)
-            return TrackPack(z, z, np.zeros(1, np.int64), z, z, np.zeros((0, 2)), np.zeros(1, np.int64),
-                             np.zeros((0, 2)), np.zeros((0, 2)))
         lm_of_obs = self.landmark_rows(self.o_feat)
+        if rows is not None and len(rows) == 0:
+            return _pack(self, np.zeros(0, np.int64), lm_of_obs)
         sel = lm_of_obs >= 0 if rows is None else np.isin(lm_of_obs, rows)
-        idx = np.flatnonzero(sel)
-        lm = lm_of_obs[idx]
-        order = np.argsort(lm, kind="stable")  # arrival (= frame) order inside a track
-        idx, lm = idx[order], lm[order]
-        fpos = self.o_frame[idx] - self.fid[0]  # frames are consecutive indices
-        new_track = np.r_[True, lm[1:] != lm[:-1]] if len(lm) else np.zeros(0, bool)
-        new_pair = new_track | np.r_[True, fpos[1:] != fpos[:-1]] if len(lm) else np.zeros(0, bool)
-        track_id = np.cumsum(new_track) - 1
-        pair_id = np.cumsum(new_pair) - 1
-        tr_first_pair = pair_id[new_track]
-        slot = pair_id - tr_first_pair[track_id]
-        fr_start = np.r_[tr_first_pair, pair_id[-1] + 1 if len(lm) else 0].astype(np.int64)
-        obs_start = np.r_[np.flatnonzero(new_track), len(lm)].astype(np.int64)
-        return TrackPack(lm[new_track], fpos[new_pair].astype(np.int64), fr_start, slot.astype(np.int64),
-                         self.o_cam[idx], np.ascontiguousarray(self.o_xy[idx]), obs_start,
-                         *(np.ascontiguousarray(getattr(self, f)[idx]) if f in self._obs_fields() else np.zeros((0, 2))
-                           for f in ("o_vel", "o_px")))
+        return _pack(self, np.flatnonzero(sel), lm_of_obs)
+
+
+def rows_of(ids: np.ndarray, feats: np.ndarray) -> np.ndarray:
+    """Position in ``ids`` of each of ``feats`` (-1 where absent)."""
+    out = np.full(len(feats), -1, np.int64)
+    if len(ids) == 0 or len(feats) == 0:
+        return out
+    order = np.argsort(ids, kind="stable")
+    srt = ids[order]
+    i = np.minimum(np.searchsorted(srt, feats), len(srt) - 1)
+    hit = srt[i] == feats
+    out[hit] = order[i[hit]]
+    return out
+
+
+def _pack(st: WindowStore, idx: np.ndarray, owner: np.ndarray, anchor_slot: bool = False) -> TrackPack:
+    """The observations ``idx`` grouped into tracks by ``owner[idx]`` (their landmark row), frame
+    order inside a track; ``anchor_slot``: slots count from 1 (slot 0 is a fixed anchor, no frame)."""
+    lm = owner[idx]
+    order = np.argsort(lm, kind="stable")  # arrival (= frame) order inside a track
+    idx, lm = idx[order], lm[order]
+    fpos = st.o_frame[idx] - (st.fid[0] if len(st.fid) else 0)  # frames are consecutive indices
+    new_track = np.r_[True, lm[1:] != lm[:-1]] if len(lm) else np.zeros(0, bool)
+    new_pair = new_track | np.r_[True, fpos[1:] != fpos[:-1]] if len(lm) else np.zeros(0, bool)
+    track_id = np.cumsum(new_track) - 1
+    pair_id = np.cumsum(new_pair) - 1
+    tr_first_pair = pair_id[new_track]
+    slot = pair_id - tr_first_pair[track_id] + int(anchor_slot)
+    fr_start = np.r_[tr_first_pair, pair_id[-1] + 1 if len(lm) else 0].astype(np.int64)
+    obs_start = np.r_[np.flatnonzero(new_track), len(lm)].astype(np.int64)
+    return TrackPack(lm[new_track], fpos[new_pair].astype(np.int64), fr_start, slot.astype(np.int64),
+                     st.o_cam[idx], np.ascontiguousarray(st.o_xy[idx]), obs_start,
+                     *(np.ascontiguousarray(getattr(st, f)[idx]) if f in st._obs_fields() else np.zeros((0, 2))
+                       for f in ("o_vel", "o_px")), idx)
