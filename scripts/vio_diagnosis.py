@@ -35,8 +35,9 @@ VARIANTS = ("default", "gt_init", "no_imu_noise", "no_pixel_noise", "no_noise", 
 
 
 def trial(seed: int, path: str, duration: float | None, mono: bool, variant: str, features: int,
-          sampling: str = "linear") -> dict:
-    """One run; returns its errors and cost (a Monte Carlo trial of ``vinkit.sim.run_trials``)."""
+          sampling: str = "linear", config: str = "") -> dict:
+    """One run; returns its errors and cost (a Monte Carlo trial of ``vinkit.sim.run_trials``).
+    ``config``: ``VioConfig`` fields to set, ``"name=value,name=value"`` (YAML values)."""
     from vinkit.datasets import groundtruth_to_tum, shared_dir
     from vinkit.estimation.vio.config import VioConfig
     from vinkit.estimation.vio.pipeline import VioInput, run_vio
@@ -62,7 +63,7 @@ def trial(seed: int, path: str, duration: float | None, mono: bool, variant: str
     inp = VioInput(data.imu, EUROC_IMU_NOISE, data.tracks, data.calibs, data.trajectory.t_origin_ns, name)
     scale = {"window_2x": 2, "window_4x": 4}.get(variant, 1)
     cfg = VioConfig(inertial_window=6 * scale, pose_window=8 * scale, covariance=variant != "default",
-                    imu_sampling=sampling)
+                    imu_sampling=sampling, **parse_overrides(config))
     if variant == "default":
         res = run_vio(inp, cfg, init="auto")
     else:
@@ -85,6 +86,13 @@ def trial(seed: int, path: str, duration: float | None, mono: bool, variant: str
     return out
 
 
+def parse_overrides(text: str) -> dict:
+    """``"name=value,..."`` -> ``{name: value}`` with YAML-typed values (``--config`` of the scripts)."""
+    import yaml
+
+    return {k.strip(): yaml.safe_load(v) for k, v in (kv.split("=", 1) for kv in text.split(",") if kv.strip())}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--path", default="udel_gore", choices=sorted(PATHS))
@@ -94,6 +102,8 @@ def main() -> None:
     ap.add_argument("--variants", nargs="+", default=list(VARIANTS[:5]), choices=VARIANTS)
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--sampling", default="linear", choices=["linear", "hold"], help="VioConfig.imu_sampling")
+    ap.add_argument("--config", nargs="+", default=[""],
+                    help="VioConfig fields per setting, e.g. slam_landmarks=60 (each a separate setting)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", help="write the table here")
     args = ap.parse_args()
@@ -102,12 +112,12 @@ def main() -> None:
     tic = time.perf_counter()
     res = run_trials(trial, {"path": [args.path], "duration": [args.duration], "mono": [args.mono],
                              "variant": args.variants, "features": [args.features],
-                             "sampling": [args.sampling]},
+                             "sampling": [args.sampling], "config": args.config},
                      seeds=args.seeds, workers=args.workers)
     table = res.table
     if table["error"].notna().any():
         print(table[table["error"].notna()][["variant", "seed", "error"]].to_string())
-    cols = [c for c in ("variant", "seed", "init", "ate_m", "rot_deg", "rpe7_m", "rpe14_m", "rpe21_m", "nees_mean",
+    cols = [c for c in ("variant", "config", "seed", "init", "ate_m", "rot_deg", "rpe7_m", "rpe14_m", "rpe21_m", "nees_mean",
                         "nees_in_band", "ms_per_frame") if c in table]
     print(f"{args.path}, {'mono' if args.mono else 'stereo'}, {args.features} features, {args.sampling} sampling, "
           f"{time.perf_counter() - tic:.0f} s")

@@ -1,0 +1,144 @@
+"""Long-lived (SLAM) landmarks of the sliding window (``VioConfig.slam_landmarks``, issue 19)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_vio_window import errors, run
+from vio_simdata import circle_sequence
+
+from vinkit.errors import VinkitError
+from vinkit.estimation.vio.config import VioConfig
+from vinkit.estimation.vio.estimator import NavState, SlidingWindowVio
+from vinkit.estimation.vio.solver import WindowProblem, _retract
+from vinkit.estimation.vio.window import DensePrior
+
+
+def _run_slam(seq, cfg):
+    """Run ``seq`` and record, per frame, the SLAM landmarks' ids after the marginalization."""
+    vio = SlidingWindowVio(seq.ext, seq.imu_t, seq.gyro, seq.accel, _noise(), 450.0, cfg)
+    vio.initialize(seq.frame_t[0], 0, *seq.obs[0], NavState(seq.R[0], seq.p[0], seq.v[0], np.zeros(3), np.zeros(3)))
+    out, ids = [], []
+    for i in range(1, len(seq.frame_t)):
+        out.append(vio.add_frame(seq.frame_t[i], i, *seq.obs[i]))
+        ids.append(vio.store.sl_feat.copy())
+    return vio, out, ids
+
+
+def _noise():
+    from vinkit.sensors import EUROC_IMU_NOISE
+
+    return EUROC_IMU_NOISE
+
+
+def test_noise_free_slam_landmarks_outlive_the_window_and_stay_exact():
+    """Noise-free data: the estimate with SLAM landmarks is the truth after many marginalizations,
+    the landmarks it keeps are the true points, and they live far longer than the 6-frame window
+    (re-anchoring is a change of variables, not an approximation)."""
+    seq = circle_sequence(duration=3.0, n_landmarks=250, stereo=True)
+    cfg = VioConfig(inertial_window=3, pose_window=3, slam_landmarks=15, record_landmarks=True)
+    vio, out, ids = _run_slam(seq, cfg)
+    ep, er = errors(seq, out)
+    assert ep.max() < 1e-6 and er.max() < 1e-6
+    assert 0 < len(vio.store.sl_feat) <= 15
+    # Frames each SLAM id was a state: longer than the window's 6 frames.
+    life = {}
+    for frame_ids in ids:
+        for f in frame_ids.tolist():
+            life[f] = life.get(f, 0) + 1
+    assert max(life.values()) > 12
+    feats, p_W = vio.landmarks_world()
+    slam = np.isin(feats, vio.store.sl_feat)
+    assert slam.sum() == len(vio.store.sl_feat)
+    np.testing.assert_allclose(p_W[slam], seq.landmarks[feats[slam]], atol=1e-5)
+    # Every SLAM landmark is a block of the prior (its past observations live there).
+    assert {(int(f), "l") for f in vio.store.sl_feat} <= set(vio.store.prior.blocks)
+
+
+def _noisy_slam_window():
+    seq = circle_sequence(duration=2.5, n_landmarks=250, stereo=True, pixel_sigma=1.0, seed=5)
+    cfg = VioConfig(inertial_window=3, pose_window=3, slam_landmarks=10)
+    vio, _, _ = _run_slam(seq, cfg)
+    assert len(vio.store.sl_feat) > 3
+    return vio
+
+
+def test_slam_normal_equations_are_the_gradient_of_their_cost():
+    """``-g`` of the IMU factors, the dense prior (with its SLAM blocks) and the SLAM tracks
+    (Cauchy-robust) against central differences of their cost along random directions of every
+    frame state and SLAM landmark, at a perturbed (non-zero residual) point."""
+    vio = _noisy_slam_window()
+    st = vio.store
+    rng = np.random.default_rng(0)
+    st.sl_x = st.sl_x + rng.normal(scale=[2e-3, 2e-3, 5e-3], size=st.sl_x.shape)
+    st.p = st.p + rng.normal(scale=3e-3, size=st.p.shape)
+    prob = WindowProblem(st, vio.ext, vio.sigma, vio.cfg.cauchy_k)
+    assert len(prob.slam.pack.rows) == len(st.sl_feat)
+    x = prob.states()
+    H, g, c = prob.linearize_others(x)
+
+    def cost(y):
+        return prob.imu_cost(y) + prob._prior_terms(y)[0] + prob.slam.system(y, None, None)
+
+    def moved(dx):
+        out = _retract(*x[:4], x[4], dx, prob.frame_off, prob.first_inertial, np.zeros_like(x[4]))
+        return (*out, x[5], x[6] + dx[prob.slam_off:].reshape(-1, 3))
+
+    assert c == pytest.approx(cost(x), rel=1e-12)
+    np.testing.assert_allclose(H, H.T, atol=1e-9 * np.abs(H).max())
+    for _ in range(5):
+        u = rng.normal(size=prob.n)
+        u /= np.linalg.norm(u)
+        eps = 1e-6
+        num = (cost(moved(eps * u)) - cost(moved(-eps * u))) / (2 * eps)
+        assert -g @ u == pytest.approx(num, rel=2e-5, abs=1e-6 * np.abs(g).max())
+    # Only the SLAM rows of the landmarks: their block is the sum of their tracks' J^T J.
+    u = np.zeros(prob.n)
+    u[prob.slam_off:] = rng.normal(size=prob.n - prob.slam_off)
+    num = (cost(moved(1e-6 * u)) - cost(moved(-1e-6 * u))) / 2e-6
+    assert -g @ u == pytest.approx(num, rel=2e-5)
+
+
+def test_prior_elimination_is_the_gaussian_marginal():
+    """Marginalizing blocks out of a quadratic prior: the covariance of the rest is the
+    sub-block of ``H^-1``, and the minimum over the rest equals the minimum of the whole."""
+    rng = np.random.default_rng(1)
+    A = rng.normal(size=(12, 12))
+    H = A @ A.T + np.eye(12)
+    b = rng.normal(size=12)
+    blocks = [(0, "r"), (0, "p"), (7, "l"), (9, "l")]
+    prior = DensePrior(blocks, [np.eye(3), np.zeros(3), np.zeros(3), np.zeros(3)], H, b, 2.0)
+    out = prior.eliminate({(7, "l")})
+    assert out.blocks == [(0, "r"), (0, "p"), (9, "l")]
+    keep = np.r_[0:6, 9:12]
+    np.testing.assert_allclose(np.linalg.inv(out.H), np.linalg.inv(H)[np.ix_(keep, keep)], rtol=1e-9)
+    def minimum(p):
+        return p.c - 0.5 * p.b @ np.linalg.solve(p.H, p.b)
+    assert minimum(out) == pytest.approx(minimum(prior), rel=1e-12)
+    more = out.with_diagonal([(3, "l")], [np.array([1.0, 2.0, 3.0])], np.array([[1.0, 2.5, 3.0]]),
+                             np.array([[4.0, 4.0, 100.0]]))
+    assert more.blocks[-1] == (3, "l") and more.H.shape == (12, 12)
+    # The added prior 0.5 * 4 * (2 - 2.5)^2 at its linearization point, gradient 4 * (-0.5).
+    assert more.c == pytest.approx(out.c + 0.5)
+    np.testing.assert_allclose(more.b[-3:], [0.0, -2.0, 0.0])
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [({"slam_landmarks": -1}, "slam_landmarks"),
+                                               ({"slam_landmarks": 1.5}, "slam_landmarks"),
+                                               ({"slam_landmarks": 10, "solver": "gtsam"}, "native solver")])
+def test_bad_slam_settings_are_named(kwargs, match):
+    with pytest.raises(VinkitError, match=match):
+        VioConfig(**kwargs)
+
+
+def test_noisy_run_with_slam_landmarks_is_more_accurate():
+    """1 px noise, 5 s of circle from a known start: the window that keeps long-lived landmarks
+    is clearly more accurate (the same data, the same window) than the one that forgets them
+    (seeds 2-4, mono and stereo: 0.62-0.79 of its RMSE)."""
+    seq = circle_sequence(duration=5.0, n_landmarks=300, stereo=False, pixel_sigma=1.0, seed=2)
+    s0 = NavState(seq.R[0], seq.p[0], seq.v[0], np.zeros(3), np.zeros(3))
+    res = {}
+    for n in (0, 30):
+        _, out = run(seq, VioConfig(inertial_window=4, pose_window=4, slam_landmarks=n), s0)
+        res[n] = np.sqrt(np.mean(errors(seq, out)[0] ** 2))
+    assert res[30] < 0.85 * res[0]
