@@ -31,8 +31,8 @@ OPENVINS = {
 PATHS = ("udel_gore", "euroc_V1_01_easy", "tum_corridor1_512_16_okvis")
 
 
-def _run(seed: int, path: str, mono: bool, duration: float | None, features: int) -> dict:
-    return trial(seed, path, duration, mono, "default", features)
+def _run(seed: int, path: str, mono: bool, duration: float | None, features: int, config: str = "") -> dict:
+    return trial(seed, path, duration, mono, "default", features, config=config)
 
 
 def main() -> None:
@@ -42,19 +42,21 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--features", type=int, default=250)
     ap.add_argument("--corridor-s", type=float, default=120.0, help="seconds of the corridor path (default 120)")
+    ap.add_argument("--config", default="", help="VioConfig fields, e.g. slam_landmarks=0 (default: the defaults)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--json", help="write the rows here")
     args = ap.parse_args()
     from vinkit.sim.montecarlo import run_trials
 
-    params = [{"path": p, "mono": m == "mono", "features": args.features,
+    params = [{"path": p, "mono": m == "mono", "features": args.features, "config": args.config,
                "duration": args.corridor_s if p.startswith("tum") else None}
               for p in args.paths for m in args.modes]
     tic = time.perf_counter()
     table = run_trials(_run, params, seeds=args.seeds, workers=args.workers).table
     if args.json:
         table.to_json(args.json, orient="records", indent=1)
-    print(f"{len(table)} runs in {time.perf_counter() - tic:.0f} s; ATE after position+yaw alignment")
+    print(f"{len(table)} runs in {time.perf_counter() - tic:.0f} s; ATE after position+yaw alignment"
+          + (f"; {args.config}" if args.config else ""))
     print(f"{'path':<28}{'mode':<7}{'seed':>4}  {'OpenVINS own':>20}  {'OpenVINS same data':>18}  "
           f"{'vinkit':>24}  {'ratio':>5}")
     rows = []

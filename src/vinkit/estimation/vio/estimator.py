@@ -189,7 +189,7 @@ class SlidingWindowVio:
         if self.store.calib is not None:
             blocks += self.store.calib.blocks()
             info = scipy.linalg.block_diag(info, *[self._calib_prior(kind) for _, kind in blocks[4:]])
-        self.store.prior = DensePrior(blocks, [self.store.block_value(b).copy() for b in blocks], info,
+        self.store.prior = DensePrior(blocks, self.store.block_values(blocks), info,
                                       np.zeros(len(info)))
         self._omega[0] = self._gyro_at(t)
         self._observe(0, obs_cams, obs_ids, obs_xy)

@@ -68,16 +68,11 @@ def marginal_prior(store: WindowStore, ext, sigma: float, cauchy_k: float | None
     involved |= {(int(store.fid[f]), kind) for f in np.unique(np.r_[pack.fr, slam.fr]).tolist() for kind in "rp"}
     if store.calib is not None:
         involved |= set(store.calib.blocks())  # kept in every prior (issue 16), never marginalized
-    sep, rows_m, rows_s = [], [], []
     blocks = [blk for blk in store.blocks() if blk in involved]
-    for blk, rows in zip(blocks, store.block_rows(blocks, prob.frame_off), strict=True):
-        rows = rows.tolist()
-        if blk in marg:
-            rows_m += rows
-        else:
-            sep.append(blk)
-            rows_s += rows
-    m, s = np.array(rows_m), np.array(rows_s)
+    rows, dims = store.block_rows(blocks, prob.frame_off)
+    is_m = np.array([blk in marg for blk in blocks], bool)
+    sep = [blk for blk, mb in zip(blocks, is_m, strict=True) if not mb]
+    m, s = rows[np.repeat(is_m, dims)], rows[np.repeat(~is_m, dims)]
     try:
         L = np.linalg.cholesky(H[np.ix_(m, m)])
     except np.linalg.LinAlgError:
@@ -88,7 +83,7 @@ def marginal_prior(store: WindowStore, ext, sigma: float, cauchy_k: float | None
     K = np.linalg.solve(L, np.column_stack([H[np.ix_(m, s)], g[m]]))
     S = H[np.ix_(s, s)] - K[:, :-1].T @ K[:, :-1]
     g_s = g[s] - K[:, :-1].T @ K[:, -1]
-    return DensePrior(sep, [store.block_value(b).copy() for b in sep], 0.5 * (S + S.T), -g_s,
+    return DensePrior(sep, store.block_values(sep), 0.5 * (S + S.T), -g_s,
                       float(c - 0.5 * K[:, -1] @ K[:, -1]))
 
 

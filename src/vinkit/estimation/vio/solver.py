@@ -32,7 +32,7 @@ from numba import njit
 
 from vinkit.errors import DegenerateProblemError
 from vinkit.estimation.vio.factors import _track_kernel
-from vinkit.estimation.vio.window import TrackPack, WindowStore
+from vinkit.estimation.vio.window import DensePrior, TrackPack, WindowStore
 from vinkit.geometry.so3 import Array
 from vinkit.geometry.so3_nb import Exp_nb, Log_nb, mm, mtm
 from vinkit.imu.factor_kernel import PACKED_SIZE, imu_factor_kernel
@@ -289,10 +289,19 @@ def _kind_code(kind: str) -> int:
     return _KINDS[kind[0]]
 
 
-def _lin_row(T: Array) -> Array:
-    """An extrinsics block's linearization point ``T_BC`` (4x4) as one row of
-    :func:`_prior_delta`'s ``lin`` (rotation row-major, then translation)."""
-    return np.concatenate([T[:3, :3].ravel(), T[:3, 3]])
+def _prior_table(prior: DensePrior) -> tuple[np.ndarray, Array]:
+    """The prior's block kind codes and linearization points as :func:`_prior_delta` reads them
+    (one row per block: a rotation row-major, an extrinsics' ``T_BC`` rotation then translation,
+    vectors as they are); computed once per prior, which serves several window problems."""
+    cached = prior._table
+    if cached is None:
+        lin = np.zeros((len(prior.blocks), 12))
+        for q, ((_, kind), x) in enumerate(zip(prior.blocks, prior.x_lin, strict=True)):
+            row = np.concatenate([x[:3, :3].ravel(), x[:3, 3]]) if kind[0] == "x" else np.ravel(x)
+            lin[q, :row.size] = row
+        cached = (np.array([_kind_code(k) for _, k in prior.blocks], np.int64), lin)
+        prior._table = cached
+    return cached
 
 
 def _solve_spd(A: Array, b: Array) -> tuple[bool, Array]:
@@ -333,18 +342,16 @@ class WindowProblem:
         prior = store.prior if with_prior else None
         self.prior = prior
         if prior is not None:
-            self.p_kinds = np.array([_kind_code(k) for _, k in prior.blocks], np.int64)
+            self.p_kinds, self.p_lin = _prior_table(prior)
             slam_row = {f: i for i, f in enumerate(store.sl_feat.tolist())}
             self.p_pos = np.array([slam_row[f] if k == "l" else
                                    int(k[1:]) if f < 0 and k[0] in "xk" else (0 if f < 0 else store.pos(f))
                                    for f, k in prior.blocks], np.int64)
-            self.p_lin = np.zeros((len(prior.blocks), 12))
-            for q, (blk, lin) in enumerate(zip(prior.blocks, prior.x_lin, strict=True)):
-                if blk[1][0] == "x":
-                    self.p_lin[q, :12] = _lin_row(lin)
-                else:
-                    self.p_lin[q, :lin.size] = np.ravel(lin)
-            self.p_rows = np.concatenate(store.block_rows(prior.blocks, self.frame_off))
+            self.p_rows = store.block_rows(prior.blocks, self.frame_off)[0]
+            # The prior's Hessian scattered once into the window's rows (each linearization starts
+            # from a copy rather than a fancy-indexed add).
+            self._H_prior = np.zeros((self.n, self.n))
+            self._H_prior[np.ix_(self.p_rows, self.p_rows)] = prior.H
 
     def states(self) -> tuple:
         s = self.store
@@ -372,15 +379,13 @@ class WindowProblem:
     def linearize_others(self, x: tuple) -> tuple[Array, Array, float]:
         """Normal equations ``H dx = g`` of the IMU factors and the prior at ``x``, and their cost."""
         Rs, ps, vs, bs = x[:4]
-        H = np.zeros((self.n, self.n))
+        H = self._H_prior.copy() if self.prior is not None else np.zeros((self.n, self.n))
         g = np.zeros(self.n)
         c = _imu_normal(self.imu_pk, self.imu_pos, Rs, ps, vs, bs, self.frame_off, H, g, True)
         c += self.slam.system(x, H, g)
         if self.prior is not None:
             cp, grad = self._prior_terms(x)
-            r = self.p_rows
-            H[np.ix_(r, r)] += self.prior.H
-            g[r] -= grad
+            g[self.p_rows] -= grad
             c += cp
         return H, g, c
 

@@ -195,6 +195,8 @@ class DensePrior:
     H: Array
     b: Array
     c: float = 0.0
+    # The solver's table of block kinds and linearization points, built once on first use.
+    _table: tuple | None = field(default=None, repr=False, compare=False)
 
     def offsets(self) -> list[int]:
         """Row of each block in ``H``."""
@@ -331,13 +333,12 @@ class WindowStore:
         return NavState(self.R[i].copy(), self.p[i].copy(), self.v[j].copy(), self.b[j, :3].copy(),
                         self.b[j, 3:].copy())
 
-    def block_value(self, blk: tuple[int, str]) -> Array:
-        if blk[1] == "l":
-            return self.sl_x[self.slam_rows(np.array([blk[0]]))[0]]
-        if blk[0] < 0:
-            return self.calib.block_value(blk[1])
-        i = self.pos(blk[0])
-        return {"r": self.R, "p": self.p, "v": self.v, "b": self.b}[blk[1]][i]
+    def block_values(self, blocks: list[tuple[int, str]]) -> list[Array]:
+        """Copies of the current values of ``blocks`` (rotations 3x3, ``T_BC`` 4x4, vectors)."""
+        slam_row = {f: i for i, f in enumerate(self.sl_feat.tolist())}
+        frame = {"r": self.R, "p": self.p, "v": self.v, "b": self.b}
+        return [self.sl_x[slam_row[f]].copy() if kind == "l" else
+                self.calib.block_value(kind) if f < 0 else frame[kind][self.pos(f)].copy() for f, kind in blocks]
 
     def blocks(self) -> list[tuple[int, str]]:
         """All state blocks in the solver's order (per frame ``r, p`` and, if inertial, ``v, b``)."""
@@ -347,22 +348,19 @@ class WindowStore:
         out += self.calib.blocks() if self.calib is not None else []
         return out + [(f, "l") for f in self.sl_feat.tolist()]
 
-    def block_rows(self, blocks: list[tuple[int, str]], frame_off: np.ndarray) -> list[np.ndarray]:
-        """Solver rows of each block of ``blocks`` given the frames' first rows ``frame_off``
-        (:meth:`frame_offsets`)."""
+    def block_rows(self, blocks: list[tuple[int, str]], frame_off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Solver rows of ``blocks`` (concatenated, block after block) and each block's dimension,
+        given the frames' first rows ``frame_off`` (:meth:`frame_offsets`)."""
         slam0 = self.slam_offset()
         calib0 = slam0 - (self.calib.dim if self.calib is not None else 0)
         slam_row = {f: i for i, f in enumerate(self.sl_feat.tolist())}
-        out = []
-        for blk in blocks:
-            if blk[1] == "l":
-                o = slam0 + 3 * slam_row[blk[0]]
-            elif blk[0] < 0:
-                o = calib0 + self.calib.block_col(blk[1])
-            else:
-                o = int(frame_off[self.pos(blk[0])]) + _BLOCK_ROW[blk[1]]
-            out.append(np.arange(o, o + block_dim(blk[1])))
-        return out
+        starts = [slam0 + 3 * slam_row[f] if kind == "l" else calib0 + self.calib.block_col(kind) if f < 0
+                  else int(frame_off[self.pos(f)]) + _BLOCK_ROW[kind] for f, kind in blocks]
+        dims = np.array([block_dim(kind) for _, kind in blocks], np.int64)
+        if not blocks:
+            return np.zeros(0, np.int64), dims
+        first = np.repeat(np.asarray(starts, np.int64) - np.r_[0, np.cumsum(dims)[:-1]], dims)
+        return first + np.arange(int(dims.sum())), dims
 
     def frame_offsets(self) -> tuple[np.ndarray, int]:
         """First solver row of each frame and the number of state unknowns (calibration and SLAM
