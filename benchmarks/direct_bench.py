@@ -33,6 +33,7 @@ from vinkit.vision.direct import (  # noqa: E402
     align,
     make_keyframe,
 )
+from vinkit.vision.direct.alignment import _evaluate, _evaluate_numpy  # noqa: E402
 
 
 def alignment_table(n_pairs: int) -> None:
@@ -49,6 +50,15 @@ def alignment_table(n_pairs: int) -> None:
         Q, _ = stereo_images(renderer, R2, p2, rng)
         T = T_inv(make_T(R_WB, p_WB) @ rig.T_BR) @ make_T(R2, p2) @ rig.T_BR
         pairs.append((rig.rectify(L, R), rig.rectify(Q)[0], T))
+    (L, R), Q, T = pairs[0]
+    kf0, q0 = make_keyframe(L, R, rig.intrinsics, rig.baseline, DepthConfig()), QueryFrame(Q, 4)
+    align(kf0, q0, T[:3, :3], T[:3, 3])  # warm-up: loads (or compiles) the numba kernel
+    for name, fn in (("compiled kernel", _evaluate), ("numpy reference", _evaluate_numpy)):
+        t0 = time.perf_counter()
+        for _ in range(50):
+            fn(kf0.levels[0], q0.levels[0], T[:3, :3], T[:3, 3], AlignConfig(), True)
+        print(f"one evaluation of eq. 112-121 at level 0 ({len(kf0.levels[0].points)} px), {name}: "
+              f"{1000 * (time.perf_counter() - t0) / 50:.2f} ms")
     print("alignment per frame (752x480 EuRoC rig, rendered, IMU-like initial guess 0.5 deg / 1 cm)")
     print(f"{'levels':>6} {'finest':>6} {'pixels':>7} {'keyframe ms':>11} {'align ms':>9} {'iters':>6} {'rot err deg':>11} "
           f"{'trans err mm':>12}")

@@ -20,7 +20,7 @@ from vinkit.vision.direct import (
     align,
     make_keyframe,
 )
-from vinkit.vision.direct.alignment import _evaluate, residual_variance
+from vinkit.vision.direct.alignment import _evaluate, _evaluate_numpy, residual_variance
 from vinkit.vision.direct.stereo import PYR_NOISE_GAIN, KeyframeLevel, Pinhole, bilinear
 
 
@@ -61,6 +61,21 @@ def test_eq121_jacobian_matches_finite_differences_of_the_residual():
     assert ok.sum() > 150
     rel = np.linalg.norm(ev.J[ok] - num[ok], axis=1) / np.linalg.norm(num[ok], axis=1)
     assert np.max(rel) < 1e-5
+
+
+def test_compiled_evaluation_equals_the_array_form_with_pixels_out_of_view():
+    rng = np.random.default_rng(3)
+    kl, q = _smooth_level(rng)
+    cfg = AlignConfig()
+    # a pose that moves part of the pixels out of the image (and one behind the camera)
+    kl = dataclasses.replace(kl, points=np.vstack([kl.points[:-1], [[0.0, 0.0, -1.0]]]))
+    for R, p in ((Exp(np.array([0.01, -0.02, 0.015])), np.array([0.02, -0.01, 0.03])),
+                 (Exp(np.array([0.0, 0.25, 0.0])), np.array([0.3, 0.0, 0.0]))):
+        a, b = _evaluate(kl, q, R, p, cfg, True), _evaluate_numpy(kl, q, R, p, cfg, True)
+        assert 0 < a.valid.sum() < len(a.valid) and np.array_equal(a.valid, b.valid)
+        assert a.cost == pytest.approx(b.cost, rel=1e-12)
+        for name in ("e", "v", "w", "J", "var"):
+            np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-10, atol=1e-12, err_msg=name)
 
 
 def test_eq115_disparity_derivative_matches_finite_differences():
@@ -131,6 +146,29 @@ def test_half_resolution_pairs_from_identity_align_or_fail_the_photometric_test(
         else:
             flagged += 1
     assert flagged <= 3
+
+
+def test_a_coarse_level_without_pixels_is_skipped_and_a_finest_one_without_them_fails(scene):
+    """A far scene leaves the coarsest level with no disparity above ``min_disparity``: the
+    alignment goes on at the finer levels (it was flagged as failed, and udel_gore lost vision for
+    4 s where the scene was 9-21 m away); without pixels at the finest level it fails."""
+    renderer, rig = scene
+    rng = np.random.default_rng(12)
+    L, Rt, Q, T = _pair(renderer, rig, rng)
+    kf = make_keyframe(*rig.rectify(L, Rt), rig.intrinsics, rig.baseline, DepthConfig())
+    R0, p0 = T[:3, :3] @ Exp(np.radians(0.3) * np.ones(3) / np.sqrt(3)), T[:3, 3] + 0.005
+    query = QueryFrame(rig.rectify(Q)[0], 4)
+
+    def few(kl):
+        return dataclasses.replace(kl, uv=kl.uv[:5], points=kl.points[:5], intensity=kl.intensity[:5],
+                                   disparity=kl.disparity[:5], var_disparity=kl.var_disparity[:5])
+
+    coarse_empty = dataclasses.replace(kf, levels=kf.levels[:-1] + [few(kf.levels[-1])])
+    a = align(coarse_empty, query, R0, p0)
+    rot, trans, _ = _errors(a, T)
+    assert a.ok and _within(rot, trans, T, rig.baseline), (rot, trans)
+    fine_empty = dataclasses.replace(kf, levels=[few(kf.levels[0])] + kf.levels[1:])
+    assert not align(fine_empty, query, R0, p0).ok
 
 
 @pytest.mark.slow

@@ -138,10 +138,13 @@ class DirectGraph:
         Ts = [est.atPose3(X(i)) for i in range(self.n)]
         return np.array([T.rotation().matrix() for T in Ts]), np.array([T.translation() for T in Ts])
 
-    def relative_chi2(self, k: int, j: int, R_kj: Array, p_kj: Array, cov: Array) -> float:
-        """``e^T (Sigma_meas + H P H^T)^-1 e`` of a relative-pose measurement against the current
+    def relative_chi2(self, k: int, j: int, R_kj: Array, p_kj: Array, cov: Array,
+                      cov_prediction: Array | None = None) -> float:
+        """``e^T (Sigma_meas + H P H^T + Q)^-1 e`` of a relative-pose measurement against the current
         estimate: ``e`` the residual of eq. 125, ``P`` the joint marginal covariance of ``x_k``,
-        ``x_j`` in GTSAM's Pose3 tangent and ``H`` the factor's Jacobian in it (App. D)."""
+        ``x_j`` in GTSAM's Pose3 tangent, ``H`` the factor's Jacobian in it (App. D) and ``Q``
+        (``cov_prediction``, 6x6 in the residual's ``[e_theta, e_p]``; None: zero) an error of the
+        prediction that the graph does not model."""
         Tk, Tj = self.isam.calculateEstimatePose3(X(k)), self.isam.calculateEstimatePose3(X(j))
         Rk, Rj = Tk.rotation().matrix(), Tj.rotation().matrix()
         e, J = relative_pose_residual(Rk, Tk.translation(), Rj, Tj.translation(), R_kj, p_kj)
@@ -150,5 +153,5 @@ class DirectGraph:
         keys.append(X(k))
         keys.append(X(j))
         P = self.isam.jointMarginalCovariance(keys).fullMatrix()
-        S = cov + H @ P @ H.T
+        S = cov + H @ P @ H.T + (0.0 if cov_prediction is None else cov_prediction)
         return float(e @ np.linalg.solve(S, e))

@@ -2,8 +2,9 @@
 
 For each processed stereo frame ``j`` (every ``frame_stride``-th of the recording):
 
-1. CPI preintegration (``model``) from the previous frame, the state predicted from it and the
-   frame added to the iSAM2 graph (:class:`~vinkit.estimation.direct.graph.DirectGraph`).
+1. CPI preintegration (``model``, IMU samples read with ``imu_sampling``) from the previous frame,
+   the state predicted from it and the frame added to the iSAM2 graph
+   (:class:`~vinkit.estimation.direct.graph.DirectGraph`).
 2. Field-of-view constraint (Sec. 7.2): the current keyframe is kept if at least ``min_overlap``
    of its pixels fall inside the predicted image of ``j``
    (:func:`~vinkit.vision.direct.predicted_overlap`); otherwise, or when the alignment against it
@@ -15,8 +16,10 @@ For each processed stereo frame ``j`` (every ``frame_stride``-th of the recordin
    ``loop_min_overlap`` are candidates, best overlap first; a candidate is accepted only if its
    alignment converges, passes the photometric-residual test (``loop_inlier_fraction`` of the
    pixels within the Huber threshold) and the chi-square test of its relative pose against the
-   predicted one (:meth:`DirectGraph.relative_chi2`, ``loop_chi2_prob``). Rejected candidates
-   are counted by reason.
+   predicted one (:meth:`DirectGraph.relative_chi2`, ``loop_chi2_prob``; the prediction's
+   covariance is iSAM2's joint marginal plus that of a systematic translation error of the
+   alignments composed along the keyframe chain, :func:`systematic_covariance`). Rejected
+   candidates are counted by reason.
 5. One iSAM2 update.
 
 A frame without an accepted alignment is held by its CPI factor alone (IMU only): the estimate
@@ -50,7 +53,7 @@ from vinkit.estimation.vio.window import NavState
 from vinkit.geometry import T_inv, gravity_vector, make_T
 from vinkit.geometry.so3 import Array
 from vinkit.imu import MODELS, preintegrate
-from vinkit.imu.preintegrator import window_slice
+from vinkit.imu.preintegrator import SAMPLING, window_slice
 from vinkit.sensors import ImuNoise
 from vinkit.vision.camera import CameraModel
 from vinkit.vision.direct import (
@@ -66,7 +69,8 @@ from vinkit.vision.direct import (
     predicted_overlap,
 )
 
-__all__ = ["TIMING_KEYS", "DirectConfig", "DirectInput", "DirectResult", "load_direct_input", "run_direct"]
+__all__ = ["TIMING_KEYS", "DirectConfig", "DirectInput", "DirectResult", "load_direct_input", "run_direct",
+           "systematic_covariance"]
 
 TIMING_KEYS = ("preintegration", "images", "keyframes", "alignment", "loop_closure", "isam2")
 INIT_METHODS = ("auto", "static", "groundtruth")
@@ -91,7 +95,25 @@ class DirectConfig:
         loop_inlier_fraction: photometric-residual test of a loop closure.
         loop_chi2_prob: chi-square test (6 dof) probability of a loop closure.
         loop_max_candidates: candidates tried per new keyframe at most.
+        loop_systematic_sigma: std of each entry of a systematic error ``A`` of the aligned
+            translations (``p_m = (I + A) p``, the same ``A`` in every alignment), which the
+            chi-square test of a loop closure adds to the predicted relative pose
+            (:func:`systematic_covariance`). Measured against the truth on rendered V1_01 and
+            udel_gore (600 tracking factors each, the least-squares ``A`` of ``p_m - p`` on ``p``):
+            rms entry 0.75e-3 and 1.0e-3, -1.7e-3 / -1.8e-3 along the camera's y axis in both; the
+            tracking factors' noise does not contain it and along the keyframe chain it adds up
+            (0.5-0.75 mm per metre of path between loop-closure candidates): without it the graph's
+            predicted relative pose of far-apart keyframes had NEES median 29 / 102 (6 dof; 2-4x
+            overconfident in std) and most true loop closures failed the test (README).
         imu_noise_scale: factor on the IMU noise densities.
+        imu_sampling: how the preintegration reads the IMU samples (:mod:`vinkit.imu.preintegrator`):
+            ``linear`` (point samples of a signal linear between them, each interval at its
+            midpoint; the default, as the sliding-window VIO's ``imu_sampling``) or ``hold`` (each
+            sample held until the next, CPI Sec. 4.2.1). Holding reads the signal dt/2 early: on
+            rendered udel_gore (point samples, EuRoC noise) the CPI factors' residuals at the true
+            states are then 6-12x their std in rotation, velocity and position (0.95-1.3x with
+            ``linear``), which made the graph's relative poses of far-apart keyframes overconfident
+            (README, Direct VINS).
         init: ``auto``, ``static`` or ``groundtruth``.
         sigma0: prior std of the first state (``rot`` rad, ``pos`` m, ``vel`` m/s, ``bg`` rad/s,
             ``ba`` m/s^2).
@@ -116,7 +138,9 @@ class DirectConfig:
     loop_inlier_fraction: float = 0.6
     loop_chi2_prob: float = 0.99
     loop_max_candidates: int = 2
+    loop_systematic_sigma: float = 1e-3
     imu_noise_scale: float = 1.0
+    imu_sampling: str = "linear"
     init: str = "auto"
     sigma0: dict = field(default_factory=lambda: {"rot": 1e-3, "pos": 1e-3, "vel": 0.05, "bg": 1e-3, "ba": 0.05})
     gravity: float = 9.81
@@ -130,6 +154,9 @@ class DirectConfig:
             raise VinkitError(f"init must be one of {list(INIT_METHODS)}, got {self.init!r}", source="--init")
         if int(self.frame_stride) != self.frame_stride or self.frame_stride < 1:
             raise VinkitError(f"expected a whole number >= 1, got {self.frame_stride!r}", source="frame_stride")
+        if self.imu_sampling not in SAMPLING:
+            raise VinkitError(f"imu_sampling must be one of {list(SAMPLING)}, got {self.imu_sampling!r}",
+                              source="imu_sampling")
         if not 0 <= self.finest_level < self.levels:
             raise VinkitError(f"finest_level must be in [0, levels), got {self.finest_level} with levels "
                               f"{self.levels}", source="finest_level")
@@ -160,7 +187,8 @@ class DirectInput:
 def load_direct_input(path: str | Path, options: RecordingOptions | None = None) -> DirectInput:
     """Open an EuRoC-layout folder (or bag) with a stereo pair of images. Raises
     :class:`VinkitError` naming the folder for a mono-only recording, cameras without image files,
-    no frame taken by both cameras at once, or cameras of different resolutions."""
+    no frame taken by both cameras at once, or cameras of different resolutions, and naming the file
+    for a synchronized frame whose image is missing."""
     ds = open_recording(path, options, load_features=False, load_ground_truth=True)
     if len(ds.cameras) < 2:
         raise VinkitError("the direct VINS needs a stereo pair (cam0 and cam1), this recording has "
@@ -174,6 +202,13 @@ def load_direct_input(path: str | Path, options: RecordingOptions | None = None)
     if common.size < 2:
         raise VinkitError("cam0 and cam1 share fewer than 2 frame timestamps: not a synchronized stereo pair",
                           source=path)
+    for cam in ds.cameras[:2]:
+        # checked up front: a query frame reads only its left image, the right one only if it becomes
+        # a keyframe, so a missing right image would otherwise pass unnoticed or fail mid-run
+        idx = np.searchsorted(cam.t_ns, common)
+        missing = next((cam.image_path(int(i)) for i in idx if not cam.image_path(int(i)).is_file()), None)
+        if missing is not None:
+            raise VinkitError("image missing (expected a PNG listed in data.csv)", source=missing)
     rig = StereoRig(CameraModel.from_calibration(ds.cameras[0].calib), CameraModel.from_calibration(ds.cameras[1].calib))
     warnings = list(ds.warnings)
     if common.size < min(t0.size, t1.size):
@@ -326,13 +361,15 @@ class _Runner:
     def _clock(self, key: str, dt: float) -> None:
         self.timing[key][-1] += dt
 
-    def _images(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+    def _image(self, k: int, side: int) -> np.ndarray:
+        """Rectified left (``side`` 0) or right (1) image of synchronized frame ``k``. A query frame
+        needs only its left image; the right one is read when the frame becomes a keyframe."""
         ds, t = self.inp.ds, self.inp.t_ns[k]
-        out = []
-        for cam in (ds.cameras[self.inp.left], ds.cameras[self.inp.right]):
-            idx = int(np.searchsorted(cam.t_ns, t))
-            out.append(cam.image(idx))
-        return self.rig.rectify(out[0], out[1], source=f"frame {t} ns")
+        cam = ds.cameras[(self.inp.left, self.inp.right)[side]]
+        img = cam.image(int(np.searchsorted(cam.t_ns, t)))
+        pair = self.rig.rectify(img, None, source=f"frame {t} ns") if side == 0 else \
+            self.rig.rectify(None, img, source=f"frame {t} ns")
+        return pair[side]
 
     def _relative(self, s_k: NavState, s_j: NavState) -> tuple[Array, Array]:
         """Predicted ``T_KQ`` of the rectified cameras from two body states."""
@@ -398,10 +435,12 @@ def run_direct(inp: DirectInput, config: DirectConfig | None = None, on_frame=No
     for k in TIMING_KEYS:
         r.timing[k].append(0.0)
     tic = time.perf_counter()
-    prev_pair = r._images(sel[0])
+    prev_left, prev_right = r._image(sel[0], 0), r._image(sel[0], 1)
+    prev_query = QueryFrame(prev_left, cfg.levels)
     r._clock("images", time.perf_counter() - tic)
     tic = time.perf_counter()
-    r.current = _Key(0, float(t_all[sel[0]]), make_keyframe(*prev_pair, r.rig.intrinsics, r.rig.baseline, cfg.depth()))
+    r.current = _Key(0, float(t_all[sel[0]]), make_keyframe(prev_left, prev_right, r.rig.intrinsics, r.rig.baseline,
+                                                            cfg.depth()))
     r.keys.append(r.current)
     r._clock("keyframes", time.perf_counter() - tic)
     s_prev = state
@@ -412,13 +451,13 @@ def run_direct(inp: DirectInput, config: DirectConfig | None = None, on_frame=No
         tic = time.perf_counter()
         sl = window_slice(imu.t, t_prev, t_j)
         pim = preintegrate(imu.t[sl], imu.gyro[sl], imu.accel[sl], t_prev, t_j, cfg.model, s_prev.bg, s_prev.ba,
-                           noise=noise, R_lin=s_prev.R, gravity=cfg.gravity)
+                           noise=noise, R_lin=s_prev.R, gravity=cfg.gravity, sampling=cfg.imu_sampling)
         pred = _predict(s_prev, pim, t_j - t_prev, cfg.gravity)
         j = graph.add_frame(pim, pred)
         r._clock("preintegration", time.perf_counter() - tic)
         tic = time.perf_counter()
-        pair = r._images(fi)
-        query = QueryFrame(pair[0], cfg.levels)
+        left = r._image(fi, 0)
+        query = QueryFrame(left, cfg.levels)
         r._clock("images", time.perf_counter() - tic)
         a = None
         key = r.current
@@ -432,7 +471,11 @@ def run_direct(inp: DirectInput, config: DirectConfig | None = None, on_frame=No
         r._clock("alignment", time.perf_counter() - tic)
         if a is None and key.node != j - 1:
             tic = time.perf_counter()
-            key = _Key(j - 1, t_prev, make_keyframe(*prev_pair, r.rig.intrinsics, r.rig.baseline, cfg.depth()))
+            prev_right = r._image(sel[n - 1], 1)
+            r._clock("images", time.perf_counter() - tic)
+            tic = time.perf_counter()
+            key = _Key(j - 1, t_prev, make_keyframe(prev_left, prev_right, r.rig.intrinsics, r.rig.baseline,
+                                                    cfg.depth()))
             r.keys.append(key)
             r.current = key
             r._clock("keyframes", time.perf_counter() - tic)
@@ -444,7 +487,7 @@ def run_direct(inp: DirectInput, config: DirectConfig | None = None, on_frame=No
             if cfg.loop_closure:
                 tic = time.perf_counter()
                 with _gtsam_errors("loop closure", j, t_j, r.lost_for(j, inp.t_ns[sel])):
-                    _close_loops(r, graph, key, QueryFrame(prev_pair[0], cfg.levels), s_prev)
+                    _close_loops(r, graph, key, prev_query, s_prev)
                 r._clock("loop_closure", time.perf_counter() - tic)
         if a is not None:
             R_kj, p_kj, cov_q, cov_k = r._imu_measurement(a)
@@ -462,7 +505,7 @@ def run_direct(inp: DirectInput, config: DirectConfig | None = None, on_frame=No
         dt = time.perf_counter() - tic
         update_s.append(dt)
         r._clock("isam2", dt)
-        prev_pair = pair
+        prev_left, prev_query = left, query
         if on_frame is not None:
             on_frame(n, len(sel))
     last = len(sel) - 1
@@ -481,6 +524,32 @@ def run_direct(inp: DirectInput, config: DirectConfig | None = None, on_frame=No
             res.warnings.append(f"vision lost for {d:.2f} s ({b - a} frames without an accepted alignment from "
                                 f"t = {t_a:.3f} s): IMU only there, the estimate drifts")
     return res
+
+
+def systematic_covariance(R_W: Array, p_W: Array, p_kj_m: Array, sigma: float) -> Array:
+    """6x6 covariance (``[e_theta, e_p]`` of eq. 125 in frame k) of the error that a systematic
+    translation error ``A`` of the alignments (``p_m = (I + A) p`` in every alignment's own IMU
+    frame, entries i.i.d. with std ``sigma``) leaves in a loop closure's residual.
+
+    The prediction of ``x_j`` in ``x_k`` composes the keyframe chain ``k = 0, 1, ..., n = j``
+    (``R_W``, ``p_W``: (n+1, 3, 3), (n+1, 3) keyframe poses, body to world), each link measured
+    with ``(I + A) p_l``, ``p_l = R_l^T (p_{l+1} - p_l)``: its error is
+    ``sum_l R_k^T R_l A p_l``; the loop closure's own is ``A p_kj_m``. With row-major ``vec(A)``,
+    ``A p = (I_3 kron p^T) vec(A)``, so the residual's error is ``G vec(A)`` with
+    ``G = sum_l R_k^T R_l (I_3 kron p_l^T) - I_3 kron p_kj_m^T`` and the covariance is
+    ``sigma^2 G G^T`` in the position block. The IMU, which would tell part of ``A`` (it measures
+    the metric motion), is left out: an upper bound.
+    """
+    def kron(p: Array) -> Array:
+        return np.kron(np.eye(3), np.asarray(p, float)[None, :])
+
+    G = -kron(p_kj_m)
+    Rk = R_W[0]
+    for a in range(len(p_W) - 1):
+        G += Rk.T @ R_W[a] @ kron(R_W[a].T @ (p_W[a + 1] - p_W[a]))
+    Q = np.zeros((6, 6))
+    Q[3:, 3:] = sigma ** 2 * G @ G.T
+    return Q
 
 
 def _close_loops(r: _Runner, graph: DirectGraph, new: _Key, query: QueryFrame, s_new: NavState) -> None:
@@ -507,7 +576,11 @@ def _close_loops(r: _Runner, graph: DirectGraph, new: _Key, query: QueryFrame, s
         # disparities more): one independent measurement with the whole covariance
         R_kj, p_kj, cov_q, cov_k = r._imu_measurement(a)
         cov = cov_q + cov_k
-        if graph.relative_chi2(old.node, new.node, R_kj, p_kj, cov) > r.chi2_limit:
+        chain = [key.node for key in r.keys if old.node <= key.node < new.node]
+        states = [graph.state(n) for n in chain] + [s_new]
+        Q = systematic_covariance(np.array([s.R for s in states]), np.array([s.p for s in states]), p_kj,
+                                  cfg.loop_systematic_sigma)
+        if graph.relative_chi2(old.node, new.node, R_kj, p_kj, cov, cov_prediction=Q) > r.chi2_limit:
             r.rejected["chi2"] += 1
             continue
         graph.add_relative(old.node, new.node, R_kj, p_kj, cov)

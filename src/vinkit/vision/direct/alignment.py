@@ -27,7 +27,9 @@ errors shared by nearby pixels add. Measured on 600 tracking alignments of a ren
 sequence at full resolution, the NEES against the true relative pose has median 7.0 and mean 8.7
 (6 expected).
 
-Every step is vectorized over the pixels (one bilinear gather samples the image and its gradients).
+The residuals, weights and Jacobians of one estimate are one compiled (numba) pass over the pixels
+(:func:`_evaluate`; :func:`_evaluate_numpy` is the same in numpy array operations and the reference
+it is tested against), a bilinear gather of the image and its gradients per pixel.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from vinkit.geometry.so3 import Array, Exp, skew
 from vinkit.vision.direct.stereo import Keyframe, KeyframeLevel, bilinear, gradients, pyramid
@@ -53,7 +56,7 @@ class AlignConfig:
         step_tol: stop when the update is below this (rad, and m divided by the median depth).
         outside_cost: Huber cost charged for a pixel that leaves the image, in ``v`` units, so
             that costs of different estimates are comparable.
-        rotation_first: at the coarsest level solve for the rotation alone first (it moves the
+        rotation_first: at the coarsest level with pixels solve for the rotation alone first (it moves the
             image most and its basin is the widest), then for the full pose.
         cluster_tiles: tiles across the image width of :func:`cluster_inflation`.
     """
@@ -166,9 +169,91 @@ def _project(kl: KeyframeLevel, R: Array, p: Array) -> tuple[Array, Array, Array
     return pQ, u, v, (z > 1e-3) & (u >= 0) & (u <= c.width - 1) & (v >= 0) & (v <= c.height - 1)
 
 
+@njit(cache=True)
+def _evaluate_kernel(points, intensity, disparity, var_disparity, query, f, cu, cv, width, height, sigma_int,
+                     R, p, huber_k, outside_cost, jacobian):  # pragma: no cover - compiled
+    """One pass over the pixels of :func:`_evaluate_numpy` (the same arithmetic, pixel by pixel)."""
+    n = points.shape[0]
+    h, w_img = query.shape[0], query.shape[1]
+    e = np.zeros(n)
+    vf = np.full(n, outside_cost)
+    wt = np.zeros(n)
+    J = np.zeros((n, 6))
+    var_all = np.zeros(n)
+    valid = np.zeros(n, dtype=np.bool_)
+    k2 = huber_k * huber_k
+    cost = 0.0
+    s2 = 2.0 * sigma_int * sigma_int
+    for i in range(n):
+        d0, d1, d2 = points[i, 0] - p[0], points[i, 1] - p[1], points[i, 2] - p[2]
+        x = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2  # R^T (p_K - p_KQ)
+        y = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
+        z = R[0, 2] * d0 + R[1, 2] * d1 + R[2, 2] * d2
+        zs = z if z > 1e-3 else 1.0
+        u = f * x / zs + cu
+        v = f * y / zs + cv
+        if not (z > 1e-3 and u >= 0 and u <= width - 1 and v >= 0 and v <= height - 1):
+            cost += 2.0 * huber_k * np.sqrt(outside_cost) - k2 if outside_cost >= k2 else outside_cost
+            continue
+        valid[i] = True
+        # bilinear gather of (I, I_x, I_y), as :func:`~vinkit.vision.direct.stereo.bilinear`
+        uc = min(max(u, 0.0), w_img - 1.0)
+        vc = min(max(v, 0.0), h - 1.0)
+        x0 = min(int(uc), w_img - 2)
+        y0 = min(int(vc), h - 2)
+        fx, fy = uc - x0, vc - y0
+        sv = np.empty(3)
+        for c in range(3):
+            top = query[y0, x0, c] * (1.0 - fx) + query[y0, x0 + 1, c] * fx
+            bottom = query[y0 + 1, x0, c] * (1.0 - fx) + query[y0 + 1, x0 + 1, c] * fx
+            sv[c] = top * (1.0 - fy) + bottom * fy
+        iz = 1.0 / z
+        gx, gy = sv[1], sv[2]
+        g0 = f * gx * iz
+        g1 = f * gy * iz
+        g2 = -f * (gx * x + gy * y) * iz * iz
+        # eq. 115: de/dd = gH . (-R^T p_K / d)
+        P0, P1, P2 = points[i, 0], points[i, 1], points[i, 2]
+        r0 = R[0, 0] * P0 + R[1, 0] * P1 + R[2, 0] * P2
+        r1 = R[0, 1] * P0 + R[1, 1] * P1 + R[2, 1] * P2
+        r2 = R[0, 2] * P0 + R[1, 2] * P1 + R[2, 2] * P2
+        de_dd = -(g0 * r0 + g1 * r1 + g2 * r2) / disparity[i]
+        var = s2 + de_dd * de_dd * var_disparity[i]
+        var_all[i] = var
+        ei = sv[0] - intensity[i]
+        e[i] = ei
+        vi = ei * ei / var
+        vf[i] = vi
+        if vi < k2:
+            wt[i] = 1.0 / var
+            cost += vi
+        else:
+            wt[i] = huber_k / np.sqrt(max(vi, k2)) / var
+            cost += 2.0 * huber_k * np.sqrt(max(vi, 0.0)) - k2
+        if jacobian:
+            J[i, 0] = g1 * z - g2 * y  # gH x p_Q
+            J[i, 1] = g2 * x - g0 * z
+            J[i, 2] = g0 * y - g1 * x
+            for r in range(3):  # -(R gH)
+                J[i, 3 + r] = -(R[r, 0] * g0 + R[r, 1] * g1 + R[r, 2] * g2)
+    return cost, valid, e, vf, wt, J, var_all
+
+
 def _evaluate(kl: KeyframeLevel, query: np.ndarray, R: Array, p: Array, cfg: AlignConfig,
               jacobian: bool) -> _Eval:
-    """Residuals (eq. 112), weights (eq. 119) and Jacobians (eq. 121) at ``(R_KQ, p_KQ)``."""
+    """Residuals (eq. 112), weights (eq. 119) and Jacobians (eq. 121) at ``(R_KQ, p_KQ)``: one
+    compiled pass over the pixels (:func:`_evaluate_numpy` is the same in array operations)."""
+    c = kl.cam
+    cost, valid, e, vf, w, J, var = _evaluate_kernel(
+        kl.points, kl.intensity, kl.disparity, kl.var_disparity, query, float(c.f), float(c.cu), float(c.cv),
+        float(c.width), float(c.height), float(kl.sigma_int), np.ascontiguousarray(R, dtype=np.float64),
+        np.ascontiguousarray(p, dtype=np.float64), float(cfg.huber_k), float(cfg.outside_cost), bool(jacobian))
+    return _Eval(float(cost), valid, e, vf, w, J, var)
+
+
+def _evaluate_numpy(kl: KeyframeLevel, query: np.ndarray, R: Array, p: Array, cfg: AlignConfig,
+              jacobian: bool) -> _Eval:
+    """:func:`_evaluate` in numpy array operations: the reference its kernel is tested against."""
     c = kl.cam
     pQ, u, v, valid = _project(kl, R, p)
     n = len(pQ)
@@ -260,9 +345,11 @@ def align(keyframe: Keyframe, query: QueryFrame, R_KQ: Array, p_KQ: Array, confi
     for lv in range(top, config.finest_level - 1, -1):
         kl = keyframe.levels[lv]
         if kl is None or len(kl.points) < config.min_pixels:
-            ok = False
+            # a coarse level without enough pixels (far scenes: disparities below
+            # ``DepthConfig.min_disparity`` there) is skipped; only the finest one is required
+            ok &= lv != config.finest_level
             continue
-        if lv == top and config.rotation_first:
+        if ev is None and config.rotation_first:
             R, p, ev, _, it = _align_level(kl, query.levels[lv], R, p, config, dof=3)
             iters += it
         R, p, ev, conv, it = _align_level(kl, query.levels[lv], R, p, config)

@@ -295,16 +295,30 @@ def refine_disparity(left: np.ndarray, right: np.ndarray, grad_right: np.ndarray
     offs = np.arange(-half, half + 1, dtype=float)
     du, dv = (a.ravel() for a in np.meshgrid(offs, offs))
     U, V = u[:, None] + du, v[:, None] + dv
-    IL = bilinear(left, U.ravel(), V.ravel()).reshape(U.shape)
+    h, w = left.shape
+    # the window pixels are on whole pixels and the match moves along the row (rectified pair): the
+    # left image is read as is and the right one by 1-D linear interpolation along x (what
+    # :func:`bilinear` gives at a whole row, without the second row)
+    rows = np.clip(V, 0, h - 1).astype(np.int64) * w
+    IL = left.ravel()[rows + np.clip(U, 0, w - 1).astype(np.int64)].astype(float)
+    R_flat, G_flat = right.ravel(), grad_right.ravel()
+
+    def row_sample(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        X = np.clip(X, 0.0, w - 1.0)
+        x0 = np.minimum(X.astype(np.int64), w - 2)
+        fx = X - x0
+        i = rows + x0
+        return (R_flat[i] * (1.0 - fx) + R_flat[i + 1] * fx,
+                G_flat[i] * (1.0 - fx) + G_flat[i + 1] * fx)
+
     d = d0.copy()
     for _ in range(iterations):
-        X = (U - d[:, None]).ravel()
-        g = bilinear(grad_right, X, V.ravel()).reshape(U.shape)
-        e = IL - bilinear(right, X, V.ravel()).reshape(U.shape)
+        r_val, g = row_sample(U - d[:, None])
+        e = IL - r_val
         d = d - (g * e).sum(axis=1) / np.maximum((g * g).sum(axis=1), 1e-9)
-    X = (U - d[:, None]).ravel()
-    g2 = (bilinear(grad_right, X, V.ravel()).reshape(U.shape) ** 2).sum(axis=1)
-    s2 = ((IL - bilinear(right, X, V.ravel()).reshape(U.shape)) ** 2).sum(axis=1) / max(U.shape[1] - 1, 1)
+    r_val, g = row_sample(U - d[:, None])
+    g2 = (g ** 2).sum(axis=1)
+    s2 = ((IL - r_val) ** 2).sum(axis=1) / max(U.shape[1] - 1, 1)
     bad = ~(np.abs(d - d0) <= 1.0)
     d[bad] = d0[bad]
     g2[bad] = bilinear(grad_right, u[bad] - d0[bad], v[bad]) ** 2
