@@ -24,8 +24,8 @@ query image; every alignment against one keyframe shares the first, which the gr
 once per frame (:meth:`vinkit.estimation.direct.graph.DirectGraph.add_relative`). Both are
 inflated by :func:`cluster_inflation`, the cluster-robust (sandwich) estimate of what residual
 errors shared by nearby pixels add. Measured on 600 tracking alignments of a rendered V1_01
-sequence at full resolution, the NEES against the true relative pose has median 7.0 and mean 8.7
-(6 expected).
+sequence at full resolution, the NEES against the true relative pose has median 6.7 and mean 8.6
+(6 dof: 5.35 and 6; 8.3 and 10.6 on udel_gore; ``scripts/direct_covariance_check.py``).
 
 The residuals, weights and Jacobians of one estimate are one compiled (numba) pass over the pixels
 (:func:`_evaluate`; :func:`_evaluate_numpy` is the same in numpy array operations and the reference
