@@ -72,6 +72,7 @@ def test_slam_normal_equations_are_the_gradient_of_their_cost():
     rng = np.random.default_rng(0)
     st.sl_x = st.sl_x + rng.normal(scale=[2e-3, 2e-3, 5e-3], size=st.sl_x.shape)
     st.p = st.p + rng.normal(scale=3e-3, size=st.p.shape)
+    st.sl_fej = st.sl_x.copy()  # Jacobians at the current point (FEJ: see the next test)
     prob = WindowProblem(st, vio.ext, vio.sigma, vio.cfg.cauchy_k)
     assert len(prob.slam.pack.rows) == len(st.sl_feat)
     x = prob.states()
@@ -97,6 +98,24 @@ def test_slam_normal_equations_are_the_gradient_of_their_cost():
     u[prob.slam_off:] = rng.normal(size=prob.n - prob.slam_off)
     num = (cost(moved(1e-6 * u)) - cost(moved(-1e-6 * u))) / 2e-6
     assert -g @ u == pytest.approx(num, rel=2e-5)
+
+
+def test_slam_jacobians_are_taken_at_the_first_estimate():
+    """With the landmarks moved away from their first estimates, the SLAM part of the normal
+    equations is the one at the first estimates (FEJ) while the cost is the one at the current
+    values: ``H`` equals that of the window with the landmarks put back at their first
+    estimates, the cost differs."""
+    vio = _noisy_slam_window()
+    st = vio.store
+    assert np.abs(st.sl_x - st.sl_fej).max() > 0  # the window has moved them since
+    rng = np.random.default_rng(2)
+    st.sl_x = st.sl_x + rng.normal(scale=[2e-3, 2e-3, 5e-3], size=st.sl_x.shape)
+    prob = WindowProblem(st, vio.ext, vio.sigma, vio.cfg.cauchy_k)
+    x, x_fej = prob.states(), (*prob.states()[:6], st.sl_fej)
+    H, H_fej = prob.linearize_others(x)[0], prob.linearize_others(x_fej)[0]
+    np.testing.assert_allclose(H, H_fej, rtol=1e-12, atol=1e-9)
+    c, c_fej = prob.slam.system(x, None, None), prob.slam.system(x_fej, None, None)
+    assert abs(c - c_fej) > 0.05 * c
 
 
 def test_prior_elimination_is_the_gaussian_marginal():

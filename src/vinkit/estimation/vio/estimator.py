@@ -11,6 +11,15 @@ analytically, :mod:`.solver`, or GTSAM's Levenberg–Marquardt on the same facto
 first the oldest inertial frame's velocity and biases (it joins the pose window), then, when the
 pose window is full, its oldest pose with every landmark that pose has seen. The new dense prior
 absorbs the old one.
+
+Long-lived landmarks (``VioConfig.slam_landmarks``, OpenVINS' SLAM features): before the oldest
+pose goes, up to that many of its landmarks that are still tracked become states of the dense
+system instead (:meth:`SlidingWindowVio._promote`), re-anchored in the camera pose of their anchor
+frame frozen at its current estimate (a change of variables, exact). Only the oldest frame's
+observations of them are marginalized; they keep constraining the window for as long as their
+track lasts, and are marginalized out of the prior when it has no observation left in the window.
+Without them a track is cut every ``inertial_window + pose_window`` frames (1.4 s at 10 Hz) and
+what its landmark taught the window survives only as a linearized relation between poses.
 """
 
 from __future__ import annotations

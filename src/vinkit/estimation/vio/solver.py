@@ -534,7 +534,15 @@ class _SlamTracks:
     dense states (rows ``slam_off + 3 * row``), so their normal equations go straight into the
     frame system (no elimination). Each is evaluated by the same :func:`_track_kernel` as the
     eliminated tracks, with the fixed anchor camera as a virtual camera ``-1`` of identity
-    extrinsics at slot 0 (its pose and extrinsic columns are constants, dropped)."""
+    extrinsics at slot 0 (its pose and extrinsic columns are constants, dropped).
+
+    First-estimate Jacobians (OpenVINS' FEJ, Huang et al. 2010): the residuals are evaluated at
+    the current landmark, their Jacobians at the landmark's value when it became a state
+    (``WindowStore.sl_fej``), in the window and in every marginalization alike. A long-lived
+    landmark's observations enter the prior one frame at a time over seconds; linearized at a
+    landmark that keeps moving, the sum holds information the data do not have (measured: mean
+    NEES of the latest pose 21-52 on udel_gore, ATE 0.074 m against 0.045 m without SLAM
+    landmarks; with FEJ 0.051 m, ``scripts/vio_results.md``)."""
 
     def __init__(self, pack: TrackPack, store: WindowStore, tracks: _PackedTracks, slam_off: int,
                  frame_off: np.ndarray):
@@ -544,6 +552,7 @@ class _SlamTracks:
         self.aR = store.sl_R[pack.rows]
         self.ap = store.sl_p[pack.rows]
         self.lcols = slam_off + 3 * pack.rows
+        self.fej = store.sl_fej[pack.rows]
 
     def _args(self, x: tuple, sigma: float, k: float) -> tuple:
         tr, pk = self.tracks, self.pack
@@ -561,7 +570,8 @@ class _SlamTracks:
         tr = self.tracks
         jac = H is not None
         return _slam_kernel(*self._args(x, tr.sigma, tr.k), self.frame_off, self.lcols, tr.ccols,
-                            H if jac else np.zeros((0, 0)), g if jac else np.zeros(0), jac, np.zeros(0))
+                            H if jac else np.zeros((0, 0)), g if jac else np.zeros(0), jac, np.zeros(0),
+                            self.fej if jac else np.zeros((0, 3)))
 
     def errors(self, x: tuple) -> Array:
         """Per observation of the pack (its order): the larger ``|Pi(h) - z|`` component, in
@@ -569,17 +579,17 @@ class _SlamTracks:
         out = np.zeros(len(self.pack.slot))
         if len(out):
             _slam_kernel(*self._args(x, 1.0, 0.0), self.frame_off, self.lcols, self.tracks.ccols,
-                         np.zeros((0, 0)), np.zeros(0), False, out)
+                         np.zeros((0, 0)), np.zeros(0), False, out, np.zeros((0, 3)))
         return out
 
 
 @njit(cache=True)
 def _slam_kernel(xs, aR, ap, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, td, vel,
-                 ext_col, td_col, intr, models, intr_col, frame_off, lcols, ccols, H, g, jac, err):
+                 ext_col, td_col, intr, models, intr_col, frame_off, lcols, ccols, H, g, jac, err, fej):
     """Cost of the SLAM tracks (see :class:`_SlamTracks`); with ``jac`` their normal equations
     ``J^T J``, ``-J^T r`` are added to ``H``, ``g`` over the columns landmark (3), observing pose
-    (6) and calibration; a non-empty ``err`` receives each observation's larger absolute residual
-    component."""
+    (6) and calibration, ``J`` at the landmarks ``fej`` (first estimates; ``r`` always at ``xs``);
+    a non-empty ``err`` receives each observation's larger absolute residual component."""
     c = 0.0
     C = ccols.shape[0] if jac else 0
     nc = 9 + C
@@ -593,8 +603,12 @@ def _slam_kernel(xs, aR, ap, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_
         for i in range(f1 - f0):
             Rt[i + 1], pt[i + 1] = Rs[fr[f0 + i]], ps[fr[f0 + i]]
         o0, o1 = obs_start[t], obs_start[t + 1]
-        r, J, Jc = _track_kernel(xs[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, jac,
+        r, J, Jc = _track_kernel(xs[t] if fej.shape[0] == 0 else fej[t], Rt, pt, slot[o0:o1], cams[o0:o1],
+                                 xy[o0:o1], R_BC, p_BC, sigma, k, jac,
                                  td, vel[o0:o1], ext_col, td_col, C, intr, models, intr_col)
+        if fej.shape[0] > 0:
+            r = _track_kernel(xs[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, False,
+                              td, vel[o0:o1], ext_col, td_col, 0, intr, models, intr_col)[0]
         c += 0.5 * (r @ r)
         if err.shape[0] > 0:
             for n in range(o1 - o0):

@@ -27,6 +27,8 @@ window with velocity and biases, the older ones are pose-only clones):
   They are states of the dense system, kept in every prior across marginalizations like
   OpenVINS' SLAM features, and leave it (marginalized out of the prior) once their track has no
   observation left in the window. Their observations are the rows of ``o_*`` with their ids.
+  ``sl_fej`` (S, 3): each one's value when it became a state, where the solver evaluates its
+  Jacobians (first-estimate Jacobians, :class:`~.solver._SlamTracks`).
 
 State blocks are named ``(frame index, kind)`` with kind ``r`` (3, right perturbation of
 ``R_WB``), ``p`` (3), ``v`` (3), ``b`` (6); the solver orders them per frame ``r, p, v, b``.
@@ -293,6 +295,7 @@ class WindowStore:
     sl_x: Array = field(default_factory=lambda: np.zeros((0, 3)))
     sl_R: Array = field(default_factory=lambda: np.zeros((0, 3, 3)))
     sl_p: Array = field(default_factory=lambda: np.zeros((0, 3)))
+    sl_fej: Array = field(default_factory=lambda: np.zeros((0, 3)))
 
     # ------------------------------------------------------------------------------- frames
     @property
@@ -413,11 +416,12 @@ class WindowStore:
         self.sl_x = np.concatenate([self.sl_x, np.asarray(x, float).reshape(-1, 3)])
         self.sl_R = np.concatenate([self.sl_R, np.asarray(R_WC, float).reshape(-1, 3, 3)])
         self.sl_p = np.concatenate([self.sl_p, np.asarray(p_WC, float).reshape(-1, 3)])
+        self.sl_fej = np.concatenate([self.sl_fej, np.asarray(x, float).reshape(-1, 3)])
 
     def remove_slam(self, rows: np.ndarray) -> None:
         keep = np.ones(len(self.sl_feat), bool)
         keep[rows] = False
-        for name in ("sl_feat", "sl_x", "sl_R", "sl_p"):
+        for name in ("sl_feat", "sl_x", "sl_R", "sl_p", "sl_fej"):
             setattr(self, name, getattr(self, name)[keep])
 
     def slam_tracks(self, frame: int | None = None) -> TrackPack:
