@@ -91,6 +91,11 @@ def main() -> None:
     lo, hi = OPENVINS_MS_PER_FRAME
     print(f"   {ms:.1f} ms/frame vs OpenVINS {lo:.0f}-{hi:.0f} ms/frame (ratio {ms / hi:.2f}-{ms / lo:.2f}); "
           f"real-time factor {u['real_time_factor']:.2f} (target >= 5)")
+    u0 = _report("   same without long-lived landmarks (slam_landmarks=0, the window before issue 19)",
+                 run_vio(udel, VioConfig(slam_landmarks=0), init="auto"))
+    ms0 = 1e3 * u0["wall_s"] / u0["frames_processed"]
+    print(f"   {VioConfig().slam_landmarks} SLAM landmarks cost {ms / ms0:.2f}x per frame ({ms:.1f} vs {ms0:.1f} ms; "
+          "issue 19: within 1.5x)")
 
     path = shared_dir() / "data" / "euroc_v101_tracks30s" / "eqvio_processed_30s.csv"
     if path.is_file():
@@ -98,8 +103,9 @@ def main() -> None:
         print(f"   real-time factor {r['real_time_factor']:.2f} (target >= 5)")
 
     short = _prefix(demo, args.baseline_s)
-    ours = run_vio(short, VioConfig(), init="given", initial_state=s0)
-    ref = run_vio(short, VioConfig(solver="gtsam"), init="given", initial_state=s0)
+    # The reference graph has no SLAM landmarks: both sides run the window without them.
+    ours = run_vio(short, VioConfig(slam_landmarks=0), init="given", initial_state=s0)
+    ref = run_vio(short, VioConfig(solver="gtsam", slam_landmarks=0), init="given", initial_state=s0)
     _report(f"   demo, first {args.baseline_s:.0f} s, native solver", ours)
     _report("   baseline: GTSAM Levenberg-Marquardt on the same factors", ref)
     dp = float(np.max(np.linalg.norm(ours.p - ref.p, axis=1)))

@@ -140,7 +140,7 @@ def test_window_system_with_calibration_equals_dense_elimination(groups, dim):
                 a, b = prob.frame_off[pk.fr[f0]], prob.frame_off[pk.fr[f0 + sl]]
                 J[row, a:a + 6] += Jt[row, 3:9]
                 J[row, b:b + 6] += Jt[row, 9:15]
-        J[:, c0:n] = Jc
+        J[:, c0:prob.slam_off] = Jc  # the SLAM landmarks' rows follow the calibration's
         iv = st.lm_iv[pk.rows[t]]
         Ht = J.T @ J
         Ht[n:, n:] += np.diag(iv)
@@ -150,7 +150,10 @@ def test_window_system_with_calibration_equals_dense_elimination(groups, dim):
         H += Ht[:n, :n] - K @ Ht[n:, :n]
         g += gt[:n] - K @ gt[n:]
     scale = np.abs(H).max()
-    assert np.abs(H[c0:, c0:]).max() > 1e-3 * scale  # the calibration rows are informed
+    # The calibration rows are informed (the SLAM landmarks' J^T J on the poses is not
+    # Schur-reduced, so the frames' block can be 1e3 larger than theirs).
+    calib = np.abs(H[c0:prob.slam_off, c0:prob.slam_off]).max()
+    assert calib > 1e-6 * np.abs(H[:c0, :c0]).max() and calib > 0
     np.testing.assert_allclose(S, H, atol=1e-9 * scale)
     np.testing.assert_allclose(s, g, atol=1e-9 * np.abs(g).max())
 

@@ -20,7 +20,7 @@ def _window():
     """Noisy stereo window after several marginalizations (so a marginal prior, IMU factors,
     landmark priors and Cauchy-robust tracks are all in the cost)."""
     seq = circle_sequence(duration=2.0, n_landmarks=250, stereo=True, pixel_sigma=1.0, seed=3)
-    cfg = VioConfig(inertial_window=3, pose_window=3)
+    cfg = VioConfig(inertial_window=3, pose_window=3, slam_landmarks=0)  # the reference graph has none
     s0 = NavState(seq.R[0], seq.p[0], seq.v[0], np.zeros(3), np.zeros(3))
     vio, _ = run(seq, cfg, s0)
     return vio

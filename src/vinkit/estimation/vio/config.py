@@ -17,7 +17,7 @@ MODELS = ("cpi1", "cpi2", "discrete")
 _POSITIVE = ("rel_error_tol", "max_reproj_px", "min_depth", "max_depth", "rho_prior_sigma", "imu_noise_scale",
              "init_sigma_tilt", "init_sigma_yaw", "init_sigma_p", "init_sigma_v", "init_sigma_bg",
              "init_sigma_ba", "calib_sigma_rot", "calib_sigma_trans", "calib_sigma_td", "calib_sigma_focal",
-             "calib_sigma_center", "calib_sigma_dist", "dynamic_sigma_tilt", "dynamic_sigma_v", "dynamic_sigma_bg", "init_window_s",
+             "calib_sigma_center", "calib_sigma_dist", "slam_depth_sigma", "dynamic_sigma_tilt", "dynamic_sigma_v", "dynamic_sigma_bg", "init_window_s",
              "gravity", "max_speed")
 
 
@@ -99,6 +99,8 @@ class VioConfig:
             of the frame about to leave the window that is still tracked stays, re-anchored,
             instead of being marginalized with the frame; 0: every landmark leaves with its
             anchor frame (a 1.4 s memory).
+        slam_depth_sigma: a landmark becomes long-lived only once the relative std of its inverse
+            depth given the poses is below this (its Jacobians stay at that first estimate).
     """
 
     model: str = "cpi2"
@@ -144,7 +146,8 @@ class VioConfig:
     calib_sigma_center: float = 10.0
     calib_sigma_dist: float = 0.05
     calib_passes: int = 1
-    slam_landmarks: int = 0
+    slam_landmarks: int = 60
+    slam_depth_sigma: float = 0.1
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
@@ -183,7 +186,8 @@ class VioConfig:
         if not (isinstance(self.slam_landmarks, int) and self.slam_landmarks >= 0):
             raise VinkitError(f"slam_landmarks must be a whole number >= 0, got {self.slam_landmarks!r}")
         if self.slam_landmarks and self.solver != "schur":
-            raise VinkitError("slam_landmarks > 0 needs the native solver (solver='schur')")
+            raise VinkitError("slam_landmarks > 0 needs the native solver (solver='schur'); the GTSAM reference "
+                              "graph has no long-lived landmarks: set slam_landmarks=0 with solver='gtsam'")
         if self.calibration_groups() and self.solver != "schur":
             raise VinkitError("--calibrate needs the native solver (solver='schur')")
         if self.max_iterations < 1 or self.min_track_frames < 2:

@@ -120,6 +120,7 @@ class SlidingWindowVio:
         self._imu_cost = float("nan")
         # SLAM landmarks' observations (store rows) and their errors after the last optimization.
         self._slam_obs, self._slam_error = np.zeros(0, np.int64), np.zeros(0)
+        self._depth_rel = (np.zeros(0, np.int64), np.zeros(0))  # (feature ids, std(rho) / rho)
 
     # ------------------------------------------------------------------------------ outputs
     @property
@@ -410,7 +411,8 @@ class SlidingWindowVio:
         # switched tracker), so its landmark goes and the track restarts here.
         again = np.isin(bad_feats, self._gated_last)
         again_feats = np.unique(bad_feats[again])
-        self._restart_tracks(self.store.landmark_rows(again_feats))
+        lm_rows = self.store.landmark_rows(again_feats)
+        self._restart_tracks(lm_rows[lm_rows >= 0])
         self._drop_slam(self.store.slam_rows(again_feats))
         keep[np.flatnonzero(has)[bad][~again]] = False
         self._gated_last = bad_feats[~again]
@@ -547,6 +549,10 @@ class SlidingWindowVio:
         self._max_error = np.zeros(len(self.store.lm_feat))
         self._max_error[prob.pack.rows] = err
         self._slam_obs, self._slam_error = prob.slam.pack.idx, prob.slam.errors(states)
+        # Relative inverse-depth std of each landmark given the poses (its eliminated 3x3 block):
+        # how well its track has triangulated it (the promotion test of :meth:`_promote`).
+        rho = np.maximum(self.store.lm_x[prob.pack.rows, 2], 1e-9)
+        self._depth_rel = (self.store.lm_feat[prob.pack.rows], np.sqrt(np.abs(prob.tracks.Hinv[:, 2, 2])) / rho)
         self._imu_cost = prob.imu_cost(prob.states())
 
     # -------------------------------------------------------------------------- marginalization
@@ -587,8 +593,12 @@ class SlidingWindowVio:
 
     def _promote(self, rows: np.ndarray) -> None:
         """Make up to ``slam_landmarks`` of the landmarks ``rows`` (those of the frame about to be
-        marginalized) long-lived states: those still tracked by camera 0 in the newest frame and
-        fitting within half the outlier threshold, longest tracks first. Each keeps its value,
+        marginalized) long-lived states: those still tracked by camera 0 in the newest frame,
+        fitting within half the outlier threshold and triangulated to ``slam_depth_sigma``
+        (relative std of the inverse depth given the poses), longest tracks first. The depth
+        test matters because the landmark's Jacobians stay at this first estimate: at rest, or
+        with little parallax, the depth is the weak prior's and would be frozen there (the real
+        30 s tracks start at rest: without the test the rotation error went from 0.76 to 3.4 deg). Each keeps its value,
         re-anchored in its anchor frame's camera-0 pose frozen at the current estimate, and its
         landmark prior moves into the dense prior (:class:`~.window.WindowStore`)."""
         st = self.store
@@ -598,7 +608,9 @@ class SlidingWindowVio:
             return
         live = st.o_feat[(st.o_frame == st.fid[-1]) & (st.o_cam == 0)]
         thr = self.cfg.max_reproj_px * self.sigma / self.cfg.sigma_px
-        rows = rows[np.isin(st.lm_feat[rows], live) & (self._max_error[rows] < 0.5 * thr)]
+        j = rows_of(self._depth_rel[0], st.lm_feat[rows])
+        depth_ok = (j >= 0) & (self._depth_rel[1][np.maximum(j, 0)] < self.cfg.slam_depth_sigma)
+        rows = rows[np.isin(st.lm_feat[rows], live) & (self._max_error[rows] < 0.5 * thr) & depth_ok]
         if len(rows) == 0:
             return
         n_obs = np.array([np.count_nonzero(st.o_feat == f) for f in st.lm_feat[rows].tolist()])
