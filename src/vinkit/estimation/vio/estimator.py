@@ -498,7 +498,9 @@ class SlidingWindowVio:
         rho = st.lm_x[:, 2]
         if len(st.sl_feat):
             # A SLAM landmark keeps its past (in the prior); a bad observation in the window just goes.
-            st.keep_observations(~np.isin(np.arange(len(st.o_feat)), self._slam_obs[self._slam_error > thr]))
+            keep = np.ones(len(st.o_feat), bool)
+            keep[self._slam_obs[self._slam_error > thr]] = False
+            st.keep_observations(keep)
             r = st.sl_x[:, 2]
             self._drop_slam(np.flatnonzero((r < 0.5 / self.cfg.max_depth) | (r > 1.0 / self.cfg.min_depth)))
         bad = (rho < 0.5 / self.cfg.max_depth) | (rho > 1.0 / self.cfg.min_depth) | (self._max_error > thr)
@@ -595,12 +597,14 @@ class SlidingWindowVio:
         """Make up to ``slam_landmarks`` of the landmarks ``rows`` (those of the frame about to be
         marginalized) long-lived states: those still tracked by camera 0 in the newest frame,
         fitting within half the outlier threshold and triangulated to ``slam_depth_sigma``
-        (relative std of the inverse depth given the poses), longest tracks first. The depth
-        test matters because the landmark's Jacobians stay at this first estimate: at rest, or
-        with little parallax, the depth is the weak prior's and would be frozen there (the real
-        30 s tracks start at rest: without the test the rotation error went from 0.76 to 3.4 deg). Each keeps its value,
-        re-anchored in its anchor frame's camera-0 pose frozen at the current estimate, and its
-        landmark prior moves into the dense prior (:class:`~.window.WindowStore`)."""
+        (relative std of the inverse depth given the poses), longest tracks first.
+
+        The depth test matters because the landmark's Jacobians stay at this first estimate: at
+        rest, or with little parallax, the depth is the weak prior's and would be frozen there
+        (the real 30 s tracks start at rest; without the test their rotation error went from
+        0.76 to 3.4 deg). Each keeps its value, re-anchored in its anchor frame's camera-0 pose
+        frozen at the current estimate, and its landmark prior moves into the dense prior
+        (:class:`~.window.WindowStore`)."""
         st = self.store
         room = self.cfg.slam_landmarks - len(st.sl_feat)
         rows = rows[rows >= 0]
