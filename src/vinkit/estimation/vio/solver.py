@@ -319,8 +319,9 @@ class WindowProblem:
 
     Factors: every landmark track (:func:`_track_kernel`, Cauchy per observation, landmark
     prior), the IMU factors of consecutive inertial frames (:func:`imu_factor_kernel`) and the
-    dense prior. States are tuples ``(R, p, v, b, lms)`` of arrays in window order, so that trial
-    points of Levenberg–Marquardt never touch the store.
+    dense prior, and the SLAM landmarks' tracks (:class:`_SlamTracks`). States are tuples ``(R, p,
+    v, b, lms, calib, slam)`` in window order, so that trial points of Levenberg–Marquardt never
+    touch the store.
     """
 
     def __init__(self, store: WindowStore, ext, sigma: float, cauchy_k: float | None,
@@ -595,6 +596,7 @@ def _slam_kernel(xs, aR, ap, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_
     nc = 9 + C
     idx = np.empty(nc, np.int64)
     val = np.empty(nc)
+    nz = np.empty(nc, np.int64)
     for t in range(xs.shape[0]):
         f0, f1 = fr_start[t], fr_start[t + 1]
         Rt = np.empty((f1 - f0 + 1, 3, 3))
@@ -631,13 +633,17 @@ def _slam_kernel(xs, aR, ap, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_
                 for a in range(C):
                     val[9 + a] = Jc[row, a]
                 rr = r[row]
+                m = 0  # the row's non-zero columns (calibration: the observing camera's only)
                 for a in range(nc):
+                    if val[a] != 0.0:
+                        nz[m] = a
+                        m += 1
+                for ia in range(m):
+                    a = nz[ia]
                     va = val[a]
-                    if va == 0.0:
-                        continue
                     g[idx[a]] -= va * rr
-                    for b in range(nc):
-                        H[idx[a], idx[b]] += va * val[b]
+                    for ib in range(m):
+                        H[idx[a], idx[nz[ib]]] += va * val[nz[ib]]
     return c
 
 
