@@ -17,7 +17,7 @@ MODELS = ("cpi1", "cpi2", "discrete")
 _POSITIVE = ("rel_error_tol", "max_reproj_px", "min_depth", "max_depth", "rho_prior_sigma", "imu_noise_scale",
              "init_sigma_tilt", "init_sigma_yaw", "init_sigma_p", "init_sigma_v", "init_sigma_bg",
              "init_sigma_ba", "calib_sigma_rot", "calib_sigma_trans", "calib_sigma_td", "calib_sigma_focal",
-             "calib_sigma_center", "calib_sigma_dist", "slam_depth_sigma", "dynamic_sigma_tilt", "dynamic_sigma_v", "dynamic_sigma_bg", "init_window_s",
+             "calib_sigma_center", "calib_sigma_dist", "slam_depth_sigma", "slam_gate_sigma", "dynamic_sigma_tilt", "dynamic_sigma_v", "dynamic_sigma_bg", "init_window_s",
              "gravity", "max_speed")
 
 
@@ -101,6 +101,8 @@ class VioConfig:
             anchor frame (a 1.4 s memory).
         slam_depth_sigma: a landmark becomes long-lived only once the relative std of its inverse
             depth given the poses is below this (its Jacobians stay at that first estimate).
+        slam_gate_sigma: an observation of a long-lived landmark whose residual exceeds this many
+            ``sigma_px`` (either component, after the optimization) is dropped.
     """
 
     model: str = "cpi2"
@@ -148,6 +150,7 @@ class VioConfig:
     calib_passes: int = 1
     slam_landmarks: int = 60
     slam_depth_sigma: float = 0.1
+    slam_gate_sigma: float = 3.0
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:

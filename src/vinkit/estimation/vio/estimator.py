@@ -497,9 +497,11 @@ class SlidingWindowVio:
         thr = self.cfg.max_reproj_px * self.sigma / self.cfg.sigma_px
         rho = st.lm_x[:, 2]
         if len(st.sl_feat):
-            # A SLAM landmark keeps its past (in the prior); a bad observation in the window just goes.
+            # A SLAM landmark keeps its past (in the prior); a bad observation in the window just
+            # goes, by a tighter test than a window landmark's: a wrong association held for
+            # seconds pulls every frame that sees the landmark.
             keep = np.ones(len(st.o_feat), bool)
-            keep[self._slam_obs[self._slam_error > thr]] = False
+            keep[self._slam_obs[self._slam_error > self.cfg.slam_gate_sigma * self.sigma]] = False
             st.keep_observations(keep)
             r = st.sl_x[:, 2]
             self._drop_slam(np.flatnonzero((r < 0.5 / self.cfg.max_depth) | (r > 1.0 / self.cfg.min_depth)))
