@@ -102,7 +102,10 @@ class VioConfig:
         slam_depth_sigma: a landmark becomes long-lived only once the relative std of its inverse
             depth given the poses is below this (its Jacobians stay at that first estimate).
         slam_gate_sigma: an observation of a long-lived landmark whose residual exceeds this many
-            ``sigma_px`` (either component, after the optimization) is dropped.
+            ``sigma_px`` (either component, after the optimization) is dropped. 3 lowers the ATE
+            with 20 % wrong associations (V1_01 stereo 0.026 -> 0.021 m) but raises it on clean
+            data (issue 19's OpenVINS rows: 3 of 6 at or below OpenVINS instead of 5), so the
+            default is the window landmarks' 10 (``scripts/vio_results.md``).
     """
 
     model: str = "cpi2"
@@ -150,7 +153,7 @@ class VioConfig:
     calib_passes: int = 1
     slam_landmarks: int = 60
     slam_depth_sigma: float = 0.1
-    slam_gate_sigma: float = 3.0
+    slam_gate_sigma: float = 10.0
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:

@@ -498,8 +498,7 @@ class SlidingWindowVio:
         rho = st.lm_x[:, 2]
         if len(st.sl_feat):
             # A SLAM landmark keeps its past (in the prior); a bad observation in the window just
-            # goes, by a tighter test than a window landmark's: a wrong association held for
-            # seconds pulls every frame that sees the landmark.
+            # goes (``slam_gate_sigma``).
             keep = np.ones(len(st.o_feat), bool)
             keep[self._slam_obs[self._slam_error > self.cfg.slam_gate_sigma * self.sigma]] = False
             st.keep_observations(keep)
