@@ -147,28 +147,22 @@ class SlidingWindowVio:
         """Feature ids (M,) and positions (M, 3) in W [m] of the landmarks in the window, SLAM
         landmarks last (eq. 108 inverted: ``p_C = [alpha, beta, 1] / rho`` in the anchor's camera
         0, then ``p_W = R_WB (R_BC p_C + p_BC) + p_WB`` with the anchor frame's current pose, or
-        ``p_W = R_WC p_C + p_WC`` with a SLAM landmark's fixed anchor camera)."""
-        return self._world_points()
-
-    def _world_points(self) -> tuple[np.ndarray, Array]:
-        """Feature ids of the landmarks with a track in the window and of the SLAM landmarks, and
-        their positions in W [m]."""
+        ``p_W = R_WC p_C + p_WC`` with a SLAM landmark's fixed anchor camera). Landmarks without a
+        track in the window are left out."""
         st = self.store
         pack = st.tracks()
-        p_lm = (self._anchored_to_world(st.lm_x[pack.rows], pack.fr[pack.fr_start[:-1]]) if len(pack.rows)
-                else np.zeros((0, 3)))
-        x = st.sl_x
-        p_C = np.column_stack([x[:, 0], x[:, 1], np.ones(len(x))]) / x[:, 2:3]
-        p_sl = np.einsum("nij,nj->ni", st.sl_R, p_C) + st.sl_p
-        return np.r_[st.lm_feat[pack.rows], st.sl_feat], np.vstack([p_lm, p_sl])
+        p_lm = self._anchored_to_world(st.lm_x[pack.rows], pack.fr[pack.fr_start[:-1]])
+        return np.r_[st.lm_feat[pack.rows], st.sl_feat], np.vstack([p_lm, _to_world(st.sl_x, st.sl_R, st.sl_p)])
+
+    def _anchor_cameras(self, anchor: np.ndarray) -> tuple[Array, Array]:
+        """``R_WC`` (N, 3, 3) and ``p_WC`` (N, 3) [m] of camera 0 at window positions ``anchor``."""
+        st = self.store
+        return st.R[anchor] @ self.ext.R_BC[0], st.R[anchor] @ self.ext.p_BC[0] + st.p[anchor]
 
     def _anchored_to_world(self, x: Array, anchor: np.ndarray) -> Array:
         """``p_W`` [m] of inverse-depth points ``x = [alpha, beta, rho]`` (N, 3) anchored in camera 0
         at window positions ``anchor`` (N,), at the current poses (eq. 108 inverted)."""
-        st = self.store
-        p_C = np.column_stack([x[:, 0], x[:, 1], np.ones(len(x))]) / x[:, 2:3]
-        p_B = p_C @ self.ext.R_BC[0].T + self.ext.p_BC[0]
-        return np.einsum("nij,nj->ni", st.R[anchor], p_B) + st.p[anchor]
+        return _to_world(x, *self._anchor_cameras(anchor))
 
     def pose_covariance(self, k: int) -> Array:
         """Marginal 6x6 covariance of frame ``k``'s ``[dtheta, p]`` (right perturbation of ``R_WB``,
@@ -365,7 +359,7 @@ class SlidingWindowVio:
         error is the state's, far smaller. ``omega`` is the bias-corrected gyro at the frame time,
         ``v_W`` a pose-only frame's last inertial estimate."""
         st = self.store
-        feats, p_W = self._world_points()
+        feats, p_W = self.landmarks_world()
         vel = np.zeros((len(st.o_feat), 2))
         if len(feats):
             j = rows_of(feats, st.o_feat)
@@ -394,7 +388,7 @@ class SlidingWindowVio:
         self._gate_count = (0, 0)
         if self.cfg.gate_px is None:
             return keep
-        feats, p_W = self._world_points()
+        feats, p_W = self.landmarks_world()
         if len(feats) == 0:
             return keep
         j = rows_of(feats, ids)
@@ -589,10 +583,7 @@ class SlidingWindowVio:
             st.keep_observations(~(np.isin(st.o_feat, lm_feats) | (st.o_frame == k)))
             st.trim_to_cam0_start(np.setdiff1d(feats, np.r_[lm_feats, st.sl_feat]))
             st.drop_oldest_frame()
-            gone = np.flatnonzero(~np.isin(st.sl_feat, st.o_feat))
-            if len(gone):
-                st.prior = st.prior.eliminate({(int(f), "l") for f in st.sl_feat[gone]})
-                st.remove_slam(gone)
+            self._drop_slam(np.flatnonzero(~np.isin(st.sl_feat, st.o_feat)))
 
     def _promote(self, rows: np.ndarray) -> None:
         """Make up to ``slam_landmarks`` of the landmarks ``rows`` (those of the frame about to be
@@ -622,15 +613,20 @@ class SlidingWindowVio:
         rows = np.sort(rows[np.argsort(-n_obs, kind="stable")[:room]])
         pack = st.tracks(rows)
         rows = pack.rows
-        a = pack.fr[pack.fr_start[:-1]]
-        R_WC = st.R[a] @ self.ext.R_BC[0]
-        p_WC = st.R[a] @ self.ext.p_BC[0] + st.p[a]
+        R_WC, p_WC = self._anchor_cameras(pack.fr[pack.fr_start[:-1]])
         feats = st.lm_feat[rows]
         st.add_slam(feats, st.lm_x[rows], R_WC, p_WC)
         st.prior = st.prior.with_diagonal([(int(f), "l") for f in feats], list(st.lm_x[rows]), st.lm_mean[rows],
                                           st.lm_iv[rows])
         st.remove_landmarks(rows)
         self._max_error = np.delete(self._max_error, rows)
+
+
+def _to_world(x: Array, R_WC: Array, p_WC: Array) -> Array:
+    """``p_W = R_WC [alpha, beta, 1] / rho + p_WC`` [m] of inverse-depth points ``x`` (N, 3) in the
+    cameras ``R_WC`` (N, 3, 3), ``p_WC`` (N, 3) (eq. 108 inverted)."""
+    p_C = np.column_stack([x[:, 0], x[:, 1], np.ones(len(x))]) / x[:, 2:3]
+    return np.einsum("nij,nj->ni", R_WC, p_C) + p_WC
 
 
 @njit(cache=True)

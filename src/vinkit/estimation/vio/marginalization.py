@@ -36,7 +36,7 @@ import numpy as np
 
 from vinkit.errors import DegenerateProblemError
 from vinkit.estimation.vio.solver import WindowProblem
-from vinkit.estimation.vio.window import DensePrior, WindowStore
+from vinkit.estimation.vio.window import DensePrior, WindowStore, schur_complement
 
 __all__ = ["marginal_prior", "marginalize"]
 
@@ -58,7 +58,7 @@ def marginal_prior(store: WindowStore, ext, sigma: float, cauchy_k: float | None
         DegenerateProblemError: when the eliminated block is not positive definite.
     """
     pack = store.tracks(np.asarray(track_rows, np.int64))
-    slam = store.slam_tracks(-1 if slam_frame is None else slam_frame)
+    slam = store.slam_tracks(slam_frame) if slam_frame is not None else store.tracks(np.zeros(0, np.int64))
     prob = WindowProblem(store, ext, sigma, cauchy_k, pack=pack, imu_frames=imu_frames, slam_pack=slam)
     H, g, c, gHg = prob.system(prob.states())
     c -= 0.5 * gHg  # the landmarks' own minimum
@@ -74,17 +74,12 @@ def marginal_prior(store: WindowStore, ext, sigma: float, cauchy_k: float | None
     sep = [blk for blk, mb in zip(blocks, is_m, strict=True) if not mb]
     m, s = rows[np.repeat(is_m, dims)], rows[np.repeat(~is_m, dims)]
     try:
-        L = np.linalg.cholesky(H[np.ix_(m, m)])
+        S, g_s, drop_c = schur_complement(H, g, m, s)
     except np.linalg.LinAlgError:
         raise DegenerateProblemError(
             f"marginalization of {len(marg)} blocks failed: their information matrix is not positive definite"
         ) from None
-    # K = L^-1 [H_ms, g_m]: S = H_ss - K_H^T K_H, s = g_s - K_H^T K_g, c - 0.5 |K_g|^2.
-    K = np.linalg.solve(L, np.column_stack([H[np.ix_(m, s)], g[m]]))
-    S = H[np.ix_(s, s)] - K[:, :-1].T @ K[:, :-1]
-    g_s = g[s] - K[:, :-1].T @ K[:, -1]
-    return DensePrior(sep, store.block_values(sep), 0.5 * (S + S.T), -g_s,
-                      float(c - 0.5 * K[:, -1] @ K[:, -1]))
+    return DensePrior(sep, store.block_values(sep), S, -g_s, float(c - drop_c))
 
 
 def marginalize(

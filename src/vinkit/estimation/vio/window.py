@@ -49,7 +49,8 @@ import numpy as np
 from vinkit.geometry import Exp, Log
 from vinkit.geometry.so3 import Array
 
-__all__ = ["CALIB_GROUPS", "Calibration", "DensePrior", "NavState", "TrackPack", "WindowStore", "block_dim", "rows_of"]
+__all__ = ["CALIB_GROUPS", "Calibration", "DensePrior", "NavState", "TrackPack", "WindowStore", "block_dim", "rows_of",
+           "schur_complement"]
 
 _FRAME_DIMS = {"r": 3, "p": 3, "v": 3, "b": 6}
 #: First row of each block inside its frame's solver rows ``[r, p, v, b]``.
@@ -236,11 +237,20 @@ class DensePrior:
                 keep.append(q)
         if not m:
             return self
-        L = np.linalg.cholesky(self.H[np.ix_(m, m)])
-        K = np.linalg.solve(L, np.column_stack([self.H[np.ix_(m, s)], self.b[m]]))
-        S = self.H[np.ix_(s, s)] - K[:, :-1].T @ K[:, :-1]
-        return DensePrior([self.blocks[q] for q in keep], [self.x_lin[q] for q in keep], 0.5 * (S + S.T),
-                          self.b[s] - K[:, :-1].T @ K[:, -1], self.c - 0.5 * float(K[:, -1] @ K[:, -1]))
+        S, b_s, drop_c = schur_complement(self.H, self.b, np.array(m), np.array(s))
+        return DensePrior([self.blocks[q] for q in keep], [self.x_lin[q] for q in keep], S, b_s, self.c - drop_c)
+
+
+def schur_complement(H: Array, v: Array, m: np.ndarray, s: np.ndarray) -> tuple[Array, Array, float]:
+    """Eliminate the rows ``m`` of the quadratic ``0.5 d^T H d - v^T d`` (CPI eq. 28): returns
+    ``H_ss - H_sm H_mm^-1 H_ms`` (symmetrized), ``v_s - H_sm H_mm^-1 v_m`` and the constant
+    ``0.5 v_m^T H_mm^-1 v_m`` by which the minimum over ``d_m`` lowers the cost (sign of ``v``
+    either way: it enters squared). Raises ``np.linalg.LinAlgError`` when ``H_mm`` is not positive
+    definite."""
+    L = np.linalg.cholesky(H[np.ix_(m, m)])
+    K = np.linalg.solve(L, np.column_stack([H[np.ix_(m, s)], v[m]]))
+    S = H[np.ix_(s, s)] - K[:, :-1].T @ K[:, :-1]
+    return 0.5 * (S + S.T), v[s] - K[:, :-1].T @ K[:, -1], 0.5 * float(K[:, -1] @ K[:, -1])
 
 
 @dataclass
@@ -482,9 +492,9 @@ class WindowStore:
 
     def tracks(self, rows: np.ndarray | None = None) -> TrackPack:
         """The landmark tracks as flat arrays (all landmarks, or the landmark ``rows``)."""
-        lm_of_obs = self.landmark_rows(self.o_feat)
         if rows is not None and len(rows) == 0:
-            return _pack(self, np.zeros(0, np.int64), lm_of_obs)
+            return _pack(self, np.zeros(0, np.int64), np.zeros(0, np.int64))
+        lm_of_obs = self.landmark_rows(self.o_feat)
         sel = lm_of_obs >= 0 if rows is None else np.isin(lm_of_obs, rows)
         return _pack(self, np.flatnonzero(sel), lm_of_obs)
 
