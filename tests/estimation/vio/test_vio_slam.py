@@ -55,6 +55,36 @@ def test_noise_free_slam_landmarks_outlive_the_window_and_stay_exact():
     assert {(int(f), "l") for f in vio.store.sl_feat} <= set(vio.store.prior.blocks)
 
 
+def test_slam_gauss_newton_blocks_are_the_curvature_of_their_cost():
+    """At a zero-residual point (noise-free window at its converged estimate, Jacobians at the
+    current landmarks) the SLAM tracks' ``H`` is their cost's Hessian: ``u^T H u`` against the
+    central second difference of the cost along random directions of every frame state and SLAM
+    landmark (stereo: two observations per frame block)."""
+    seq = circle_sequence(duration=3.0, n_landmarks=250, stereo=True)
+    vio, _, _ = _run_slam(seq, VioConfig(inertial_window=3, pose_window=3, slam_landmarks=15))
+    st = vio.store
+    st.sl_fej = st.sl_x.copy()
+    prob = WindowProblem(st, vio.ext, vio.sigma, vio.cfg.cauchy_k)
+    assert len(prob.slam.pack.rows) > 3
+    x = prob.states()
+    H, g = np.zeros((prob.n, prob.n)), np.zeros(prob.n)
+    c0 = prob.slam.system(x, H, g)
+    np.testing.assert_array_equal(H, H.T)
+
+    def moved(dx):
+        out = _retract(*x[:4], x[4], dx, prob.frame_off, prob.first_inertial, np.zeros_like(x[4]))
+        return (*out, x[5], x[6] + dx[prob.slam_off:].reshape(-1, 3))
+
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        u = rng.normal(size=prob.n)
+        u /= np.linalg.norm(u)
+        eps = 1e-4
+        curv = (prob.slam.system(moved(eps * u), None, None) + prob.slam.system(moved(-eps * u), None, None)
+                - 2 * c0) / eps**2
+        assert u @ H @ u == pytest.approx(curv, rel=1e-3)
+
+
 def _noisy_slam_window():
     seq = circle_sequence(duration=2.5, n_landmarks=250, stereo=True, pixel_sigma=1.0, seed=5)
     cfg = VioConfig(inertial_window=3, pose_window=3, slam_landmarks=10)

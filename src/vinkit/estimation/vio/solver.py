@@ -407,6 +407,10 @@ class WindowProblem:
         return (*out, cal, x[6] + dx[self.slam_off:].reshape(-1, 3))
 
 
+# First LM damping after a rejected step: relative to diag(H), so smaller values give the same step.
+_LAM0 = 1e-3
+
+
 def optimize_window(prob: WindowProblem, max_iterations: int, rel_tol: float = 1e-4) -> tuple[tuple, Array]:
     """Minimize the window cost from the store's states (Gauss–Newton, LM damping when a step
     raises the cost). Returns the optimal states ``(R, p, v, b, lms)`` and, per track of
@@ -425,7 +429,7 @@ def optimize_window(prob: WindowProblem, max_iterations: int, rel_tol: float = 1
             if not ok:
                 if lam > 1e3:
                     raise DegenerateProblemError("the window's normal equations are singular")
-                lam = max(1e-6, 10 * lam)
+                lam = max(_LAM0, 10 * lam)
                 continue
             trial = prob.retract(x, dx)
             if lam == 0.0 and 0.5 * (dx @ s + gHg) < rel_tol * c0:
@@ -435,12 +439,12 @@ def optimize_window(prob: WindowProblem, max_iterations: int, rel_tol: float = 1
             c1 = prob.cost(trial)
             if c1 <= c0 or lam > 1e3:
                 break
-            lam = max(1e-6, 10 * lam)
+            lam = max(_LAM0, 10 * lam)
         if c1 > c0:
             break
         it += 1
         x, decrease, c0 = trial, c0 - c1, c1
-        lam = lam / 10 if lam > 1e-6 else 0.0
+        lam = lam / 10 if lam > _LAM0 else 0.0
         if decrease < rel_tol * c1:
             break
     return x, prob.tracks.max_error(x)
@@ -590,19 +594,23 @@ def _slam_kernel(xs, aR, ap, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_
     """Cost of the SLAM tracks (see :class:`_SlamTracks`); with ``jac`` their normal equations
     ``J^T J``, ``-J^T r`` are added to ``H``, ``g`` over the columns landmark (3), observing pose
     (6) and calibration, ``J`` at the landmarks ``fej`` (first estimates; ``r`` always at ``xs``);
-    a non-empty ``err`` receives each observation's larger absolute residual component."""
+    a non-empty ``err`` receives each observation's larger absolute residual component.
+
+    The anchor is fixed, so an observation touches its landmark and one pose only: each track's
+    blocks ``H_ll``, ``H_lk``, ``H_kk`` (per frame ``k``) are summed in small local arrays and added
+    to ``H`` once per block (adding every row's outer product to ``H`` directly cost 3x more)."""
     c = 0.0
     C = ccols.shape[0] if jac else 0
-    nc = 9 + C
-    idx = np.empty(nc, np.int64)
-    val = np.empty(nc)
-    nz = np.empty(nc, np.int64)
+    Hcc = np.zeros((C, C))
+    gc = np.zeros(C)
+    nzc = np.empty(C, np.int64)
     for t in range(xs.shape[0]):
         f0, f1 = fr_start[t], fr_start[t + 1]
-        Rt = np.empty((f1 - f0 + 1, 3, 3))
-        pt = np.empty((f1 - f0 + 1, 3))
+        F = f1 - f0
+        Rt = np.empty((F + 1, 3, 3))
+        pt = np.empty((F + 1, 3))
         Rt[0], pt[0] = aR[t], ap[t]
-        for i in range(f1 - f0):
+        for i in range(F):
             Rt[i + 1], pt[i + 1] = Rs[fr[f0 + i]], ps[fr[f0 + i]]
         o0, o1 = obs_start[t], obs_start[t + 1]
         r, J, Jc = _track_kernel(xs[t] if fej.shape[0] == 0 else fej[t], Rt, pt, slot[o0:o1], cams[o0:o1],
@@ -617,33 +625,70 @@ def _slam_kernel(xs, aR, ap, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_
                 err[o0 + n] = max(abs(r[2 * n]), abs(r[2 * n + 1]))
         if not jac:
             continue
-        for i in range(3):
-            idx[i] = lcols[t] + i
-        for i in range(C):
-            idx[9 + i] = ccols[i]
+        Hll = np.zeros((3, 3))
+        gl = np.zeros(3)
+        Hlk = np.zeros((F, 3, 6))
+        Hkk = np.zeros((F, 6, 6))
+        gk = np.zeros((F, 6))
+        Hlc = np.zeros((3, C))
+        Hkc = np.zeros((F, 6, C))
         for n in range(o1 - o0):
-            fo = frame_off[fr[f0 + slot[o0 + n] - 1]]
-            for i in range(6):
-                idx[3 + i] = fo + i
+            f = slot[o0 + n] - 1  # the observing frame inside the track (slot 0 is the anchor)
             for row in (2 * n, 2 * n + 1):
-                for a in range(3):
-                    val[a] = J[row, a]
-                for a in range(6):
-                    val[3 + a] = J[row, 9 + a]
-                for a in range(C):
-                    val[9 + a] = Jc[row, a]
                 rr = r[row]
-                m = 0  # the row's non-zero columns (calibration: the observing camera's only)
-                for a in range(nc):
-                    if val[a] != 0.0:
-                        nz[m] = a
+                for a in range(3):
+                    la = J[row, a]
+                    gl[a] -= la * rr
+                    for b in range(3):
+                        Hll[a, b] += la * J[row, b]
+                    for b in range(6):
+                        Hlk[f, a, b] += la * J[row, 9 + b]
+                for a in range(6):
+                    ka = J[row, 9 + a]
+                    gk[f, a] -= ka * rr
+                    for b in range(a, 6):
+                        Hkk[f, a, b] += ka * J[row, 9 + b]
+                m = 0  # the row's non-zero calibration columns (the observing camera's only)
+                for a in range(C):
+                    if Jc[row, a] != 0.0:
+                        nzc[m] = a
                         m += 1
                 for ia in range(m):
-                    a = nz[ia]
-                    va = val[a]
-                    g[idx[a]] -= va * rr
+                    a = nzc[ia]
+                    ca = Jc[row, a]
+                    gc[a] -= ca * rr
+                    for i in range(3):
+                        Hlc[i, a] += J[row, i] * ca
+                    for i in range(6):
+                        Hkc[f, i, a] += J[row, 9 + i] * ca
                     for ib in range(m):
-                        H[idx[a], idx[nz[ib]]] += va * val[nz[ib]]
+                        Hcc[a, nzc[ib]] += ca * Jc[row, nzc[ib]]
+        lc = lcols[t]
+        for a in range(3):
+            g[lc + a] += gl[a]
+            for b in range(3):
+                H[lc + a, lc + b] += Hll[a, b]
+            for b in range(C):
+                H[lc + a, ccols[b]] += Hlc[a, b]
+                H[ccols[b], lc + a] += Hlc[a, b]
+        for f in range(F):
+            fo = frame_off[fr[f0 + f]]
+            for a in range(6):
+                g[fo + a] += gk[f, a]
+                for b in range(a, 6):
+                    H[fo + a, fo + b] += Hkk[f, a, b]
+                    if b != a:
+                        H[fo + b, fo + a] += Hkk[f, a, b]
+                for i in range(3):
+                    H[lc + i, fo + a] += Hlk[f, i, a]
+                    H[fo + a, lc + i] += Hlk[f, i, a]
+                for b in range(C):
+                    H[fo + a, ccols[b]] += Hkc[f, a, b]
+                    H[ccols[b], fo + a] += Hkc[f, a, b]
+    for a in range(C):
+        g[ccols[a]] += gc[a]
+        for b in range(C):
+            H[ccols[a], ccols[b]] += Hcc[a, b]
     return c
 
 
