@@ -9,6 +9,8 @@ like with like on a shared machine:
 2. 10 Hz stereo with ``--features`` (250) per camera along udel_gore (``--udel-s`` seconds, the
    issue's 169.8 s by default): ms per frame next to the OpenVINS figure quoted for the same
    settings on this machine kind (12–16 ms per stereo frame, single-threaded), and the peak RSS;
+   then the cost of the long-lived landmarks: the same run with and without them, in the order
+   with, without, without, with (the ratio of the means);
 3. the real monocular EuRoC V1_01 tracks (30 s, static initialization at rest);
 4. the baseline: GTSAM's Levenberg–Marquardt on the same window factors (``solver="gtsam"``,
    :mod:`vinkit.estimation.vio.reference`) over the first ``--baseline-s`` seconds of (1), with
@@ -91,11 +93,14 @@ def main() -> None:
     lo, hi = OPENVINS_MS_PER_FRAME
     print(f"   {ms:.1f} ms/frame vs OpenVINS {lo:.0f}-{hi:.0f} ms/frame (ratio {ms / hi:.2f}-{ms / lo:.2f}); "
           f"real-time factor {u['real_time_factor']:.2f} (target >= 5)")
+    # A B B A: the machine's speed drifts by 10-30 % within minutes, so each setting runs twice.
     u0 = _report("   same without long-lived landmarks (slam_landmarks=0, the window before issue 19)",
                  run_vio(udel, VioConfig(slam_landmarks=0), init="auto"))
-    ms0 = 1e3 * u0["wall_s"] / u0["frames_processed"]
-    print(f"   {VioConfig().slam_landmarks} SLAM landmarks cost {ms / ms0:.2f}x per frame ({ms:.1f} vs {ms0:.1f} ms; "
-          "issue 19: within 1.5x)")
+    u0b = _report("   again without", run_vio(udel, VioConfig(slam_landmarks=0), init="auto"))
+    ub = _report("   again with", run_vio(udel, VioConfig(), init="auto"))
+    ms, ms0 = (np.mean([1e3 * r["wall_s"] / r["frames_processed"] for r in pair]) for pair in ((u, ub), (u0, u0b)))
+    print(f"   {VioConfig().slam_landmarks} SLAM landmarks cost {ms / ms0:.2f}x per frame ({ms:.1f} vs {ms0:.1f} ms, "
+          "each the mean of two runs; issue 19: within 1.5x)")
 
     path = shared_dir() / "data" / "euroc_v101_tracks30s" / "eqvio_processed_30s.csv"
     if path.is_file():

@@ -62,8 +62,9 @@ def trial(seed: int, path: str, duration: float | None, mono: bool, variant: str
     # still weighted as the VI-Sensor: only the data change).
     inp = VioInput(data.imu, EUROC_IMU_NOISE, data.tracks, data.calibs, data.trajectory.t_origin_ns, name)
     scale = {"window_2x": 2, "window_4x": 4}.get(variant, 1)
-    cfg = VioConfig(inertial_window=6 * scale, pose_window=8 * scale, covariance=variant != "default",
-                    imu_sampling=sampling, **parse_overrides(config))
+    # ``config`` wins over the variant's settings (e.g. ``pose_window=6``).
+    cfg = VioConfig(**{"inertial_window": 6 * scale, "pose_window": 8 * scale, "covariance": variant != "default",
+                       "imu_sampling": sampling, **parse_overrides(config)})
     if variant == "default":
         res = run_vio(inp, cfg, init="auto")
     else:
