@@ -55,6 +55,12 @@ def test_noise_free_slam_landmarks_outlive_the_window_and_stay_exact():
     assert {(int(f), "l") for f in vio.store.sl_feat} <= set(vio.store.prior.blocks)
 
 
+def _moved(prob, x, dx):
+    """States ``x`` of ``prob`` after the step ``dx`` over the frame states and SLAM landmarks."""
+    out = _retract(*x[:4], x[4], dx, prob.frame_off, prob.first_inertial, np.zeros_like(x[4]))
+    return (*out, x[5], x[6] + dx[prob.slam_off:].reshape(-1, 3))
+
+
 def test_slam_gauss_newton_blocks_are_the_curvature_of_their_cost():
     """At a zero-residual point (noise-free window at its converged estimate, Jacobians at the
     current landmarks) the SLAM tracks' ``H`` is their cost's Hessian: ``u^T H u`` against the
@@ -71,17 +77,13 @@ def test_slam_gauss_newton_blocks_are_the_curvature_of_their_cost():
     c0 = prob.slam.system(x, H, g)
     np.testing.assert_array_equal(H, H.T)
 
-    def moved(dx):
-        out = _retract(*x[:4], x[4], dx, prob.frame_off, prob.first_inertial, np.zeros_like(x[4]))
-        return (*out, x[5], x[6] + dx[prob.slam_off:].reshape(-1, 3))
-
     rng = np.random.default_rng(3)
     for _ in range(4):
         u = rng.normal(size=prob.n)
         u /= np.linalg.norm(u)
         eps = 1e-4
-        curv = (prob.slam.system(moved(eps * u), None, None) + prob.slam.system(moved(-eps * u), None, None)
-                - 2 * c0) / eps**2
+        c_plus, c_minus = (prob.slam.system(_moved(prob, x, e * u), None, None) for e in (eps, -eps))
+        curv = (c_plus + c_minus - 2 * c0) / eps**2
         assert u @ H @ u == pytest.approx(curv, rel=1e-3)
 
 
@@ -111,22 +113,18 @@ def test_slam_normal_equations_are_the_gradient_of_their_cost():
     def cost(y):
         return prob.imu_cost(y) + prob._prior_terms(y)[0] + prob.slam.system(y, None, None)
 
-    def moved(dx):
-        out = _retract(*x[:4], x[4], dx, prob.frame_off, prob.first_inertial, np.zeros_like(x[4]))
-        return (*out, x[5], x[6] + dx[prob.slam_off:].reshape(-1, 3))
-
     assert c == pytest.approx(cost(x), rel=1e-12)
     np.testing.assert_allclose(H, H.T, atol=1e-9 * np.abs(H).max())
     for _ in range(5):
         u = rng.normal(size=prob.n)
         u /= np.linalg.norm(u)
         eps = 1e-6
-        num = (cost(moved(eps * u)) - cost(moved(-eps * u))) / (2 * eps)
+        num = (cost(_moved(prob, x, eps * u)) - cost(_moved(prob, x, -eps * u))) / (2 * eps)
         assert -g @ u == pytest.approx(num, rel=2e-5, abs=1e-6 * np.abs(g).max())
     # Only the SLAM rows of the landmarks: their block is the sum of their tracks' J^T J.
     u = np.zeros(prob.n)
     u[prob.slam_off:] = rng.normal(size=prob.n - prob.slam_off)
-    num = (cost(moved(1e-6 * u)) - cost(moved(-1e-6 * u))) / 2e-6
+    num = (cost(_moved(prob, x, 1e-6 * u)) - cost(_moved(prob, x, -1e-6 * u))) / 2e-6
     assert -g @ u == pytest.approx(num, rel=2e-5)
 
 
