@@ -554,27 +554,42 @@ class SlidingWindowVio:
 
     # -------------------------------------------------------------------------- marginalization
     def _marginalize(self) -> None:
+        """Leave the window: the oldest inertial frame's ``v, b`` (with its IMU factor) once the
+        inertial window is full, the oldest pose (with the landmarks it anchors and its SLAM
+        observations) once the pose window is, and the SLAM landmarks seen by nothing else.
+        Everything goes in one Schur complement at the current estimate: the same prior as
+        eliminating one group after the other (the second's prior linearized where the first's
+        was), at the cost of one linearization instead of two."""
         st = self.store
         cfg = self.cfg
-        if st.n_inertial > cfg.inertial_window:
-            k = int(st.fid[st.first_inertial])
-            st.prior = marginal_prior(st, self.ext, self.sigma, cfg.cauchy_k, [(k, "v"), (k, "b")], [k],
-                                      np.zeros(0, np.int64))
-            st.n_inertial -= 1
-            del st.imu[k]
-        if st.n_frames - st.n_inertial > cfg.pose_window:
+        imu = st.n_inertial > cfg.inertial_window
+        pose = st.n_frames - st.n_inertial + imu > cfg.pose_window
+        if not (imu or pose):
+            return
+        marg, imu_frames, rows, k = [], [], np.zeros(0, np.int64), None
+        if imu:
+            k_i = int(st.fid[st.first_inertial])
+            marg, imu_frames = [(k_i, "v"), (k_i, "b")], [k_i]
+        if pose:
             k = int(st.fid[0])
             feats = np.unique(st.o_feat[st.o_frame == k])
             self._promote(st.landmark_rows(feats))
             rows = st.landmark_rows(feats)
             rows = rows[rows >= 0]
-            marg = [(k, "r"), (k, "p")]
-            try:
-                st.prior = marginal_prior(st, self.ext, self.sigma, cfg.cauchy_k, marg, [], rows, slam_frame=k)
-            except DegenerateProblemError:
-                # Keep the estimator running: drop (not marginalize) the landmarks, retry the pose.
-                st.prior = marginal_prior(st, self.ext, self.sigma, cfg.cauchy_k, marg, [], np.zeros(0, np.int64),
-                                          slam_frame=k)
+            gone = st.sl_feat[~np.isin(st.sl_feat, st.o_feat[st.o_frame != k])]
+            marg += [(k, "r"), (k, "p")] + [(int(f), "l") for f in gone.tolist()]
+        try:
+            st.prior = marginal_prior(st, self.ext, self.sigma, cfg.cauchy_k, marg, imu_frames, rows, slam_frame=k)
+        except DegenerateProblemError:
+            if len(rows) == 0:
+                raise
+            # Keep the estimator running: drop (not marginalize) the landmarks, retry the rest.
+            st.prior = marginal_prior(st, self.ext, self.sigma, cfg.cauchy_k, marg, imu_frames,
+                                      np.zeros(0, np.int64), slam_frame=k)
+        if imu:
+            st.n_inertial -= 1
+            del st.imu[k_i]
+        if pose:
             # The landmarks and all their in-window observations are now in the prior; a later
             # observation of the same feature id starts a new segment. The SLAM landmarks' frame-k
             # observations are in the prior too; those left with none in the window leave it.
@@ -583,7 +598,7 @@ class SlidingWindowVio:
             st.keep_observations(~(np.isin(st.o_feat, lm_feats) | (st.o_frame == k)))
             st.trim_to_cam0_start(np.setdiff1d(feats, np.r_[lm_feats, st.sl_feat]))
             st.drop_oldest_frame()
-            self._drop_slam(np.flatnonzero(~np.isin(st.sl_feat, st.o_feat)))
+            st.remove_slam(st.slam_rows(gone))
 
     def _promote(self, rows: np.ndarray) -> None:
         """Make up to ``slam_landmarks`` of the landmarks ``rows`` (those of the frame about to be

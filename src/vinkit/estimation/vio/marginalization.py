@@ -52,7 +52,7 @@ def marginal_prior(store: WindowStore, ext, sigma: float, cauchy_k: float | None
         imu_frames: frames ``k`` whose IMU factor ``k -> k+1`` is marginalized.
         track_rows: landmark rows whose tracks (and landmarks) are marginalized.
         slam_frame: frame index whose observations of SLAM landmarks are marginalized (the
-            landmarks stay: they are in the old prior, hence in the separator).
+            landmarks are in the old prior, hence in the separator, unless ``marg`` names them).
 
     Raises:
         DegenerateProblemError: when the eliminated block is not positive definite.

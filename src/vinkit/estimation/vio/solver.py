@@ -328,6 +328,7 @@ class WindowProblem:
                  pack: TrackPack | None = None, imu_frames: list[int] | None = None,
                  with_prior: bool = True, slam_pack: TrackPack | None = None):
         self.store = store
+        self._others: tuple | None = None  # (x, H, g, c) of linearize_others at the last x
         self.frame_off, self.n = store.frame_offsets()
         self.slam_off = store.slam_offset()
         self.calib_off = self.slam_off - (store.calib.dim if store.calib is not None else 0)
@@ -393,7 +394,11 @@ class WindowProblem:
     def system(self, x: tuple, lam: float = 0.0) -> tuple[Array, Array, float, float]:
         """Whole-window normal equations with the landmarks eliminated (Schur complement):
         ``S``, ``s``, the cost at ``x`` and ``sum g_l^T H_ll^-1 g_l`` (landmarks' model decrease)."""
-        H, g, c_others = self.linearize_others(x)
+        if self._others is None or self._others[0] is not x:
+            self._others = (x, *self.linearize_others(x))
+        # A damped retry at the same x (Levenberg–Marquardt) reuses the undamped part: only the
+        # tracks' elimination depends on the damping.
+        H, g, c_others = self._others[1].copy(), self._others[2].copy(), self._others[3]
         diag = np.diag(H).copy()
         c_tracks, gHg = self.tracks.eliminate(x, lam, H, g, diag, self.frame_off)
         if lam > 0:
