@@ -41,23 +41,20 @@ __all__ = ["WindowProblem", "optimize_window"]
 
 
 @njit(cache=True)
-def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag, Mrows, mrow, Jc, ccols, Hlc):
-    """Add one track's Schur complement to ``S``, ``s`` and its pose-Hessian diagonal to ``diag``
-    (in place); return ``H_ll^-1``, ``H_lp``, ``g_l`` for the back-substitution and
-    ``g_l^T H_ll^-1 g_l``.
+def _normal_blocks(r, J, slot, inv_var, d_prior, cols, S, s, diag, Jc, ccols, Hlc):
+    """Add one track's pose (and calibration) normal equations to ``S``, ``s`` and their
+    diagonal to ``diag`` (in place); return the landmark's blocks ``H_ll`` (its prior included),
+    ``H_lp`` and ``g_l``, and write ``H_lc`` to ``Hlc``: what :func:`_schur_rows` eliminates.
 
     ``Jc`` (2N, C) is the track's calibration Jacobian (C = 0 without calibration states), its
     columns at the rows ``ccols`` of ``S``; their blocks of ``S``/``s`` and the calibration part
-    ``H_lc`` (written to ``Hlc``, 3 x C) of the landmark's coupling are handled like the poses'.
+    ``H_lc`` (3 x C) of the landmark's coupling are handled like the poses'.
 
     ``J`` (2N, 15) the compact Jacobian of :func:`_track_kernel`, columns ``[l, th_a, p_a, th_k,
     p_k]`` (observation ``n``'s own frame is the track's pose block ``slot[n]``, none at the anchor
     time), so ``J_p^T J_p`` goes straight into ``S`` block by block; ``cols`` maps pose
-    column ``j`` to its row in ``S``; ``d_prior = l - mean`` of the landmark prior; ``lam``: LM
-    damping ``lam diag(H_ll)``. With ``H_ll = L L^T`` (3x3 Cholesky) the landmark's part is the
-    symmetric rank-3 update ``S -= M^T M``, ``s -= M^T m`` with ``M = L^-1 H_lp``, ``m = L^-1 g_l``:
-    ``M`` and ``m`` are written to the 3 rows ``Mrows`` (columns of ``S``) and ``mrow``, and the
-    caller applies the updates of all tracks at once (one BLAS product, see :class:`_PackedTracks`).
+    column ``j`` to its row in ``S``; ``d_prior = l - mean`` of the landmark prior. None of this
+    depends on the damping, so a damped retry at the same point repeats only :func:`_schur_rows`.
     """
     n_p = cols.shape[0]
     Hll = np.zeros((3, 3))
@@ -107,8 +104,24 @@ def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag, Mrows, mrow,
     if ccols.shape[0] > 0:
         _calib_blocks(r, J, slot, cols, S, s, diag, Jc, ccols, Hlc)
     for i in range(3):
-        Hll[i, i] = (Hll[i, i] + inv_var[i]) * (1.0 + lam)
+        Hll[i, i] += inv_var[i]
         gl[i] -= inv_var[i] * d_prior[i]
+    return Hll, Hlp, gl
+
+
+@njit(cache=True)
+def _schur_rows(Hll_u, Hlp, gl, Hlc, cols, ccols, lam, Mrows, mrow):
+    """One track's landmark eliminated with LM damping ``lam diag(H_ll)``: with ``H_ll = L L^T``
+    (3x3 Cholesky, ``Hll_u`` undamped) its part of the reduced system is the symmetric rank-3 update
+    ``S -= M^T M``, ``s -= M^T m`` with ``M = L^-1 [H_lp, H_lc]``, ``m = L^-1 g_l``: ``M`` and ``m``
+    are written to the 3 rows ``Mrows`` (columns of ``S``: ``cols``, ``ccols``) and ``mrow``, and
+    the caller applies the updates of all tracks at once (one BLAS product, see
+    :class:`_PackedTracks`). Returns ``H_ll^-1`` for the back-substitution and ``g_l^T H_ll^-1 g_l``.
+    """
+    n_p = cols.shape[0]
+    Hll = Hll_u.copy()
+    for i in range(3):
+        Hll[i, i] *= 1.0 + lam
     # 3x3 Cholesky H_ll = L L^T (positive definite: the landmark prior is).
     l00 = np.sqrt(Hll[0, 0])
     l10 = Hll[1, 0] / l00
@@ -146,7 +159,7 @@ def _eliminate(r, J, slot, inv_var, d_prior, cols, lam, S, s, diag, Mrows, mrow,
         for j in range(3):
             for q in range(3):
                 Hll_inv[i, j] += Li[q, i] * Li[q, j]
-    return Hll_inv, Hlp, gl, m0 * m0 + m1 * m1 + m2 * m2
+    return Hll_inv, m0 * m0 + m1 * m1 + m2 * m2
 
 
 @njit(cache=True)
@@ -328,7 +341,7 @@ class WindowProblem:
                  pack: TrackPack | None = None, imu_frames: list[int] | None = None,
                  with_prior: bool = True, slam_pack: TrackPack | None = None):
         self.store = store
-        self._others: tuple | None = None  # (x, H, g, c) of linearize_others at the last x
+        self._lin: tuple | None = None  # (x, H, g, diag, cost) before the landmarks' elimination
         self.frame_off, self.n = store.frame_offsets()
         self.slam_off = store.slam_offset()
         self.calib_off = self.slam_off - (store.calib.dim if store.calib is not None else 0)
@@ -394,16 +407,19 @@ class WindowProblem:
     def system(self, x: tuple, lam: float = 0.0) -> tuple[Array, Array, float, float]:
         """Whole-window normal equations with the landmarks eliminated (Schur complement):
         ``S``, ``s``, the cost at ``x`` and ``sum g_l^T H_ll^-1 g_l`` (landmarks' model decrease)."""
-        if self._others is None or self._others[0] is not x:
-            self._others = (x, *self.linearize_others(x))
-        # A damped retry at the same x (Levenberg–Marquardt) reuses the undamped part: only the
-        # tracks' elimination depends on the damping.
-        H, g, c_others = self._others[1].copy(), self._others[2].copy(), self._others[3]
-        diag = np.diag(H).copy()
-        c_tracks, gHg = self.tracks.eliminate(x, lam, H, g, diag, self.frame_off)
+        if self._lin is None or self._lin[0] is not x:
+            H, g, c = self.linearize_others(x)
+            diag = np.diag(H).copy()
+            c += self.tracks.linearize(x, H, g, diag, self.frame_off)
+            self._lin = (x, H, g, diag, c)
+        # A damped retry at the same x (Levenberg–Marquardt) reuses the linearization: only the
+        # landmarks' elimination depends on the damping.
+        _, H0, g0, diag, c = self._lin
+        H, g = H0.copy(), g0.copy()
+        gHg = self.tracks.eliminate(lam, H, g, self.frame_off)
         if lam > 0:
             H[np.diag_indices_from(H)] += lam * diag
-        return H, g, c_others + c_tracks, gHg
+        return H, g, c, gHg
 
     def retract(self, x: tuple, dx: Array) -> tuple:
         out = _retract(*x[:4], x[4], dx, self.frame_off, self.first_inertial,
@@ -470,6 +486,7 @@ class _PackedTracks:
         T = len(pack.rows)
         self.hp_start = 18 * pack.fr_start  # H_lp is 3 x 6 per frame
         self.Hinv = np.zeros((T, 3, 3))
+        self.Hll = np.zeros((T, 3, 3))  # undamped, at the last linearization
         self.gl = np.zeros((T, 3))
         self.Hlp = np.zeros(int(self.hp_start[-1]))
         self._n_landmarks = len(store.lm_x)
@@ -514,9 +531,15 @@ class _PackedTracks:
         residuals divided by ``px_scale``)."""
         return _tracks_max_error(*self._args(x, 1.0, 0.0))
 
-    def eliminate(self, x: tuple, lam: float, S: Array, s: Array, diag: Array, frame_off) -> tuple[float, float]:
-        """Add every track's damped Schur complement to ``S, s, diag``; returns the tracks' cost at
-        ``x`` and ``sum g_l^T H_ll^-1 g_l``."""
+    def linearize(self, x: tuple, S: Array, s: Array, diag: Array, frame_off) -> float:
+        """Add every track's pose and calibration normal equations to ``S``, ``s``, ``diag`` and keep
+        its landmark blocks for :meth:`eliminate`; returns the tracks' cost at ``x``."""
+        return _tracks_linearize(*self._args(x), frame_off, S, s, diag, self.Hll, self.gl, self.Hlp,
+                                 self.hp_start, self.ccols, self.Hlc)
+
+    def eliminate(self, lam: float, S: Array, s: Array, frame_off) -> float:
+        """Subtract every track's damped landmark part (Schur complement) of the last
+        :meth:`linearize` from ``S``, ``s``; returns ``sum g_l^T H_ll^-1 g_l``."""
         T = len(self.rows)
         # All tracks' rank-3 updates in one product: the window's tracks mostly span all its
         # frames, so M is nearly dense and BLAS beats scattering each track's n_p^2 block. The
@@ -524,11 +547,11 @@ class _PackedTracks:
         n0 = self.n_dense
         M = np.zeros((3 * T, n0))
         m = np.zeros(3 * T)
-        out = _tracks_eliminate(*self._args(x), frame_off, lam, S, s, diag, self.Hinv, self.gl, self.Hlp,
-                                self.hp_start, M, m, self.ccols, self.Hlc)
+        gHg = _tracks_schur(lam, self.Hll, self.gl, self.Hlp, self.hp_start, self.pack.fr, self.pack.fr_start,
+                            frame_off, self.Hlc, self.ccols, M, m, self.Hinv)
         S[:n0, :n0] -= M.T @ M
         s[:n0] -= M.T @ m
-        return out
+        return gHg
 
     def back_substitute(self, dx: Array, frame_off) -> Array:
         """Landmark steps (M, 3) of every landmark row (zero for landmarks without a track here)."""
@@ -563,15 +586,27 @@ class _SlamTracks:
         self.ap = store.sl_p[pack.rows]
         self.lcols = slam_off + 3 * pack.rows
         self.fej = store.sl_fej[pack.rows]
+        self.cams = pack.cams + 1
+        self.ext_col = np.concatenate([[-1], tracks.ext_col]).astype(np.int64)
+        self.intr_col = np.concatenate([[-1], tracks.intr_col]).astype(np.int64)
+        self._rig: tuple = (False, None)  # (calibration state it was built for, the cameras with the anchor)
+
+    def _cameras(self, x: tuple) -> tuple:
+        """The rig with the anchor as camera ``-1`` (identity extrinsics, unused intrinsics),
+        ``(R_BC, p_BC, td, intr, models)``; rebuilt only when the calibration state changes."""
+        if self._rig[0] is not x[5]:
+            R_BC, p_BC, td, intr, models = self.tracks.calib_values(x)
+            self._rig = (x[5], (np.concatenate([np.eye(3)[None], R_BC]), np.concatenate([np.zeros((1, 3)), p_BC]),
+                                td, np.concatenate([np.zeros((1, 8)), intr]),
+                                np.concatenate([[0], models]).astype(np.int64)))
+        return self._rig[1]
 
     def _args(self, x: tuple, sigma: float, k: float) -> tuple:
         tr, pk = self.tracks, self.pack
-        R_BC, p_BC, td, intr, models = tr.calib_values(x)
+        R_BC, p_BC, td, intr, models = self._cameras(x)
         return (np.ascontiguousarray(x[6][pk.rows]), self.aR, self.ap, x[0], x[1], pk.fr, pk.fr_start, pk.slot,
-                pk.cams + 1, pk.px if tr.pixel else pk.xy, pk.obs_start,
-                np.concatenate([np.eye(3)[None], R_BC]), np.concatenate([np.zeros((1, 3)), p_BC]),
-                sigma * tr.px_scale, k, td, pk.vel, np.r_[-1, tr.ext_col], tr.td_col,
-                np.concatenate([np.zeros((1, 8)), intr]), np.r_[0, models], np.r_[-1, tr.intr_col])
+                self.cams, pk.px if tr.pixel else pk.xy, pk.obs_start, R_BC, p_BC,
+                sigma * tr.px_scale, k, td, pk.vel, self.ext_col, tr.td_col, intr, models, self.intr_col)
 
     def system(self, x: tuple, H: Array | None, g: Array | None) -> float:
         """Cost of the SLAM tracks at ``x``; with ``H``, ``g`` their normal equations are added."""
@@ -741,11 +776,22 @@ def _tracks_max_error(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC
 
 
 @njit(cache=True)
-def _tracks_eliminate(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv,
-                      td, vel, ext_col, td_col, intr, models, intr_col, frame_off, lam, S, s, diag, Hinv, gl_out,
-                      Hlp_out, hp_start, Mall, mall, ccols, Hlc):
+def _track_cols(fr, f0, f1, frame_off):
+    """Rows of ``S`` of the pose columns of a track's frames ``fr[f0:f1]`` (6 per frame)."""
+    cols = np.empty(6 * (f1 - f0), np.int64)
+    for i in range(f1 - f0):
+        for j in range(6):
+            cols[6 * i + j] = frame_off[fr[f0 + i]] + j
+    return cols
+
+
+@njit(cache=True)
+def _tracks_linearize(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv,
+                      td, vel, ext_col, td_col, intr, models, intr_col, frame_off, S, s, diag, Hll_out, gl_out,
+                      Hlp_out, hp_start, ccols, Hlc):
+    """Every track's normal equations (:func:`_normal_blocks`): pose parts added to ``S``, ``s``,
+    ``diag``, landmark blocks stored for :func:`_tracks_schur`; returns the tracks' cost."""
     c = 0.0
-    gHg = 0.0
     for t in range(lms.shape[0]):
         f0, f1 = fr_start[t], fr_start[t + 1]
         Rt, pt = _track_poses(Rs, ps, fr, f0, f1)
@@ -753,19 +799,27 @@ def _tracks_eliminate(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC
         r, J, Jc = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, True,
                                  td, vel[o0:o1], ext_col, td_col, ccols.shape[0], intr, models, intr_col)
         c += 0.5 * (r @ r + _prior_cost(lms[t], mean[t], iv[t]))
-        cols = np.empty(6 * (f1 - f0), np.int64)
-        for i in range(f1 - f0):
-            for j in range(6):
-                cols[6 * i + j] = frame_off[fr[f0 + i]] + j
-        d = lms[t] - mean[t]
         Hlc[t] = 0.0
-        Hi, Hlp, gl, gHg_t = _eliminate(r, J, slot[o0:o1], iv[t], d, cols, lam, S, s, diag,
-                                        Mall[3 * t:3 * t + 3], mall[3 * t:3 * t + 3], Jc, ccols, Hlc[t])
-        Hinv[t] = Hi
+        Hll, Hlp, gl = _normal_blocks(r, J, slot[o0:o1], iv[t], lms[t] - mean[t], _track_cols(fr, f0, f1, frame_off),
+                                      S, s, diag, Jc, ccols, Hlc[t])
+        Hll_out[t] = Hll
         gl_out[t] = gl
         Hlp_out[hp_start[t]:hp_start[t + 1]] = Hlp.ravel()
+    return c
+
+
+@njit(cache=True)
+def _tracks_schur(lam, Hll, gl, Hlp, hp_start, fr, fr_start, frame_off, Hlc, ccols, Mall, mall, Hinv):
+    """Every track's damped elimination (:func:`_schur_rows`) into the rows of ``Mall``, ``mall``
+    and ``Hinv``; returns ``sum g_l^T H_ll^-1 g_l``."""
+    gHg = 0.0
+    for t in range(Hll.shape[0]):
+        f0, f1 = fr_start[t], fr_start[t + 1]
+        Hlp_t = Hlp[hp_start[t]:hp_start[t + 1]].reshape(3, -1)
+        Hinv[t], gHg_t = _schur_rows(Hll[t], Hlp_t, gl[t], Hlc[t], _track_cols(fr, f0, f1, frame_off), ccols, lam,
+                                     Mall[3 * t:3 * t + 3], mall[3 * t:3 * t + 3])
         gHg += gHg_t
-    return c, gHg
+    return gHg
 
 
 @njit(cache=True)

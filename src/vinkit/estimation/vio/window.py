@@ -519,14 +519,16 @@ def _pack(st: WindowStore, idx: np.ndarray, owner: np.ndarray, anchor_slot: bool
     order = np.argsort(lm, kind="stable")  # arrival (= frame) order inside a track
     idx, lm = idx[order], lm[order]
     fpos = st.o_frame[idx] - (st.fid[0] if len(st.fid) else 0)  # frames are consecutive indices
-    new_track = np.r_[True, lm[1:] != lm[:-1]] if len(lm) else np.zeros(0, bool)
-    new_pair = new_track | np.r_[True, fpos[1:] != fpos[:-1]] if len(lm) else np.zeros(0, bool)
+    new_track = np.ones(len(lm), bool)
+    np.not_equal(lm[1:], lm[:-1], out=new_track[1:])
+    new_pair = new_track.copy()
+    new_pair[1:] |= fpos[1:] != fpos[:-1]
     track_id = np.cumsum(new_track) - 1
     pair_id = np.cumsum(new_pair) - 1
     tr_first_pair = pair_id[new_track]
     slot = pair_id - tr_first_pair[track_id] + int(anchor_slot)
-    fr_start = np.r_[tr_first_pair, pair_id[-1] + 1 if len(lm) else 0].astype(np.int64)
-    obs_start = np.r_[np.flatnonzero(new_track), len(lm)].astype(np.int64)
+    fr_start = np.append(tr_first_pair, pair_id[-1] + 1 if len(lm) else 0).astype(np.int64)
+    obs_start = np.append(np.flatnonzero(new_track), len(lm)).astype(np.int64)
     return TrackPack(lm[new_track], fpos[new_pair].astype(np.int64), fr_start, slot.astype(np.int64),
                      st.o_cam[idx], np.ascontiguousarray(st.o_xy[idx]), obs_start,
                      *(np.ascontiguousarray(getattr(st, f)[idx]) if f in st._obs_fields() else np.zeros((0, 2))
