@@ -189,3 +189,63 @@ def test_noisy_run_with_slam_landmarks_is_more_accurate():
         _, out = run(seq, VioConfig(inertial_window=4, pose_window=4, slam_landmarks=n), s0)
         res[n] = np.sqrt(np.mean(errors(seq, out)[0] ** 2))
     assert res[30] < 0.85 * res[0]
+
+
+def test_damped_retry_gives_the_system_of_a_fresh_linearization():
+    """A Levenberg–Marquardt retry at the same states reuses the linearization (only the 3x3
+    landmark eliminations are redone with the new damping): its reduced system, cost, model
+    decrease and step equal those of a problem linearized anew, and the undamped system asked for
+    again afterwards is unchanged (the kept linearization is not modified by a retry)."""
+    vio = _noisy_slam_window()
+    st = vio.store
+    rng = np.random.default_rng(4)
+    st.p = st.p + rng.normal(scale=3e-3, size=st.p.shape)
+    st.lm_x = st.lm_x + rng.normal(scale=2e-3, size=st.lm_x.shape)
+    prob = WindowProblem(st, vio.ext, vio.sigma, vio.cfg.cauchy_k)
+    assert len(prob.slam.pack.rows) > 3 and st.prior is not None
+    x = prob.states()
+    S0, s0, c0, gHg0 = prob.system(x)
+    S1, s1, c1, gHg1 = prob.system(x, 0.1)
+    fresh = WindowProblem(st, vio.ext, vio.sigma, vio.cfg.cauchy_k)
+    F1, f1, d1, fHg1 = fresh.system(x, 0.1)
+    assert np.abs(S1 - S0).max() > 1e-3 * np.abs(S0).max() and abs(gHg1 - gHg0) > 1e-3 * gHg0  # damped
+    np.testing.assert_allclose(S1, F1, rtol=1e-12, atol=1e-12 * np.abs(F1).max())
+    np.testing.assert_allclose(s1, f1, rtol=1e-12, atol=1e-12 * np.abs(f1).max())
+    assert c1 == pytest.approx(d1, rel=1e-14) and gHg1 == pytest.approx(fHg1, rel=1e-12)
+    dx = np.linalg.solve(S1, s1)
+    for a, b in zip(prob.retract(x, dx)[:5], fresh.retract(x, dx)[:5], strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-13)
+    S0b, s0b, c0b, gHg0b = prob.system(x)
+    np.testing.assert_array_equal(S0b, S0)
+    np.testing.assert_array_equal(s0b, s0)
+    assert (c0b, gHg0b) == (c0, gHg0)
+
+
+def test_one_marginalization_equals_the_inertial_then_the_pose_one():
+    """Eliminating the oldest inertial frame's ``v, b`` (with its IMU factor) and the oldest pose
+    (with its landmarks and SLAM observations) in one Schur complement gives the prior of doing
+    it in two steps, the second linearized where the first prior was (what the estimator did
+    before it took both at once)."""
+    import copy
+
+    from vinkit.estimation.vio.marginalization import marginal_prior
+
+    vio = _noisy_slam_window()
+    st = vio.store
+    k_i, k0 = int(st.fid[st.first_inertial]), int(st.fid[0])
+    assert k_i != k0 and st.prior is not None
+    rows = st.landmark_rows(np.unique(st.o_feat[st.o_frame == k0]))
+    rows = rows[rows >= 0]
+    assert len(rows) > 5 and np.isin(st.sl_feat, st.o_feat[st.o_frame == k0]).any()
+    args = (vio.ext, vio.sigma, vio.cfg.cauchy_k)
+    joint = marginal_prior(st, *args, [(k_i, "v"), (k_i, "b"), (k0, "r"), (k0, "p")], [k_i], rows, slam_frame=k0)
+    two = copy.deepcopy(st)
+    two.prior = marginal_prior(two, *args, [(k_i, "v"), (k_i, "b")], [k_i], np.zeros(0, np.int64))
+    two.n_inertial -= 1
+    del two.imu[k_i]
+    second = marginal_prior(two, *args, [(k0, "r"), (k0, "p")], [], rows, slam_frame=k0)
+    assert joint.blocks == second.blocks
+    assert (k_i, "r") in joint.blocks and (k_i, "v") not in joint.blocks
+    np.testing.assert_allclose(joint.H, second.H, rtol=1e-9, atol=1e-9 * np.abs(joint.H).max())
+    np.testing.assert_allclose(joint.b, second.b, rtol=1e-9, atol=1e-9 * np.abs(joint.b).max())
+    assert joint.c == pytest.approx(second.c, rel=1e-9)
