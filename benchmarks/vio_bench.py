@@ -9,8 +9,9 @@ like with like on a shared machine:
 2. 10 Hz stereo with ``--features`` (250) per camera along udel_gore (``--udel-s`` seconds, the
    issue's 169.8 s by default): ms per frame next to the OpenVINS figure quoted for the same
    settings on this machine kind (12–16 ms per stereo frame, single-threaded), and the peak RSS;
-   then the cost of the long-lived landmarks: the same run with and without them, in the order
-   with, without, without, with (the ratio of the means);
+   then the cost of the long-lived landmarks: the same run with and without them, ``--pairs``
+   times each in the order with, without, without, with, with, without, ... (the ratio of the
+   means, and each adjacent pair's);
 3. the real monocular EuRoC V1_01 tracks (30 s, static initialization at rest);
 4. the baseline: GTSAM's Levenberg–Marquardt on the same window factors (``solver="gtsam"``,
    :mod:`vinkit.estimation.vio.reference`) over the first ``--baseline-s`` seconds of (1), with
@@ -20,7 +21,7 @@ Real-time factor = data duration / wall time of the whole run (``VioResult.wall_
 start of the initialization to the end of the last frame). Compilation is excluded by a warm-up
 (``vinkit compile`` does the same once after installing).
 
-    .venv/bin/python benchmarks/vio_bench.py [--udel-s 169.8] [--features 250] [--baseline-s 3]
+    .venv/bin/python benchmarks/vio_bench.py [--udel-s 169.8] [--features 250] [--baseline-s 3] [--pairs 2]
 """
 
 from __future__ import annotations
@@ -74,6 +75,7 @@ def main() -> None:
     ap.add_argument("--udel-s", type=float, default=169.8, help="seconds of udel_gore (default 169.8)")
     ap.add_argument("--features", type=int, default=250, help="features per camera on udel_gore (default 250)")
     ap.add_argument("--baseline-s", type=float, default=3.0, help="seconds for the GTSAM baseline (default 3)")
+    ap.add_argument("--pairs", type=int, default=2, help="runs with and without long-lived landmarks, each (default 2)")
     args = ap.parse_args()
     if shared_dir() is None:
         raise SystemExit("shared data folder not found (set VINKIT_SHARED)")
@@ -93,14 +95,20 @@ def main() -> None:
     lo, hi = OPENVINS_MS_PER_FRAME
     print(f"   {ms:.1f} ms/frame vs OpenVINS {lo:.0f}-{hi:.0f} ms/frame (ratio {ms / hi:.2f}-{ms / lo:.2f}); "
           f"real-time factor {u['real_time_factor']:.2f} (target >= 5)")
-    # A B B A: the machine's speed drifts by 10-30 % within minutes, so each setting runs twice.
-    u0 = _report("   same without long-lived landmarks (slam_landmarks=0, the window before issue 19)",
-                 run_vio(udel, VioConfig(slam_landmarks=0), init="auto"))
-    u0b = _report("   again without", run_vio(udel, VioConfig(slam_landmarks=0), init="auto"))
-    ub = _report("   again with", run_vio(udel, VioConfig(), init="auto"))
-    ms, ms0 = (np.mean([1e3 * r["wall_s"] / r["frames_processed"] for r in pair]) for pair in ((u, ub), (u0, u0b)))
-    print(f"   {VioConfig().slam_landmarks} SLAM landmarks cost {ms / ms0:.2f}x per frame ({ms:.1f} vs {ms0:.1f} ms, "
-          "each the mean of two runs; issue 19: within 1.5x)")
+    # A B B A ...: the machine's speed drifts by 10-30 % within minutes, so the settings alternate
+    # (with, without, without, with, with, without, ...) and each adjacent pair gives one ratio.
+    runs = [(True, 1e3 * u["wall_s"] / u["frames_processed"])]
+    for j in range(1, 2 * args.pairs):
+        slam = (j + 1) // 2 % 2 == 0
+        name = "   with long-lived landmarks again" if slam else \
+            "   without long-lived landmarks (slam_landmarks=0, the window before issue 19)"
+        r = _report(name, run_vio(udel, VioConfig() if slam else VioConfig(slam_landmarks=0), init="auto"))
+        runs.append((slam, 1e3 * r["wall_s"] / r["frames_processed"]))
+    ms = {flag: [t for f, t in runs if f == flag] for flag in (True, False)}
+    ratios = [(a[1] / b[1] if a[0] else b[1] / a[1]) for a, b in zip(runs[::2], runs[1::2], strict=True)]
+    print(f"   {VioConfig().slam_landmarks} SLAM landmarks cost {np.mean(ms[True]) / np.mean(ms[False]):.2f}x per "
+          f"frame ({np.mean(ms[True]):.1f} vs {np.mean(ms[False]):.1f} ms, means of {args.pairs} runs each; adjacent "
+          f"pairs {', '.join(f'{q:.2f}' for q in ratios)}; issue 19: within 1.5x)")
 
     path = shared_dir() / "data" / "euroc_v101_tracks30s" / "eqvio_processed_30s.csv"
     if path.is_file():
