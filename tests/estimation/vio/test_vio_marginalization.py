@@ -9,6 +9,7 @@ import pytest
 from vinkit.errors import DegenerateProblemError
 from vinkit.estimation.vio.factors import L, R, V
 from vinkit.estimation.vio.marginalization import marginalize
+from vinkit.estimation.vio.window import put_square, take_square
 
 
 def linear_factor(keys, A_blocks, b):
@@ -96,3 +97,18 @@ def test_unconstrained_variable_is_reported():
     f = linear_factor([V(0)], [np.array([[1.0, 0, 0], [0, 1.0, 0]])], np.zeros(2))  # rank 2 of 3
     with pytest.raises(DegenerateProblemError, match="singular"):
         marginalize([f], values, [V(0)])
+
+
+@pytest.mark.parametrize("rows", [np.r_[0:6, 15:30, 36:51, 60:90], np.r_[40:70, 0:9, 90:93],
+                                  np.arange(0, 60, 2), np.zeros(0, np.int64)])
+def test_square_gather_and_scatter_by_runs_equal_fancy_indexing(rows):
+    """``take_square`` / ``put_square`` (slices over contiguous runs, or fancy indexing past 8
+    cuts) read and write exactly ``H[np.ix_(rows, rows)]``, runs in any order included."""
+    rng = np.random.default_rng(1)
+    H = rng.standard_normal((93, 93))
+    np.testing.assert_array_equal(take_square(H, rows), H[np.ix_(rows, rows)])
+    B = rng.standard_normal((len(rows), len(rows)))
+    got, want = H.copy(), H.copy()
+    put_square(got, rows, B)
+    want[np.ix_(rows, rows)] = B
+    np.testing.assert_array_equal(got, want)

@@ -32,7 +32,7 @@ from numba import njit
 
 from vinkit.errors import DegenerateProblemError
 from vinkit.estimation.vio.factors import _track_kernel
-from vinkit.estimation.vio.window import DensePrior, TrackPack, WindowStore
+from vinkit.estimation.vio.window import DensePrior, TrackPack, WindowStore, put_square
 from vinkit.geometry.so3 import Array
 from vinkit.geometry.so3_nb import Exp_nb, Log_nb, mm, mtm
 from vinkit.imu.factor_kernel import PACKED_SIZE, imu_factor_kernel
@@ -366,7 +366,7 @@ class WindowProblem:
             # The prior's Hessian scattered once into the window's rows (each linearization starts
             # from a copy rather than a fancy-indexed add).
             self._H_prior = np.zeros((self.n, self.n))
-            self._H_prior[np.ix_(self.p_rows, self.p_rows)] = prior.H
+            put_square(self._H_prior, self.p_rows, prior.H)
 
     def states(self) -> tuple:
         s = self.store

@@ -49,8 +49,8 @@ import numpy as np
 from vinkit.geometry import Exp, Log
 from vinkit.geometry.so3 import Array
 
-__all__ = ["CALIB_GROUPS", "Calibration", "DensePrior", "NavState", "TrackPack", "WindowStore", "block_dim", "rows_of",
-           "schur_complement"]
+__all__ = ["CALIB_GROUPS", "Calibration", "DensePrior", "NavState", "TrackPack", "WindowStore", "block_dim",
+           "put_square", "rows_of", "schur_complement", "take_square"]
 
 _FRAME_DIMS = {"r": 3, "p": 3, "v": 3, "b": 6}
 #: First row of each block inside its frame's solver rows ``[r, p, v, b]``.
@@ -241,6 +241,42 @@ class DensePrior:
         return DensePrior([self.blocks[q] for q in keep], [self.x_lin[q] for q in keep], S, b_s, self.c - drop_c)
 
 
+def _square_slices(rows: np.ndarray) -> list[tuple[tuple[slice, slice], tuple[slice, slice]]] | None:
+    """``(rows of H, rows of the block)`` slice pairs covering ``H[np.ix_(rows, rows)]``, one per
+    pair of contiguous runs of ``rows``; ``None`` when there are too many runs to gain."""
+    if len(rows) == 0:
+        return None
+    cut = np.flatnonzero(np.diff(rows) != 1) + 1
+    if len(cut) > 8:
+        return None
+    runs = [(slice(int(rows[a]), int(rows[a]) + b - a), slice(a, b))
+            for a, b in zip(np.r_[0, cut].tolist(), np.r_[cut, len(rows)].tolist(), strict=True)]
+    return [((hi, hj), (bi, bj)) for hi, bi in runs for hj, bj in runs]
+
+
+def take_square(H: Array, rows: np.ndarray) -> Array:
+    """``H[np.ix_(rows, rows)]``. The blocks of a prior or a separator keep the window's order, so
+    ``rows`` is a few contiguous runs and slices replace the fancy-index gather (0.9 against 0.1 ms
+    at 330 rows)."""
+    pairs = _square_slices(rows)
+    if pairs is None:
+        return H[np.ix_(rows, rows)]
+    out = np.empty((len(rows), len(rows)))
+    for h, b in pairs:
+        out[b] = H[h]
+    return out
+
+
+def put_square(H: Array, rows: np.ndarray, B: Array) -> None:
+    """``H[np.ix_(rows, rows)] = B`` by contiguous runs (:func:`take_square`)."""
+    pairs = _square_slices(rows)
+    if pairs is None:
+        H[np.ix_(rows, rows)] = B
+        return
+    for h, b in pairs:
+        H[h] = B[b]
+
+
 def schur_complement(H: Array, v: Array, m: np.ndarray, s: np.ndarray) -> tuple[Array, Array, float]:
     """Eliminate the rows ``m`` of the quadratic ``0.5 d^T H d - v^T d`` (CPI eq. 28): returns
     ``H_ss - H_sm H_mm^-1 H_ms`` (symmetrized), ``v_s - H_sm H_mm^-1 v_m`` and the constant
@@ -249,7 +285,7 @@ def schur_complement(H: Array, v: Array, m: np.ndarray, s: np.ndarray) -> tuple[
     definite."""
     L = np.linalg.cholesky(H[np.ix_(m, m)])
     K = np.linalg.solve(L, np.column_stack([H[np.ix_(m, s)], v[m]]))
-    S = H[np.ix_(s, s)] - K[:, :-1].T @ K[:, :-1]
+    S = take_square(H, s) - K[:, :-1].T @ K[:, :-1]
     return 0.5 * (S + S.T), v[s] - K[:, :-1].T @ K[:, -1], 0.5 * float(K[:, -1] @ K[:, -1])
 
 
