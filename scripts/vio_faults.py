@@ -14,7 +14,7 @@ Faults: 10 % of the frames dropped at random; one 2 s gap in the frames; IMU gap
 accelerometer bias step of 0.2 m/s^2 (and 0.01 rad/s gyro) in the middle; a 10 s hover (1 cm,
 1 deg of motion) and a pure rotation in place (+-60 deg of yaw at 0.2 Hz).
 
-    .venv/bin/python scripts/vio_faults.py [--duration 30] [--json out.json]
+    .venv/bin/python scripts/vio_faults.py [--duration 30] [--cases ...] [--config name=value,...] [--json out.json]
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from vio_diagnosis import parse_overrides
 
 from vinkit.datasets import groundtruth_to_tum, shared_dir
 from vinkit.errors import VinkitError
@@ -88,8 +89,10 @@ def _faulty(case: str, d) -> tuple:
     return imu, tr
 
 
-def run_case(case: str, path: str, t_offset: float, duration: float, mono: bool, seed: int = 0) -> dict:
-    """One run of the matrix; never raises (an exception is a result)."""
+def run_case(case: str, path: str, t_offset: float, duration: float, mono: bool, seed: int = 0,
+             config: str = "") -> dict:
+    """One run of the matrix; never raises (an exception is a result). ``config``: ``VioConfig``
+    fields to set, ``"name=value,..."``."""
     d = _data(case, path, t_offset, duration, mono, seed)
     imu, tr = _faulty(case, d)
     inp = VioInput(imu, EUROC_IMU_NOISE, tr, d.calibs, d.trajectory.t_origin_ns, case)
@@ -99,7 +102,7 @@ def run_case(case: str, path: str, t_offset: float, duration: float, mono: bool,
                  else "own"}
     try:
         kwargs = {"init": "given", "initial_state": NavState(gt.R[0], gt.p[0], gt.v[0], gt.bg[0], gt.ba[0])} if given else {}
-        res = run_vio(inp, VioConfig(), **kwargs)
+        res = run_vio(inp, VioConfig(**parse_overrides(config)), **kwargs)
     except VinkitError as exc:
         return {**out, "error": f"{type(exc).__name__}: {exc}"[:300], "nan": False}
     except Exception as exc:  # noqa: BLE001 - an unexpected exception is exactly what the matrix looks for
@@ -131,6 +134,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=30.0, help="seconds per run (default 30)")
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=CASES)
+    ap.add_argument("--config", default="", help="VioConfig fields, e.g. cauchy_k=4,slam_gate_sigma=3")
     ap.add_argument("--json", help="write every row here")
     args = ap.parse_args()
     limit_threads(1)
@@ -139,7 +143,7 @@ def main() -> None:
         for mono in (False, True):
             clean = None
             for case in args.cases:
-                row = run_case(case, path, t_offset, args.duration, mono)
+                row = run_case(case, path, t_offset, args.duration, mono, config=args.config)
                 if case == "clean":
                     clean = row.get("ate_m", float("nan"))
                 row["verdict"] = verdict(row, clean if clean is not None else float("inf"))

@@ -30,7 +30,12 @@ class VioConfig:
         inertial_window: number of newest frames with full 15-DoF states (paper: 6).
         pose_window: number of older pose-only clones (paper: 8).
         sigma_px: feature measurement noise [px] (converted with the focal length).
-        cauchy_k: Cauchy loss scale in units of ``sigma_px`` (``None``: quadratic).
+        cauchy_k: Cauchy loss scale in units of ``sigma_px`` (``None``: quadratic). At 4 the loss
+            keeps 98.8 % of the quadratic's efficiency on Gaussian pixel noise (92.6 % at 2), and
+            bounds what a wrong association can pull. Measured with the default window
+            (``scripts/vio_results.md``, "Robust loss scale"): 2 -> 4 lowers the simulated ATE
+            by 13-20 % on issue 19's rows. Larger values (8, or quadratic) lose on the real
+            30 s tracks.
         max_iterations: Levenberg–Marquardt iterations per window.
         rel_error_tol: the window optimization stops when an iteration lowers the cost by less
             than this fraction.
@@ -112,7 +117,7 @@ class VioConfig:
     inertial_window: int = 6
     pose_window: int = 8
     sigma_px: float = 1.0
-    cauchy_k: float | None = 2.0
+    cauchy_k: float | None = 4.0
     max_iterations: int = 4
     rel_error_tol: float = 1e-4
     visual_factor: str = "track"
