@@ -23,12 +23,12 @@ INTR = np.array([[458.0, 457.0, 367.0, 248.0, -0.28, 0.07, 2e-4, 1.8e-5],
 MODELS = np.array([1, 2])
 
 
-def _kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, k, td, vel, n_calib=13, intr=INTR):
+def _kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, k, td, vel, n_calib=13, intr=INTR, pix=False):
     ext_col = np.array([0, 6]) if n_calib else np.full(2, -1)
     intr_col = np.array([13, 21]) if n_calib > 13 else np.full(2, -1)
-    sigma = 1.0 if n_calib > 13 else 0.01
+    sigma = 1.0 if n_calib > 13 or pix else 0.01
     return _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, True, td, vel, ext_col,
-                         12 if n_calib else -1, n_calib, intr, MODELS, intr_col)
+                         12 if n_calib else -1, n_calib, intr, MODELS, intr_col, pix)
 
 
 @pytest.mark.parametrize(("cauchy_k", "pixels"), [(0.0, False), (1.0, False), (0.0, True), (1.0, True)])
@@ -88,6 +88,89 @@ def test_calibration_jacobians_match_finite_differences(cauchy_k, pixels):
         np.testing.assert_allclose(H[:, :3], num_l, atol=1e-6 * np.abs(num_l).max())
     # Camera 0 at the anchor time sees the anchor's own bearing: no calibration dependence.
     np.testing.assert_allclose(Jc[:2, :12], 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("cauchy_k", [0.0, 1.0])
+def test_pixel_noise_jacobians_match_finite_differences(cauchy_k):
+    """White pixel noise in the raw image (``pix_noise``): the landmark, later-pose and
+    calibration columns (extrinsics, time offset) of the residuals whitened by the lens Jacobian at
+    each measurement, against central differences (camera 0 radial-tangential, camera 1
+    equidistant)."""
+    rng = np.random.default_rng(6)
+    ext = stereo_rig()
+    Rs = np.array([Exp(rng.normal(0, 0.3, 3)) for _ in range(4)])
+    ps = rng.normal(0, 0.5, (4, 3))
+    lm = np.array([0.1, -0.2, 0.25])
+    slot = np.array([0, 0, 1, 1, 2, 3])
+    cams = np.array([0, 1, 0, 1, 1, 0])
+    xy = rng.normal(0, 0.3, (6, 2))
+    vel = rng.normal(0, 0.5, (6, 2))
+    td = 0.004
+    args = (slot, cams, xy, ext.R_BC, ext.p_BC, cauchy_k, td, vel)
+    r, H, Jc = _kernel(lm, Rs, ps, *args, pix=True)
+    eps = 1e-6
+    num = np.zeros((len(r), 9))
+    for i in range(9):  # landmark, then frame 2's rotation (right perturbation) and position
+        out = []
+        for sign in (1.0, -1.0):
+            d = np.zeros(9)
+            d[i] = sign * eps
+            R2, p2 = Rs.copy(), ps.copy()
+            R2[2] = Rs[2] @ Exp(d[3:6])
+            p2[2] = ps[2] + d[6:]
+            out.append(_kernel(lm + d[:3], R2, p2, *args, pix=True)[0])
+        num[:, i] = (out[0] - out[1]) / (2 * eps)
+    rows = np.flatnonzero(np.repeat(slot == 2, 2))
+    np.testing.assert_allclose(H[:, :3], num[:, :3], atol=1e-6 * np.abs(num).max())
+    np.testing.assert_allclose(H[rows, 9:15], num[rows, 3:], atol=1e-6 * np.abs(num).max())
+    num_c = np.zeros_like(Jc)
+    for col in range(13):
+        out = []
+        for sign in (1.0, -1.0):
+            R_BC, p_BC, t = ext.R_BC.copy(), ext.p_BC.copy(), td + (sign * eps if col == 12 else 0.0)
+            if col < 12:
+                j, i = divmod(col, 6)
+                d = np.zeros(3)
+                d[i % 3] = sign * eps
+                R_BC[j], p_BC[j] = (R_BC[j] @ Exp(d), p_BC[j]) if i < 3 else (R_BC[j], p_BC[j] + d)
+            out.append(_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, cauchy_k, t, vel, pix=True)[0])
+        num_c[:, col] = (out[0] - out[1]) / (2 * eps)
+    np.testing.assert_allclose(Jc, num_c, atol=1e-6 * np.abs(num_c).max())
+
+
+def test_pixel_noise_whitening_is_the_first_order_pixel_error():
+    """Observations near the edge of the EuRoC-like radial-tangential lens: the residual whitened
+    by the lens Jacobian at the (undistorted) measurement is the raw-image pixel error over
+    ``sigma`` to first order, while the isotropic ``f / sigma`` whitening is off by the lens's local
+    scale (about 2x radially there), i.e. it claimed up to 4x the information."""
+    from vinkit.estimation.vio.factors import _distort_project
+    from vinkit.sensors import CameraCalibration
+    from vinkit.sim.camera import undistort
+
+    calib = CameraCalibration(tuple(INTR[0, :4]), "radial-tangential", tuple(INTR[0, 4:]), (752, 480), np.eye(4), 20.0)
+    rng = np.random.default_rng(2)
+    # Landmark in camera 0 at the anchor (identity rig and pose): the prediction is its bearing.
+    m = np.array([[0.7, 0.45], [-0.75, -0.4], [0.05, 0.02]])
+    Jt = np.zeros((2, 8))
+    uv = np.array([_distort_project(x, y, INTR[0], 1, Jt)[:2] for x, y in m])
+    # Pixel errors of 1e-3 px (first order exact to ~1e-6), along the image radius: where the
+    # lens compresses the image most.
+    radial = uv - INTR[0, 2:4]
+    delta = 1e-3 * radial / np.linalg.norm(radial, axis=1, keepdims=True) * rng.choice([-1.0, 1.0], (len(uv), 1))
+    z = undistort(calib, uv + delta)
+    sigma_px = 0.8
+    for n in range(len(m)):
+        lm = np.array([m[n, 0], m[n, 1], 0.2])
+        args = (np.eye(3)[None], np.zeros((1, 3)), np.array([0]), np.array([0]), z[n:n + 1], np.eye(3)[None],
+                np.zeros((1, 3)), sigma_px, 0.0, False, 0.0, np.zeros((1, 2)), np.full(1, -1), -1, 0, INTR[:1],
+                MODELS[:1], np.full(1, -1))
+        r_pix = _track_kernel(lm, *args, True)[0]
+        np.testing.assert_allclose(r_pix, -delta[n] / sigma_px, atol=2e-3 * np.abs(delta[n]).max() / sigma_px)
+        r_iso = _track_kernel(lm, *args[:7], sigma_px / INTR[0, 0], *args[8:], False)[0]
+        if n < 2:  # at the edge the isotropic model misreads the error by the lens scale
+            assert np.linalg.norm(r_iso) > 1.5 * np.linalg.norm(r_pix)
+        else:  # near the centre the two agree
+            np.testing.assert_allclose(r_iso, r_pix, rtol=0.02)
 
 
 def _calibrated_window(groups: str):

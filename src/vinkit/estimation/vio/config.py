@@ -30,6 +30,12 @@ class VioConfig:
         inertial_window: number of newest frames with full 15-DoF states (paper: 6).
         pose_window: number of older pose-only clones (paper: 8).
         sigma_px: feature measurement noise [px] (converted with the focal length).
+        noise_in_image: ``sigma_px`` is white noise in the raw (distorted) image, as a front end
+            measures it: each undistorted normalized residual is whitened by the projection's
+            Jacobian at its measurement (the first-order pixel error), which at the edge of the
+            EuRoC lenses is up to 2x the isotropic ``sigma_px / focal`` (needs the cameras'
+            calibrations; ``scripts/vio_results.md``, "Pixel noise in the image"). False: isotropic
+            in normalized coordinates (the model before 2026-12-22).
         cauchy_k: Cauchy loss scale in units of ``sigma_px`` (``None``: quadratic). At 4 the loss
             keeps 98.8 % of the quadratic's efficiency on Gaussian pixel noise (92.6 % at 2), and
             bounds what a wrong association can pull. Measured with the default window
@@ -118,6 +124,7 @@ class VioConfig:
     pose_window: int = 8
     sigma_px: float = 1.0
     cauchy_k: float | None = 4.0
+    noise_in_image: bool = True
     max_iterations: int = 4
     rel_error_tol: float = 1e-4
     visual_factor: str = "track"

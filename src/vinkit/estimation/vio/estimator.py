@@ -85,8 +85,10 @@ class SlidingWindowVio:
         noise: IMU continuous noise densities.
         focal: focal length [px] that converts ``sigma_px`` to normalized coordinates.
         config: window sizes, noise, robust loss, priors.
-        cameras: the cameras' calibrations (intrinsics and distortion); needed only when the
-            intrinsics are estimated (``calibrate`` with ``intrinsics``).
+        cameras: the cameras' calibrations (intrinsics and distortion); needed when the
+            intrinsics are estimated (``calibrate`` with ``intrinsics``), and for the pixel noise
+            in the raw image (``noise_in_image``; without them the noise is isotropic in
+            normalized coordinates, ``sigma_px / focal``).
     """
 
     def __init__(
@@ -112,6 +114,8 @@ class SlidingWindowVio:
         self._cameras: list[CameraModel] = []
         if groups:
             self.store.calib = self._calibration(ext, groups, cameras)
+        if self.cfg.noise_in_image and cameras is not None and len(cameras) >= ext.n_cams:
+            self.store.pixel_noise = (*_rig_intrinsics(cameras[:ext.n_cams])[1:], self.focal)
         self._omega: dict[int, Array] = {}  # frame index -> gyro reading at its time [rad/s]
         self._max_error = np.zeros(0)  # per landmark row, after the last optimization
         self._k = -1
@@ -208,13 +212,8 @@ class SlidingWindowVio:
                                "extrinsics" in groups, "time-offset" in groups)
         if cameras is None or len(cameras) < ext.n_cams:
             raise VinkitError("estimating the intrinsics needs every camera's calibration (cameras=...)")
-        self._cameras = [CameraModel.from_calibration(c) for c in cameras[:ext.n_cams]]
-        intr = np.zeros((ext.n_cams, 8))
-        for j, cam in enumerate(self._cameras):
-            intr[j, :4] = cam.intrinsics
-            intr[j, 4:4 + len(cam.distortion)] = cam.distortion
+        self._cameras, intr, models = _rig_intrinsics(cameras[:ext.n_cams])
         intr = getattr(ext, "intr", intr) if getattr(ext, "intrinsics", False) else intr
-        models = np.array([DISTORTION_CODES[c.distortion_model] for c in self._cameras], np.int64)
         return Calibration(np.array(ext.R_BC, float), np.array(ext.p_BC, float), getattr(ext, "td", 0.0),
                            "extrinsics" in groups, "time-offset" in groups, intr, models, True, self.focal)
 
@@ -635,6 +634,17 @@ class SlidingWindowVio:
                                           st.lm_iv[rows])
         st.remove_landmarks(rows)
         self._max_error = np.delete(self._max_error, rows)
+
+
+def _rig_intrinsics(cameras: list[CameraCalibration]) -> tuple[list[CameraModel], Array, np.ndarray]:
+    """The cameras' models, their ``[fu, fv, cu, cv, d0..d3]`` rows (C, 8) and distortion codes
+    (:data:`~.window.DISTORTION_CODES`), as the track kernel reads them."""
+    models = [CameraModel.from_calibration(c) for c in cameras]
+    intr = np.zeros((len(models), 8))
+    for j, cam in enumerate(models):
+        intr[j, :4] = cam.intrinsics
+        intr[j, 4:4 + len(cam.distortion)] = cam.distortion
+    return models, intr, np.array([DISTORTION_CODES[c.distortion_model] for c in models], np.int64)
 
 
 def _to_world(x: Array, R_WC: Array, p_WC: Array) -> Array:

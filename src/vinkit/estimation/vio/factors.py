@@ -83,7 +83,7 @@ class TrackObservations:
 
 @njit(cache=True)
 def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac, td, vel, ext_col, td_col, n_calib, intr,
-                  models, intr_col):
+                  models, intr_col, pix_noise=False):
     """Residuals and Jacobians of N observations of one inverse-depth feature (CPI eq. 106–111).
 
     ``Rs``/``ps`` (F, 3, 3)/(F, 3) are the body poses of the track's frames, slot 0 the anchor;
@@ -125,6 +125,13 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac, td, vel
     d_j; Pi(h) + td z_dot) - z`` (CPI eq. 104) with ``xy`` holding the pixels ``z`` and ``sigma``
     in pixels; ``D`` then includes ``d pi / d xy`` and the intrinsics' columns are ``D_robust d pi /
     d [fu, fv, cu, cv, d0..d3]`` (:func:`_distort_project`).
+
+    Pixel noise (``pix_noise``): the pixel noise is white in the raw image, so a normalized
+    coordinate ``z`` carries the covariance ``sigma^2 P^-1 P^-T`` with ``P = d pi / d xy`` the
+    Jacobian of camera ``j``'s projection (``intr[j]``, ``models[j]``) at ``z``, up to 2x larger
+    than ``sigma / f`` at the edge of a distorted lens. The residual of a camera whose intrinsics
+    are not states is then whitened by ``P(z) / sigma`` (``sigma`` in pixels), the first-order
+    pixel error, instead of the isotropic ``1 / sigma``.
 
     Written with scalar loops over 3-vectors: numba's small-matrix ``@`` allocates and calls BLAS,
     which made the kernel ~5x slower (``benchmarks/vio_bench.py``).
@@ -168,10 +175,15 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac, td, vel
         v0, v1 = (vel[n, 0], vel[n, 1]) if td != 0.0 or td_col >= 0 else (0.0, 0.0)
         m0, m1 = h[0] / hz + td * v0, h[1] / hz + td * v1
         P00, P01, P10, P11 = 1.0, 0.0, 0.0, 1.0  # d (measurement space) / d (normalized xy)
+        s00, s01, s10, s11 = 1.0 / sigma, 0.0, 0.0, 1.0 / sigma  # whitening of the measurement error
         if intr_col[c] >= 0:
             m0, m1, P00, P01, P10, P11 = _distort_project(m0, m1, intr[c], models[c], Jt)
-        e0 = (m0 - xy[n, 0]) / sigma
-        e1 = (m1 - xy[n, 1]) / sigma
+        elif pix_noise:
+            _, _, s00, s01, s10, s11 = _distort_project(xy[n, 0], xy[n, 1], intr[c], models[c], Jt)
+            s00, s01, s10, s11 = s00 / sigma, s01 / sigma, s10 / sigma, s11 / sigma
+        dz0, dz1 = m0 - xy[n, 0], m1 - xy[n, 1]
+        e0 = s00 * dz0 + s01 * dz1
+        e1 = s10 * dz0 + s11 * dz1
         # Cauchy transform r' = g r, dr'/dr = g I + dg r r^T (x = |r|^2 / k^2).
         g, dg = 1.0, 0.0
         if k > 0.0:
@@ -186,13 +198,13 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac, td, vel
         r[2 * n + 1] = g * e1
         if not jac:
             continue
-        # A = D Hp (2x3): robust weight and whitening times the projection Jacobian.
-        d00 = (g + dg * e0 * e0) / sigma
-        d01 = dg * e0 * e1 / sigma
-        d11 = (g + dg * e1 * e1) / sigma
+        # A = D Hp (2x3): robust weight times whitening (D = G S), times the projection Jacobian.
+        G00, G01, G11 = g + dg * e0 * e0, dg * e0 * e1, g + dg * e1 * e1
+        d00, d01 = G00 * s00 + G01 * s10, G00 * s01 + G01 * s11
+        d10, d11 = G01 * s00 + G11 * s10, G01 * s01 + G11 * s11
         iz = 1.0 / hz
         q00, q01 = d00 * P00 + d01 * P10, d00 * P01 + d01 * P11  # D P: robust, whitened, projected
-        q10, q11 = d01 * P00 + d11 * P10, d01 * P01 + d11 * P11
+        q10, q11 = d10 * P00 + d11 * P10, d10 * P01 + d11 * P11
         a00, a01, a02 = q00 * iz, q01 * iz, -(q00 * h[0] + q01 * h[1]) * iz * iz
         a10, a11, a12 = q10 * iz, q11 * iz, -(q10 * h[0] + q11 * h[1]) * iz * iz
         for j in range(3):  # W = A R_CB = A R_BC^T
@@ -230,7 +242,7 @@ def _track_kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, sigma, k, jac, td, vel
             if ic >= 0:
                 for m in range(8):
                     Jc[2 * n, ic + m] = d00 * Jt[0, m] + d01 * Jt[1, m]
-                    Jc[2 * n + 1, ic + m] = d01 * Jt[0, m] + d11 * Jt[1, m]
+                    Jc[2 * n + 1, ic + m] = d10 * Jt[0, m] + d11 * Jt[1, m]
     return r, H, Jc
 
 
@@ -352,10 +364,14 @@ class _Track:
     """One track's observations and the frame layout of its CustomFactor keys."""
 
     def __init__(self, obs: TrackObservations, lm_key: int, ext: CameraExtrinsics, sigma: float,
-                 cauchy_k: float | None):
+                 cauchy_k: float | None, pixel_noise: tuple | None = None):
         self.obs = obs
         self.ext = ext
-        self.sigma = sigma
+        # ``pixel_noise``: ``WindowStore.pixel_noise`` (white pixel noise in the raw image).
+        self.pix = pixel_noise is not None
+        self.intr = pixel_noise[0] if self.pix else np.zeros((ext.n_cams, 8))
+        self.models = pixel_noise[1] if self.pix else np.zeros(ext.n_cams, np.int64)
+        self.sigma = sigma * pixel_noise[2] if self.pix else sigma
         self.k = 0.0 if cauchy_k is None else float(cauchy_k)
         others = np.unique(obs.frames[obs.frames != obs.anchor])
         self.frames = [int(obs.anchor)] + [int(f) for f in others]
@@ -385,7 +401,7 @@ class _Track:
         if self._last is None or self._last[0] != x:
             self._last = (x, _track_kernel(lm, Rs, ps, self.slot, self.cams, self.xy, self.ext.R_BC,
                                            self.ext.p_BC, self.sigma, self.k, True, 0.0, self._vel, self._none, -1, 0,
-                                           np.zeros((self.ext.n_cams, 8)), self._none, self._none))
+                                           self.intr, self.models, self._none, self.pix))
         r, Jc, _ = self._last[1]
         if H is not None:
             J = dense_track_jacobian(Jc, self.slot, len(self.frames) if len(self.keys) > 1 else 1)
@@ -436,14 +452,23 @@ def observation_factors(
     ext: CameraExtrinsics,
     sigma: float,
     cauchy_k: float | None = 1.0,
+    pixel_noise: tuple | None = None,
 ) -> list[gtsam.CustomFactor]:
     """The same measurements as :func:`track_factor`, one ``CustomFactor`` per observation, each with
-    ``noiseModel.Robust.Create(mEstimator.Cauchy.Create(k), Isotropic(sigma))`` (reference variant)."""
-    base = gtsam.noiseModel.Isotropic.Sigma(2, sigma)
-    model = base if cauchy_k is None else gtsam.noiseModel.Robust.Create(
-        gtsam.noiseModel.mEstimator.Cauchy.Create(cauchy_k), base)
+    ``noiseModel.Robust.Create(mEstimator.Cauchy.Create(k), Isotropic(sigma))`` (reference variant);
+    with ``pixel_noise`` (``WindowStore.pixel_noise``) the base model is ``Gaussian.SqrtInformation(P /
+    (sigma f))``, ``P`` the projection's Jacobian at the measurement (as :func:`_track_kernel`)."""
     out = []
+    Jt = np.zeros((2, 8))
     for n in range(len(obs.frames)):
+        if pixel_noise is None:
+            base = gtsam.noiseModel.Isotropic.Sigma(2, sigma)
+        else:
+            c = int(obs.cams[n])
+            P = _distort_project(obs.xy[n, 0], obs.xy[n, 1], pixel_noise[0][c], pixel_noise[1][c], Jt)[2:]
+            base = gtsam.noiseModel.Gaussian.SqrtInformation(np.reshape(P, (2, 2)) / (sigma * pixel_noise[2]))
+        model = base if cauchy_k is None else gtsam.noiseModel.Robust.Create(
+            gtsam.noiseModel.mEstimator.Cauchy.Create(cauchy_k), base)
         single = TrackObservations(obs.anchor, obs.frames[n:n + 1], obs.cams[n:n + 1], obs.xy[n:n + 1])
         track = _Track(single, lm_key, ext, 1.0, None)
 

@@ -82,9 +82,9 @@ def build_graph(store: WindowStore, pack: TrackPack, ext, sigma: float, cauchy_k
         fr = store.fid[pack.fr[pack.fr_start[t]:pack.fr_start[t + 1]]]
         obs = TrackObservations(int(fr[0]), fr[pack.slot[o0:o1]], pack.cams[o0:o1], pack.xy[o0:o1])
         if visual_factor == "track":
-            graph.add(_Track(obs, L(row), ext, sigma, cauchy_k).custom_factor())
+            graph.add(_Track(obs, L(row), ext, sigma, cauchy_k, store.pixel_noise).custom_factor())
         else:
-            for f in observation_factors(obs, L(row), ext, sigma, cauchy_k):
+            for f in observation_factors(obs, L(row), ext, sigma, cauchy_k, store.pixel_noise):
                 graph.add(f)
         graph.add(gtsam.PriorFactorVector(L(row), store.lm_mean[row],
                                           gtsam.noiseModel.Diagonal.Precisions(store.lm_iv[row])))

@@ -499,11 +499,17 @@ class _PackedTracks:
         self.ext_col = cal.ext_col if cal is not None else np.full(C, -1, np.int64)
         self.td_col = cal.td_col if cal is not None else -1
         self.intr_col = cal.intr_col if cal is not None else np.full(C, -1, np.int64)
-        self.intr = np.zeros((C, 8))  # unused unless the intrinsics are states (then x[5].intr)
-        self.models = np.zeros(C, np.int64)
         # Pixel residuals (CPI eq. 104) when the intrinsics are states: whitened in pixels.
         self.pixel = cal is not None and cal.intrinsics
         self.px_scale = cal.px_scale if self.pixel else 1.0
+        # Pixel noise white in the raw images (``WindowStore.pixel_noise``): normalized residuals
+        # whitened by the projection's Jacobian at each measurement (:func:`_track_kernel`), with
+        # the file's intrinsics (the states' when they are estimated: then residuals are pixels).
+        rig = store.pixel_noise
+        self.pix = rig is not None and not self.pixel
+        self.intr = rig[0] if self.pix else np.zeros((C, 8))  # else unused unless intrinsics are states
+        self.models = rig[1] if self.pix else np.zeros(C, np.int64)
+        self.noise_scale = rig[2] if self.pix else self.px_scale  # sigma [normalized] -> kernel's sigma
 
     def calib_values(self, x: tuple) -> tuple:
         """``(R_BC, p_BC, td, intr, models)`` of the state tuple ``x`` (the rig's, a zero offset and
@@ -515,13 +521,16 @@ class _PackedTracks:
         return cal.R_BC, cal.p_BC, cal.td, intr, models
 
     def _args(self, x: tuple, sigma: float | None = None, k: float | None = None) -> tuple:
+        """The kernels' arguments; an explicit ``sigma`` (the raw errors of :meth:`max_error`)
+        leaves the errors unwhitened by the pixel-noise Jacobian."""
         pk = self.pack
         R_BC, p_BC, td, intr, models = self.calib_values(x)
+        pix = self.pix and sigma is None
         return (np.ascontiguousarray(x[4][self.rows]), x[0], x[1], pk.fr, pk.fr_start, pk.slot, pk.cams,
                 pk.px if self.pixel else pk.xy, pk.obs_start, R_BC, p_BC,
-                (self.sigma if sigma is None else sigma) * self.px_scale,
+                self.sigma * self.noise_scale if sigma is None else sigma * self.px_scale,
                 self.k if k is None else k, self.mean, self.iv, td, pk.vel, self.ext_col, self.td_col, intr, models,
-                self.intr_col)
+                self.intr_col, pix)
 
     def cost(self, x: tuple) -> float:
         return _tracks_cost(*self._args(x))
@@ -601,12 +610,13 @@ class _SlamTracks:
                                 np.concatenate([[0], models]).astype(np.int64)))
         return self._rig[1]
 
-    def _args(self, x: tuple, sigma: float, k: float) -> tuple:
+    def _args(self, x: tuple, sigma: float, k: float, pix: bool) -> tuple:
         tr, pk = self.tracks, self.pack
         R_BC, p_BC, td, intr, models = self._cameras(x)
         return (np.ascontiguousarray(x[6][pk.rows]), self.aR, self.ap, x[0], x[1], pk.fr, pk.fr_start, pk.slot,
                 self.cams, pk.px if tr.pixel else pk.xy, pk.obs_start, R_BC, p_BC,
-                sigma * tr.px_scale, k, td, pk.vel, self.ext_col, tr.td_col, intr, models, self.intr_col)
+                sigma * (tr.noise_scale if pix else tr.px_scale), k, td, pk.vel, self.ext_col, tr.td_col, intr,
+                models, self.intr_col, pix)
 
     def system(self, x: tuple, H: Array | None, g: Array | None) -> float:
         """Cost of the SLAM tracks at ``x``; with ``H``, ``g`` their normal equations are added."""
@@ -614,7 +624,7 @@ class _SlamTracks:
             return 0.0
         tr = self.tracks
         jac = H is not None
-        return _slam_kernel(*self._args(x, tr.sigma, tr.k), self.frame_off, self.lcols, tr.ccols,
+        return _slam_kernel(*self._args(x, tr.sigma, tr.k, tr.pix), self.frame_off, self.lcols, tr.ccols,
                             H if jac else np.zeros((0, 0)), g if jac else np.zeros(0), jac, np.zeros(0),
                             self.fej if jac else np.zeros((0, 3)))
 
@@ -623,14 +633,14 @@ class _SlamTracks:
         normalized units (as :meth:`_PackedTracks.max_error`)."""
         out = np.zeros(len(self.pack.slot))
         if len(out):
-            _slam_kernel(*self._args(x, 1.0, 0.0), self.frame_off, self.lcols, self.tracks.ccols,
+            _slam_kernel(*self._args(x, 1.0, 0.0, False), self.frame_off, self.lcols, self.tracks.ccols,
                          np.zeros((0, 0)), np.zeros(0), False, out, np.zeros((0, 3)))
         return out
 
 
 @njit(cache=True)
 def _slam_kernel(xs, aR, ap, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, td, vel,
-                 ext_col, td_col, intr, models, intr_col, frame_off, lcols, ccols, H, g, jac, err, fej):
+                 ext_col, td_col, intr, models, intr_col, pix, frame_off, lcols, ccols, H, g, jac, err, fej):
     """Cost of the SLAM tracks (see :class:`_SlamTracks`); with ``jac`` their normal equations
     ``J^T J``, ``-J^T r`` are added to ``H``, ``g`` over the columns landmark (3), observing pose
     (6) and calibration, ``J`` at the landmarks ``fej`` (first estimates; ``r`` always at ``xs``);
@@ -655,10 +665,10 @@ def _slam_kernel(xs, aR, ap, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_
         o0, o1 = obs_start[t], obs_start[t + 1]
         r, J, Jc = _track_kernel(xs[t] if fej.shape[0] == 0 else fej[t], Rt, pt, slot[o0:o1], cams[o0:o1],
                                  xy[o0:o1], R_BC, p_BC, sigma, k, jac,
-                                 td, vel[o0:o1], ext_col, td_col, C, intr, models, intr_col)
+                                 td, vel[o0:o1], ext_col, td_col, C, intr, models, intr_col, pix)
         if fej.shape[0] > 0:
             r = _track_kernel(xs[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, False,
-                              td, vel[o0:o1], ext_col, td_col, 0, intr, models, intr_col)[0]
+                              td, vel[o0:o1], ext_col, td_col, 0, intr, models, intr_col, pix)[0]
         c += 0.5 * (r @ r)
         if err.shape[0] > 0:
             for n in range(o1 - o0):
@@ -751,26 +761,26 @@ def _prior_cost(lm, mean, iv):
 
 @njit(cache=True)
 def _tracks_cost(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv, td, vel,
-                 ext_col, td_col, intr, models, intr_col):
+                 ext_col, td_col, intr, models, intr_col, pix):
     c = 0.0
     for t in range(lms.shape[0]):
         Rt, pt = _track_poses(Rs, ps, fr, fr_start[t], fr_start[t + 1])
         o0, o1 = obs_start[t], obs_start[t + 1]
         r, _, _ = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, False,
-                                td, vel[o0:o1], ext_col, td_col, 0, intr, models, intr_col)
+                                td, vel[o0:o1], ext_col, td_col, 0, intr, models, intr_col, pix)
         c += 0.5 * (r @ r + _prior_cost(lms[t], mean[t], iv[t]))
     return c
 
 
 @njit(cache=True)
 def _tracks_max_error(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv, td,
-                      vel, ext_col, td_col, intr, models, intr_col):
+                      vel, ext_col, td_col, intr, models, intr_col, pix):
     out = np.zeros(lms.shape[0])
     for t in range(lms.shape[0]):
         Rt, pt = _track_poses(Rs, ps, fr, fr_start[t], fr_start[t + 1])
         o0, o1 = obs_start[t], obs_start[t + 1]
         r, _, _ = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, False,
-                                td, vel[o0:o1], ext_col, td_col, 0, intr, models, intr_col)
+                                td, vel[o0:o1], ext_col, td_col, 0, intr, models, intr_col, pix)
         out[t] = np.max(np.abs(r))
     return out
 
@@ -787,7 +797,7 @@ def _track_cols(fr, f0, f1, frame_off):
 
 @njit(cache=True)
 def _tracks_linearize(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC, p_BC, sigma, k, mean, iv,
-                      td, vel, ext_col, td_col, intr, models, intr_col, frame_off, S, s, diag, Hll_out, gl_out,
+                      td, vel, ext_col, td_col, intr, models, intr_col, pix, frame_off, S, s, diag, Hll_out, gl_out,
                       Hlp_out, hp_start, ccols, Hlc):
     """Every track's normal equations (:func:`_normal_blocks`): pose parts added to ``S``, ``s``,
     ``diag``, landmark blocks stored for :func:`_tracks_schur`; returns the tracks' cost."""
@@ -797,7 +807,7 @@ def _tracks_linearize(lms, Rs, ps, fr, fr_start, slot, cams, xy, obs_start, R_BC
         Rt, pt = _track_poses(Rs, ps, fr, f0, f1)
         o0, o1 = obs_start[t], obs_start[t + 1]
         r, J, Jc = _track_kernel(lms[t], Rt, pt, slot[o0:o1], cams[o0:o1], xy[o0:o1], R_BC, p_BC, sigma, k, True,
-                                 td, vel[o0:o1], ext_col, td_col, ccols.shape[0], intr, models, intr_col)
+                                 td, vel[o0:o1], ext_col, td_col, ccols.shape[0], intr, models, intr_col, pix)
         c += 0.5 * (r @ r + _prior_cost(lms[t], mean[t], iv[t]))
         Hlc[t] = 0.0
         Hll, Hlp, gl = _normal_blocks(r, J, slot[o0:o1], iv[t], lms[t] - mean[t], _track_cols(fr, f0, f1, frame_off),

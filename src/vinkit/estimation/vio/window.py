@@ -335,6 +335,10 @@ class WindowStore:
     o_vel: Array = field(default_factory=lambda: np.zeros((0, 2)))
     o_px: Array = field(default_factory=lambda: np.zeros((0, 2)))
     imu: dict = field(default_factory=dict)
+    # ``(intr (C, 8), models (C,), focal [px])`` of the rig when the pixel noise is white in the
+    # raw images (the pipeline's case: the track kernel then whitens each normalized residual by
+    # the projection's Jacobian at the measurement); None: isotropic ``sigma`` in normalized units.
+    pixel_noise: tuple | None = None
     prior: DensePrior | None = None
     calib: Calibration | None = None
     sl_feat: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
