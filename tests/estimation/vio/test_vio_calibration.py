@@ -31,23 +31,27 @@ def _kernel(lm, Rs, ps, slot, cams, xy, R_BC, p_BC, k, td, vel, n_calib=13, intr
                          12 if n_calib else -1, n_calib, intr, MODELS, intr_col, pix)
 
 
+def _random_track(seed: int) -> tuple:
+    """A landmark seen at the anchor time by both cameras and from three later frames: ``(ext, Rs,
+    ps, lm, slot, cams, xy, vel)`` with random poses, measurements and image velocities."""
+    rng = np.random.default_rng(seed)
+    Rs = np.array([Exp(rng.normal(0, 0.3, 3)) for _ in range(4)])
+    ps = rng.normal(0, 0.5, (4, 3))
+    xy = rng.normal(0, 0.3, (6, 2))
+    vel = rng.normal(0, 0.5, (6, 2))
+    return (stereo_rig(), Rs, ps, np.array([0.1, -0.2, 0.25]), np.array([0, 0, 1, 1, 2, 3]), np.array([0, 1, 0, 1, 1, 0]),
+            xy, vel)
+
+
 @pytest.mark.parametrize(("cauchy_k", "pixels"), [(0.0, False), (1.0, False), (0.0, True), (1.0, True)])
 def test_calibration_jacobians_match_finite_differences(cauchy_k, pixels):
     """Columns: camera 0 and camera 1 extrinsics (right perturbation of R_BC, then p_BC), the
     time offset and, with pixel residuals (CPI eq. 104), both cameras' intrinsics (camera 0
     radial-tangential, camera 1 equidistant), for observations at the anchor time (both cameras)
     and at three later frames."""
-    rng = np.random.default_rng(5)
-    ext = stereo_rig()
-    Rs = np.array([Exp(rng.normal(0, 0.3, 3)) for _ in range(4)])
-    ps = rng.normal(0, 0.5, (4, 3))
-    lm = np.array([0.1, -0.2, 0.25])
-    slot = np.array([0, 0, 1, 1, 2, 3])
-    cams = np.array([0, 1, 0, 1, 1, 0])
-    xy = rng.normal(0, 0.3, (6, 2))
+    ext, Rs, ps, lm, slot, cams, xy, vel = _random_track(5)
     if pixels:
         xy = xy * 450.0 + 300.0
-    vel = rng.normal(0, 0.5, (6, 2))
     td = 0.004
     nc = 29 if pixels else 13
     r, H, Jc = _kernel(lm, Rs, ps, slot, cams, xy, ext.R_BC, ext.p_BC, cauchy_k, td, vel, nc)
@@ -96,15 +100,7 @@ def test_pixel_noise_jacobians_match_finite_differences(cauchy_k):
     calibration columns (extrinsics, time offset) of the residuals whitened by the lens Jacobian at
     each measurement, against central differences (camera 0 radial-tangential, camera 1
     equidistant)."""
-    rng = np.random.default_rng(6)
-    ext = stereo_rig()
-    Rs = np.array([Exp(rng.normal(0, 0.3, 3)) for _ in range(4)])
-    ps = rng.normal(0, 0.5, (4, 3))
-    lm = np.array([0.1, -0.2, 0.25])
-    slot = np.array([0, 0, 1, 1, 2, 3])
-    cams = np.array([0, 1, 0, 1, 1, 0])
-    xy = rng.normal(0, 0.3, (6, 2))
-    vel = rng.normal(0, 0.5, (6, 2))
+    ext, Rs, ps, lm, slot, cams, xy, vel = _random_track(6)
     td = 0.004
     args = (slot, cams, xy, ext.R_BC, ext.p_BC, cauchy_k, td, vel)
     r, H, Jc = _kernel(lm, Rs, ps, *args, pix=True)
