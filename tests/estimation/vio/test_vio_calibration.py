@@ -207,10 +207,12 @@ def test_window_system_with_calibration_equals_dense_elimination(groups, dim):
         f0, f1 = pk.fr_start[t], pk.fr_start[t + 1]
         o0, o1 = pk.obs_start[t], pk.obs_start[t + 1]
         lm = st.lm_x[pk.rows[t]]
-        z, sigma = (pk.px, vio.sigma * cal.px_scale) if cal.intrinsics else (pk.xy, vio.sigma)
+        # Without intrinsics states the pixel noise is white in the raw image (the file's lens).
+        z, sigma, intr, models, pix = ((pk.px, vio.sigma * cal.px_scale, cal.intr, cal.models, False) if cal.intrinsics
+                                       else (pk.xy, vio.sigma * st.pixel_noise[2], *st.pixel_noise[:2], True))
         r, Jt, Jc = _track_kernel(lm, st.R[pk.fr[f0:f1]], st.p[pk.fr[f0:f1]], pk.slot[o0:o1], pk.cams[o0:o1],
                                   z[o0:o1], cal.R_BC, cal.p_BC, sigma, vio.cfg.cauchy_k, True, cal.td,
-                                  pk.vel[o0:o1], cal.ext_col, cal.td_col, cal.dim, cal.intr, cal.models, cal.intr_col)
+                                  pk.vel[o0:o1], cal.ext_col, cal.td_col, cal.dim, intr, models, cal.intr_col, pix)
         J = np.zeros((len(r), n + 3))
         J[:, n:] = Jt[:, :3]
         for row in range(len(r)):

@@ -2,7 +2,8 @@
 ATE recorded with the previous implementation (GTSAM-linearized IMU factors and priors, GTSAM
 marginalization, dense-LAPACK refinement), within 1 % of that ATE. The previous implementation
 held each IMU sample (``imu_sampling="hold"``), kept no long-lived landmarks
-(``slam_landmarks=0``) and used a Cauchy scale of 2 (``cauchy_k=2``), so these runs do too."""
+(``slam_landmarks=0``), used a Cauchy scale of 2 (``cauchy_k=2``) and isotropic pixel noise in
+normalized coordinates (``noise_in_image=False``), so these runs do too."""
 
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ def _sim_ate(shared_dir: Path, traj: str, **kw) -> float:
         pytest.skip(f"{path} is absent")
     data = simulate_dataset(SimConfig(trajectory=str(path), stereo=True, seed=0, **kw))
     inp = VioInput(data.imu, EUROC_IMU_NOISE, data.tracks, data.calibs, data.trajectory.t_origin_ns, "sim")
-    res = run_vio(inp, VioConfig(imu_sampling="hold", slam_landmarks=0, cauchy_k=2.0), init="auto")
+    res = run_vio(inp, VioConfig(imu_sampling="hold", slam_landmarks=0, cauchy_k=2.0, noise_in_image=False), init="auto")
     est, ref = associate(res.trajectory(), groundtruth_to_tum(data.ground_truth))
     return ate(est, ref, "posyaw").rmse_m
 
@@ -50,6 +51,6 @@ def test_real_tracks_same_ate(shared_dir: Path):
     if not (folder / "groundtruth_imu.txt").is_file():
         pytest.skip(f"{folder} is incomplete")
     res = run_vio(load_input(folder / "eqvio_processed_30s.csv"),
-                  VioConfig(imu_noise_scale=3.0, imu_sampling="hold", slam_landmarks=0, cauchy_k=2.0))
+                  VioConfig(imu_noise_scale=3.0, imu_sampling="hold", slam_landmarks=0, cauchy_k=2.0, noise_in_image=False))
     est, ref = associate(res.trajectory(), read_tum(folder / "groundtruth_imu.txt"))
     assert ate(est, ref, "posyaw").rmse_m == pytest.approx(BEFORE["real_tracks"], rel=0.01)
