@@ -30,6 +30,7 @@ import json
 import time
 
 import numpy as np
+from vio_diagnosis import parse_overrides
 
 from vinkit.datasets import groundtruth_to_tum, shared_dir
 from vinkit.errors import VinkitError
@@ -48,7 +49,7 @@ RUNS = {"exact": ("", 1), "wrong": ("", 1), "extrinsics": ("extrinsics", 1), "ti
         "both": ("extrinsics,time-offset", 1), "all": (ALL, 1), "all-2-passes": (ALL, 2), "exact+all": (ALL, 1)}
 
 
-def _one(data, mono: bool, name: str) -> dict:
+def _one(data, mono: bool, name: str, config: str = "") -> dict:
     n_cams = 1 if mono else 2
     feats = data.tracks.select(data.tracks.cam_id < n_cams)
     calibs = data.calibs[:n_cams]
@@ -60,7 +61,7 @@ def _one(data, mono: bool, name: str) -> dict:
     tic = time.perf_counter()
     try:
         groups, passes = RUNS[name]
-        res = run_vio(inp, VioConfig(calibrate=groups, calib_passes=passes), init="auto")
+        res = run_vio(inp, VioConfig(calibrate=groups, calib_passes=passes, **parse_overrides(config)), init="auto")
     except VinkitError as exc:
         return {"run": name, "error": str(exc)}
     wall = time.perf_counter() - tic
@@ -105,6 +106,7 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--modes", nargs="+", default=["stereo", "mono"], choices=["stereo", "mono"])
     ap.add_argument("--runs", nargs="+", default=list(RUNS), choices=list(RUNS))
+    ap.add_argument("--config", default="", help="other VioConfig fields, e.g. cauchy_k=2")
     ap.add_argument("--json")
     args = ap.parse_args()
     limit_threads(1)
@@ -117,7 +119,7 @@ def main() -> None:
     rows = []
     for mode in args.modes:
         for name in args.runs:
-            r = {"mode": mode, **_one(data, mode == "mono", name)}
+            r = {"mode": mode, **_one(data, mode == "mono", name, args.config)}
             rows.append(r)
             print(json.dumps({k: v for k, v in r.items() if k != "warnings"}, default=float))
     if args.json:

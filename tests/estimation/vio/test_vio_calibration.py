@@ -197,7 +197,7 @@ def test_window_system_with_calibration_equals_dense_elimination(groups, dim):
     assert {b for b in st.prior.blocks if b[0] < 0} == set(st.calib.blocks())  # kept in the prior
     rng = np.random.default_rng(1)
     st.calib = st.calib.retract(rng.normal(0, 1e-3, dim))
-    prob = WindowProblem(st, vio.ext, vio.sigma, vio.cfg.cauchy_k)
+    prob = WindowProblem(st, vio.ext, vio.sigma, vio.cfg.robust_k)
     x = prob.states()
     S, s, _, _ = prob.system(x)
     H, g, _ = prob.linearize_others(x)
@@ -211,7 +211,7 @@ def test_window_system_with_calibration_equals_dense_elimination(groups, dim):
         z, sigma, intr, models, pix = ((pk.px, vio.sigma * cal.px_scale, cal.intr, cal.models, False) if cal.intrinsics
                                        else (pk.xy, vio.sigma * st.pixel_noise[2], *st.pixel_noise[:2], True))
         r, Jt, Jc = _track_kernel(lm, st.R[pk.fr[f0:f1]], st.p[pk.fr[f0:f1]], pk.slot[o0:o1], pk.cams[o0:o1],
-                                  z[o0:o1], cal.R_BC, cal.p_BC, sigma, vio.cfg.cauchy_k, True, cal.td,
+                                  z[o0:o1], cal.R_BC, cal.p_BC, sigma, vio.cfg.robust_k, True, cal.td,
                                   pk.vel[o0:o1], cal.ext_col, cal.td_col, cal.dim, intr, models, cal.intr_col, pix)
         J = np.zeros((len(r), n + 3))
         J[:, n:] = Jt[:, :3]
@@ -261,7 +261,7 @@ def wrong_calibration(shared_dir: Path):
     return simulate_dataset(cfg)
 
 
-def _run(data, calibrate: str, exact: bool = False):
+def _run(data, calibrate: str, exact: bool = False, **cfg):
     from vinkit.datasets import groundtruth_to_tum
     from vinkit.estimation.vio.pipeline import VioInput, run_vio
     from vinkit.eval import associate, ate
@@ -272,7 +272,7 @@ def _run(data, calibrate: str, exact: bool = False):
     feats = true_tracks(data) if exact else data.tracks
     inp = VioInput(data.imu, EUROC_IMU_NOISE, feats, data.true_calibs if exact else data.calibs,
                    data.trajectory.t_origin_ns, "sim")
-    res = run_vio(inp, VioConfig(calibrate=calibrate), init="auto")
+    res = run_vio(inp, VioConfig(calibrate=calibrate, **cfg), init="auto")
     est, ref = associate(res.trajectory(), groundtruth_to_tum(data.ground_truth))
     return res, ate(est, ref, "posyaw").rmse_m
 
@@ -293,8 +293,10 @@ def test_stereo_calibration_converges_from_a_wrong_file(wrong_calibration):
     td_err = cal["td_s"] - data.calib_error.td_ns * 1e-9
     assert abs(td_err) < 1e-3
     assert abs(td_err) < 3 * cal["sigma"]["td_s"]
-    _, a_wrong = _run(data, "")
-    _, a_exact = _run(data, "", exact=True)
+    # Compared with the same robust loss (calibrating runs use ``calib_cauchy_k``).
+    k = VioConfig().calib_cauchy_k
+    _, a_wrong = _run(data, "", cauchy_k=k)
+    _, a_exact = _run(data, "", exact=True, cauchy_k=k)
     # The lever arm keeps a few mm of error (module docstring of scripts/vio_calibration.py: the
     # window's prior holds what it learnt from the first, wrong seconds), which costs some ATE.
     assert a_cal < 2.0 * a_exact + 0.002 and a_cal < 0.5 * a_wrong, (a_cal, a_exact, a_wrong)

@@ -30,6 +30,11 @@ class VioConfig:
         inertial_window: number of newest frames with full 15-DoF states (paper: 6).
         pose_window: number of older pose-only clones (paper: 8).
         sigma_px: feature measurement noise [px] (converted with the focal length).
+        calib_cauchy_k: the Cauchy scale instead of ``cauchy_k`` while calibration states are
+            estimated (``calibrate``): the file's calibration is wrong by assumption, and until the
+            states converge its systematic residuals must weigh as outliers. Measured on issue
+            16's udel_gore study (stereo, all groups from a file off by 2 deg, 3 cm, 1 %, 8 ms):
+            ATE 0.031 m at 2, 207 m at 3, 30 m at 4 (``scripts/vio_results.md``).
         noise_in_image: ``sigma_px`` is white noise in the raw (distorted) image, as a front end
             measures it: each undistorted normalized residual is whitened by the projection's
             Jacobian at its measurement (the first-order pixel error), which at the edge of the
@@ -124,6 +129,7 @@ class VioConfig:
     pose_window: int = 8
     sigma_px: float = 1.0
     cauchy_k: float | None = 4.0
+    calib_cauchy_k: float | None = 2.0
     noise_in_image: bool = True
     max_iterations: int = 4
     rel_error_tol: float = 1e-4
@@ -184,8 +190,9 @@ class VioConfig:
         if self.accel_bias is not None and (len(self.accel_bias) != 3 or not all(
                 np.isfinite(b) and abs(b) < 5.0 for b in self.accel_bias)):
             raise VinkitError(f"--accel-bias must be three finite values in m/s^2 (|b| < 5), got {self.accel_bias}")
-        if self.sigma_px <= 0 or (self.cauchy_k is not None and self.cauchy_k <= 0):
-            raise VinkitError(f"sigma_px and cauchy_k must be > 0, got {self.sigma_px}, {self.cauchy_k}")
+        if self.sigma_px <= 0 or any(k is not None and k <= 0 for k in (self.cauchy_k, self.calib_cauchy_k)):
+            raise VinkitError(f"sigma_px, cauchy_k and calib_cauchy_k must be > 0, got {self.sigma_px}, "
+                              f"{self.cauchy_k}, {self.calib_cauchy_k}")
         for name in _POSITIVE:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and np.isfinite(value) and value > 0):
@@ -219,6 +226,12 @@ class VioConfig:
             if g not in CALIB_GROUPS:
                 raise VinkitError(f"--calibrate: unknown group {g!r}; the groups are {', '.join(CALIB_GROUPS)}")
         return groups
+
+    @property
+    def robust_k(self) -> float | None:
+        """The Cauchy scale the window uses: :attr:`calib_cauchy_k` while calibrating, else
+        :attr:`cauchy_k`."""
+        return self.calib_cauchy_k if self.calibration_groups() else self.cauchy_k
 
     # ----------------------------------------------------------------------- YAML estimator file
     def to_dict(self) -> dict:

@@ -530,7 +530,7 @@ class SlidingWindowVio:
 
     # ---------------------------------------------------------------------------- optimization
     def _problem(self, **kw) -> WindowProblem:
-        return WindowProblem(self.store, self.ext, self.sigma, self.cfg.cauchy_k, **kw)
+        return WindowProblem(self.store, self.ext, self.sigma, self.cfg.robust_k, **kw)
 
     def _optimize(self) -> None:
         prob = self._problem()
@@ -578,12 +578,12 @@ class SlidingWindowVio:
             gone = st.sl_feat[~np.isin(st.sl_feat, st.o_feat[st.o_frame != k])]
             marg += [(k, "r"), (k, "p")] + [(int(f), "l") for f in gone.tolist()]
         try:
-            st.prior = marginal_prior(st, self.ext, self.sigma, cfg.cauchy_k, marg, imu_frames, rows, slam_frame=k)
+            st.prior = marginal_prior(st, self.ext, self.sigma, cfg.robust_k, marg, imu_frames, rows, slam_frame=k)
         except DegenerateProblemError:
             if len(rows) == 0:
                 raise
             # Keep the estimator running: drop (not marginalize) the landmarks, retry the rest.
-            st.prior = marginal_prior(st, self.ext, self.sigma, cfg.cauchy_k, marg, imu_frames,
+            st.prior = marginal_prior(st, self.ext, self.sigma, cfg.robust_k, marg, imu_frames,
                                       np.zeros(0, np.int64), slam_frame=k)
         if imu:
             st.n_inertial -= 1

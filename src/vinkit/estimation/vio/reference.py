@@ -100,7 +100,7 @@ def optimize_gtsam(store: WindowStore, pack: TrackPack, ext, sigma: float, cfg, 
     params.setMaxIterations(cfg.max_iterations)
     params.setRelativeErrorTol(cfg.rel_error_tol)
     params.setAbsoluteErrorTol(1e-9)
-    graph = build_graph(store, pack, ext, sigma, cfg.cauchy_k, g_W, cfg.visual_factor)
+    graph = build_graph(store, pack, ext, sigma, cfg.robust_k, g_W, cfg.visual_factor)
     out = gtsam.LevenbergMarquardtOptimizer(graph, values_of(store, pack), params).optimize()
     return states_of(store, pack, out)
 
