@@ -209,7 +209,8 @@ def test_window_system_with_calibration_equals_dense_elimination(groups, dim):
         lm = st.lm_x[pk.rows[t]]
         # Without intrinsics states the pixel noise is white in the raw image (the file's lens).
         z, sigma, intr, models, pix = ((pk.px, vio.sigma * cal.px_scale, cal.intr, cal.models, False) if cal.intrinsics
-                                       else (pk.xy, vio.sigma * st.pixel_noise[2], *st.pixel_noise[:2], True))
+                                       else (pk.xy, vio.sigma * st.pixel_noise.focal, st.pixel_noise.intr,
+                                             st.pixel_noise.models, True))
         r, Jt, Jc = _track_kernel(lm, st.R[pk.fr[f0:f1]], st.p[pk.fr[f0:f1]], pk.slot[o0:o1], pk.cams[o0:o1],
                                   z[o0:o1], cal.R_BC, cal.p_BC, sigma, vio.cfg.robust_k, True, cal.td,
                                   pk.vel[o0:o1], cal.ext_col, cal.td_col, cal.dim, intr, models, cal.intr_col, pix)

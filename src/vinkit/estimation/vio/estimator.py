@@ -42,6 +42,7 @@ from vinkit.estimation.vio.window import (
     Calibration,
     DensePrior,
     NavState,
+    PixelNoise,
     WindowStore,
     rows_of,
 )
@@ -115,7 +116,7 @@ class SlidingWindowVio:
         if groups:
             self.store.calib = self._calibration(ext, groups, cameras)
         if self.cfg.noise_in_image and cameras is not None and len(cameras) >= ext.n_cams:
-            self.store.pixel_noise = (*_rig_intrinsics(cameras[:ext.n_cams])[1:], self.focal)
+            self.store.pixel_noise = PixelNoise(*_rig_intrinsics(cameras[:ext.n_cams])[1:], self.focal)
         self._omega: dict[int, Array] = {}  # frame index -> gyro reading at its time [rad/s]
         self._max_error = np.zeros(0)  # per landmark row, after the last optimization
         self._k = -1

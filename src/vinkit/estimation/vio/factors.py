@@ -29,6 +29,7 @@ import numpy as np
 from gtsam.symbol_shorthand import B, L, P, R, V
 from numba import njit
 
+from vinkit.estimation.vio.window import PixelNoise
 from vinkit.geometry.so3 import Array
 
 __all__ = [
@@ -364,14 +365,14 @@ class _Track:
     """One track's observations and the frame layout of its CustomFactor keys."""
 
     def __init__(self, obs: TrackObservations, lm_key: int, ext: CameraExtrinsics, sigma: float,
-                 cauchy_k: float | None, pixel_noise: tuple | None = None):
+                 cauchy_k: float | None, pixel_noise: PixelNoise | None = None):
         self.obs = obs
         self.ext = ext
         # ``pixel_noise``: ``WindowStore.pixel_noise`` (white pixel noise in the raw image).
         self.pix = pixel_noise is not None
-        self.intr = pixel_noise[0] if self.pix else np.zeros((ext.n_cams, 8))
-        self.models = pixel_noise[1] if self.pix else np.zeros(ext.n_cams, np.int64)
-        self.sigma = sigma * pixel_noise[2] if self.pix else sigma
+        self.intr = pixel_noise.intr if self.pix else np.zeros((ext.n_cams, 8))
+        self.models = pixel_noise.models if self.pix else np.zeros(ext.n_cams, np.int64)
+        self.sigma = sigma * pixel_noise.focal if self.pix else sigma
         self.k = 0.0 if cauchy_k is None else float(cauchy_k)
         others = np.unique(obs.frames[obs.frames != obs.anchor])
         self.frames = [int(obs.anchor)] + [int(f) for f in others]
@@ -452,7 +453,7 @@ def observation_factors(
     ext: CameraExtrinsics,
     sigma: float,
     cauchy_k: float | None = 1.0,
-    pixel_noise: tuple | None = None,
+    pixel_noise: PixelNoise | None = None,
 ) -> list[gtsam.CustomFactor]:
     """The same measurements as :func:`track_factor`, one ``CustomFactor`` per observation, each with
     ``noiseModel.Robust.Create(mEstimator.Cauchy.Create(k), Isotropic(sigma))`` (reference variant);
@@ -465,8 +466,8 @@ def observation_factors(
             base = gtsam.noiseModel.Isotropic.Sigma(2, sigma)
         else:
             c = int(obs.cams[n])
-            P = _distort_project(obs.xy[n, 0], obs.xy[n, 1], pixel_noise[0][c], pixel_noise[1][c], Jt)[2:]
-            base = gtsam.noiseModel.Gaussian.SqrtInformation(np.reshape(P, (2, 2)) / (sigma * pixel_noise[2]))
+            P = _distort_project(obs.xy[n, 0], obs.xy[n, 1], pixel_noise.intr[c], pixel_noise.models[c], Jt)[2:]
+            base = gtsam.noiseModel.Gaussian.SqrtInformation(np.reshape(P, (2, 2)) / (sigma * pixel_noise.focal))
         model = base if cauchy_k is None else gtsam.noiseModel.Robust.Create(
             gtsam.noiseModel.mEstimator.Cauchy.Create(cauchy_k), base)
         single = TrackObservations(obs.anchor, obs.frames[n:n + 1], obs.cams[n:n + 1], obs.xy[n:n + 1])

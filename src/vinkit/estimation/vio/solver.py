@@ -507,9 +507,9 @@ class _PackedTracks:
         # the file's intrinsics (the states' when they are estimated: then residuals are pixels).
         rig = store.pixel_noise
         self.pix = rig is not None and not self.pixel
-        self.intr = rig[0] if self.pix else np.zeros((C, 8))  # else unused unless intrinsics are states
-        self.models = rig[1] if self.pix else np.zeros(C, np.int64)
-        self.noise_scale = rig[2] if self.pix else self.px_scale  # sigma [normalized] -> kernel's sigma
+        self.intr = rig.intr if self.pix else np.zeros((C, 8))  # else unused unless intrinsics are states
+        self.models = rig.models if self.pix else np.zeros(C, np.int64)
+        self.noise_scale = rig.focal if self.pix else self.px_scale  # sigma [normalized] -> kernel's sigma
 
     def calib_values(self, x: tuple) -> tuple:
         """``(R_BC, p_BC, td, intr, models)`` of the state tuple ``x`` (the rig's, a zero offset and

@@ -43,14 +43,15 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from vinkit.geometry import Exp, Log
 from vinkit.geometry.so3 import Array
 
-__all__ = ["CALIB_GROUPS", "Calibration", "DensePrior", "NavState", "TrackPack", "WindowStore", "block_dim",
-           "put_square", "rows_of", "schur_complement", "take_square"]
+__all__ = ["CALIB_GROUPS", "Calibration", "DensePrior", "NavState", "PixelNoise", "TrackPack", "WindowStore",
+           "block_dim", "put_square", "rows_of", "schur_complement", "take_square"]
 
 _FRAME_DIMS = {"r": 3, "p": 3, "v": 3, "b": 6}
 #: First row of each block inside its frame's solver rows ``[r, p, v, b]``.
@@ -241,6 +242,17 @@ class DensePrior:
         return DensePrior([self.blocks[q] for q in keep], [self.x_lin[q] for q in keep], S, b_s, self.c - drop_c)
 
 
+class PixelNoise(NamedTuple):
+    """The rig as the track kernel reads it when the pixel noise is white in the raw images:
+    ``intr`` (C, 8) each camera's ``[fu, fv, cu, cv, d0..d3]``, ``models`` (C,) their
+    :data:`DISTORTION_CODES`, ``focal`` [px] the focal length that converts ``sigma_px`` to the
+    normalized ``sigma`` (so ``sigma * focal`` is the noise in pixels)."""
+
+    intr: Array
+    models: np.ndarray
+    focal: float
+
+
 def _square_slices(rows: np.ndarray) -> list[tuple[tuple[slice, slice], tuple[slice, slice]]] | None:
     """``(rows of H, rows of the block)`` slice pairs covering ``H[np.ix_(rows, rows)]``, one per
     pair of contiguous runs of ``rows``; ``None`` when there are too many runs to gain."""
@@ -335,10 +347,10 @@ class WindowStore:
     o_vel: Array = field(default_factory=lambda: np.zeros((0, 2)))
     o_px: Array = field(default_factory=lambda: np.zeros((0, 2)))
     imu: dict = field(default_factory=dict)
-    # ``(intr (C, 8), models (C,), focal [px])`` of the rig when the pixel noise is white in the
-    # raw images (the pipeline's case: the track kernel then whitens each normalized residual by
-    # the projection's Jacobian at the measurement); None: isotropic ``sigma`` in normalized units.
-    pixel_noise: tuple | None = None
+    # The rig when the pixel noise is white in the raw images (the pipeline's case: the track
+    # kernel then whitens each normalized residual by the projection's Jacobian at the
+    # measurement); None: isotropic ``sigma`` in normalized units.
+    pixel_noise: PixelNoise | None = None
     prior: DensePrior | None = None
     calib: Calibration | None = None
     sl_feat: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
