@@ -15,6 +15,13 @@ from __future__ import annotations
 
 import argparse
 
+# The ADIS16448 of V1_01 is noisier than its datasheet once the MAV's rotors turn: the
+# accelerometer's per-sample std at rest grows from 0.03 m/s^2 (the datasheet's 2e-3 m/s^2/sqrt(Hz)
+# at 200 Hz) to 0.1-1 m/s^2 while they spin up (``scripts/vio_real_images.py`` prints it). Every
+# run on this recording's IMU (moving tracks and static images) uses the same factor on the
+# datasheet densities.
+REAL_IMU_NOISE_SCALE = 3.0
+
 
 def main() -> None:
     import numpy as np
@@ -26,7 +33,7 @@ def main() -> None:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", default="cpi2", choices=["cpi1", "cpi2", "discrete"])
-    ap.add_argument("--imu-noise-scale", type=float, default=3.0)
+    ap.add_argument("--imu-noise-scale", type=float, default=REAL_IMU_NOISE_SCALE)
     ap.add_argument("--pose-window", type=int, default=8)
     ap.add_argument("--out", help="write the TUM trajectory here")
     ap.add_argument("--calibrate", default="", help="calibration groups estimated online (VioConfig.calibrate)")
