@@ -84,6 +84,24 @@ def trial(seed: int, path: str, duration: float | None, mono: bool, variant: str
         nees = np.einsum("ni,ni->n", e, np.linalg.solve(res.cov, e[..., None])[..., 0])
         out["nees_mean"] = float(nees.mean())
         out["nees_in_band"] = float(np.mean((nees > 1.24) & (nees < 14.45)))  # chi2(6) 95 % band
+        out.update(nees_split(e, res.cov, gt.R[k]))
+    return out
+
+
+def nees_split(e: np.ndarray, cov: np.ndarray, R_gt: np.ndarray) -> dict:
+    """Mean marginal NEES of the tilt (roll/pitch about world x, y; 2 DoF), the yaw (about world
+    z; 1) and the position (3). ``e`` (F, 6) right-perturbation rotation and world position
+    errors, ``cov`` (F, 6, 6) in the same coordinates; the rotation part goes to world axes
+    (``R e_th``, covariance ``R S R^T``) so that the unobservable yaw stands apart."""
+    T = np.zeros((len(e), 6, 6))
+    T[:, :3, :3] = R_gt
+    T[:, 3:, 3:] = np.eye(3)
+    e_w = np.einsum("nij,nj->ni", T, e)
+    S_w = T @ cov @ T.transpose(0, 2, 1)
+    out = {}
+    for name, sl in (("tilt", slice(0, 2)), ("yaw", slice(2, 3)), ("pos", slice(3, 6))):
+        d = e_w[:, sl]
+        out[f"nees_{name}"] = float(np.einsum("ni,ni->n", d, np.linalg.solve(S_w[:, sl, sl], d[..., None])[..., 0]).mean())
     return out
 
 
@@ -119,7 +137,7 @@ def main() -> None:
     if table["error"].notna().any():
         print(table[table["error"].notna()][["variant", "seed", "error"]].to_string())
     cols = [c for c in ("variant", "config", "seed", "init", "ate_m", "rot_deg", "rpe7_m", "rpe14_m", "rpe21_m", "nees_mean",
-                        "nees_in_band", "ms_per_frame") if c in table]
+                        "nees_tilt", "nees_yaw", "nees_pos", "nees_in_band", "ms_per_frame") if c in table]
     print(f"{args.path}, {'mono' if args.mono else 'stereo'}, {args.features} features, {args.sampling} sampling, "
           f"{time.perf_counter() - tic:.0f} s")
     print(table[cols].to_string(index=False, float_format=lambda v: f"{v:.4g}"))
