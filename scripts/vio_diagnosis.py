@@ -27,8 +27,6 @@ import argparse
 import json
 import time
 
-import numpy as np
-
 PATHS = {"udel_gore": ("udel_gore.txt", 2.1, 169.8), "euroc_V1_01_easy": ("euroc_V1_01_easy.txt", 10.3, 134.1),
          "tum_corridor1_512_16_okvis": ("tum_corridor1_512_16_okvis.txt", 0.0, None)}
 VARIANTS = ("default", "gt_init", "no_imu_noise", "no_pixel_noise", "no_noise", "window_2x", "window_4x")
@@ -42,9 +40,8 @@ def trial(seed: int, path: str, duration: float | None, mono: bool, variant: str
     from vinkit.estimation.vio.config import VioConfig
     from vinkit.estimation.vio.pipeline import VioInput, run_vio
     from vinkit.estimation.vio.window import NavState
-    from vinkit.eval import associate, ate
+    from vinkit.eval import associate, ate, pose_nees
     from vinkit.eval.metrics import rpe_segments
-    from vinkit.geometry import Log
     from vinkit.sensors import EUROC_IMU_NOISE
     from vinkit.sim import SimConfig, simulate_dataset
 
@@ -78,30 +75,10 @@ def trial(seed: int, path: str, duration: float | None, mono: bool, variant: str
     for length, e in rpe_segments(est, ref, (7.0, 14.0, 21.0, 35.0)).items():
         out[f"rpe{length}_m"] = e["trans_mean_m"]
     if res.cov is not None:
-        k = np.searchsorted(gt.t, res.t)
-        k = np.clip(k, 0, len(gt.t) - 1)
-        e = np.column_stack([[Log(gt.R[j].T @ R) for j, R in zip(k, res.R, strict=True)], res.p - gt.p[k]])
-        nees = np.einsum("ni,ni->n", e, np.linalg.solve(res.cov, e[..., None])[..., 0])
-        out["nees_mean"] = float(nees.mean())
-        out["nees_in_band"] = float(np.mean((nees > 1.24) & (nees < 14.45)))  # chi2(6) 95 % band
-        out.update(nees_split(e, res.cov, gt.R[k]))
-    return out
-
-
-def nees_split(e: np.ndarray, cov: np.ndarray, R_gt: np.ndarray) -> dict:
-    """Mean marginal NEES of the tilt (roll/pitch about world x, y; 2 DoF), the yaw (about world
-    z; 1) and the position (3). ``e`` (F, 6) right-perturbation rotation and world position
-    errors, ``cov`` (F, 6, 6) in the same coordinates; the rotation part goes to world axes
-    (``R e_th``, covariance ``R S R^T``) so that the unobservable yaw stands apart."""
-    T = np.zeros((len(e), 6, 6))
-    T[:, :3, :3] = R_gt
-    T[:, 3:, 3:] = np.eye(3)
-    e_w = np.einsum("nij,nj->ni", T, e)
-    S_w = T @ cov @ T.transpose(0, 2, 1)
-    out = {}
-    for name, sl in (("tilt", slice(0, 2)), ("yaw", slice(2, 3)), ("pos", slice(3, 6))):
-        d = e_w[:, sl]
-        out[f"nees_{name}"] = float(np.einsum("ni,ni->n", d, np.linalg.solve(S_w[:, sl, sl], d[..., None])[..., 0]).mean())
+        n = pose_nees(res.t, res.R, res.p, res.cov, gt.t, gt.R, gt.p)
+        out["nees_mean"] = float(n.nees.mean())
+        out["nees_in_band"] = n.in_band()  # chi2(6) 95 % band
+        out.update({f"nees_{b}": float(getattr(n, b).mean()) for b in ("tilt", "yaw", "pos")})
     return out
 
 

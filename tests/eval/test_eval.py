@@ -11,7 +11,7 @@ import pytest
 
 from vinkit.datasets import PoseTrajectory, write_tum
 from vinkit.errors import VinkitError
-from vinkit.eval import align, associate, ate, rpe_segments
+from vinkit.eval import align, associate, ate, nearest_index, pose_nees, rpe_segments
 from vinkit.geometry import Exp
 
 rng = np.random.default_rng(3)
@@ -199,3 +199,44 @@ def test_eval_options_align_first_offset_deltas_and_several_estimates(tmp_path: 
     assert "--rpe-deltas expects" in capsys.readouterr().err
     assert main(["eval", str(tmp_path / "drift.txt"), str(tmp_path / "gt.txt"), "--rpe-deltas", "500"]) == 0
     assert "shorter than the segment" in capsys.readouterr().out
+
+
+def test_nearest_index_takes_the_nearest_sample_not_the_next_one():
+    ref = np.arange(0.0, 1.0, 0.005)
+    # Frame times that equal a sample up to rounding (the first sample after them is 5 ms late),
+    # and ones between samples.
+    t = np.array([0.1 + 1e-12, 0.2 - 1e-12, 0.3021, 0.3029, 0.0, 0.995])
+    assert nearest_index(ref, t).tolist() == [20, 40, 60, 61, 0, 199]
+    with pytest.raises(VinkitError, match="1.200000 s is 0.2050 s from the nearest"):
+        nearest_index(ref, np.array([0.5, 1.2]))
+
+
+def test_pose_nees_matches_chi_square_and_splits_world_tilt_from_yaw():
+    rng = np.random.default_rng(3)
+    n = 4000
+    R_ref = np.array([Exp(rng.normal(size=3)) for _ in range(n)])
+    p_ref = rng.normal(size=(n, 3))
+    # Errors drawn in world axes, yaw 100x the tilt in std; the estimator's covariance is in
+    # body axes (right perturbation), R^T S_w R.
+    S_w = np.diag([1e-6, 4e-6, 1e-2, 1e-4, 4e-4, 9e-4])
+    e_w = rng.multivariate_normal(np.zeros(6), S_w, size=n)
+    cov = np.zeros((n, 6, 6))
+    R_est, p_est = np.zeros_like(R_ref), p_ref + e_w[:, 3:]
+    for i in range(n):
+        T = np.zeros((6, 6))
+        T[:3, :3], T[3:, 3:] = R_ref[i].T, np.eye(3)
+        cov[i] = T @ S_w @ T.T
+        R_est[i] = R_ref[i] @ Exp(R_ref[i].T @ e_w[i, :3])
+    t = np.arange(n) * 0.1
+    res = pose_nees(t + 1e-12, R_est, p_est, cov, t, R_ref, p_ref)
+    # Means of chi-square(6, 2, 1, 3) over 4000 draws: std of the mean 0.055, 0.032, 0.022, 0.039.
+    assert abs(res.nees.mean() - 6) < 0.25
+    assert abs(res.tilt.mean() - 2) < 0.15
+    assert abs(res.yaw.mean() - 1) < 0.1
+    assert abs(res.pos.mean() - 3) < 0.2
+    assert 0.93 < res.in_band() < 0.97
+    assert np.array_equal(res.ref_index, np.arange(n))
+    # The same errors judged with the world-axes covariance taken as the body one: the large yaw
+    # error then falls on directions the covariance calls tight.
+    wrong = pose_nees(t, R_est, p_est, np.broadcast_to(S_w, (n, 6, 6)), t, R_ref, p_ref)
+    assert wrong.nees.mean() > 50

@@ -148,3 +148,81 @@ def rpe_segments(est: PoseTrajectory, gt: PoseTrajectory, lengths=SEGMENTS_M, pr
                              else "no pose pair this far apart along the path")
         out[f"{length:g}"] = entry
     return out
+
+
+@dataclass(frozen=True)
+class NeesResult:
+    """Per-frame normalized estimation error squared of 6-DoF poses (:func:`pose_nees`).
+
+    ``nees`` (F,) of the whole pose (expected 6); ``tilt`` (F,) of roll/pitch about the world's
+    x, y axes (expected 2), ``yaw`` (F,) about world z (1), ``pos`` (F,) of the position (3): each
+    the marginal NEES of its block, so the unobservable yaw and position of a VIO stand apart
+    from the observable tilt. ``ref_index`` (F,): the reference sample each frame was compared with.
+    """
+
+    nees: np.ndarray
+    tilt: np.ndarray
+    yaw: np.ndarray
+    pos: np.ndarray
+    ref_index: np.ndarray
+
+    def in_band(self, p: float = 0.95) -> float:
+        """Fraction of frames whose ``nees`` lies in the two-sided ``p`` band of chi-square(6)."""
+        from scipy.stats import chi2
+
+        lo, hi = chi2.ppf([(1 - p) / 2, (1 + p) / 2], 6)
+        return float(np.mean((self.nees > lo) & (self.nees < hi)))
+
+
+def nearest_index(ref_t: np.ndarray, t: np.ndarray, max_diff: float = 0.01) -> np.ndarray:
+    """Index of the sample of ``ref_t`` (sorted) nearest to each of ``t`` [s].
+
+    Why not ``searchsorted`` alone: a frame stamped on an IMU sample time matches it only up to
+    rounding, and the first sample at or after it is then a whole period late.
+
+    Raises:
+        VinkitError: when a time lies more than ``max_diff`` [s] from every reference sample.
+    """
+    ref_t, t = np.asarray(ref_t, float), np.asarray(t, float)
+    if len(ref_t) == 0:
+        raise VinkitError("the reference has no samples")
+    k = np.clip(np.searchsorted(ref_t, t), 0, len(ref_t) - 1)
+    prev = np.maximum(k - 1, 0)
+    k = np.where(np.abs(ref_t[prev] - t) <= np.abs(ref_t[k] - t), prev, k)
+    gap = np.abs(ref_t[k] - t)
+    if len(t) and gap.max() > max_diff:
+        i = int(np.argmax(gap))
+        raise VinkitError(f"time {t[i]:.6f} s is {gap[i]:.4f} s from the nearest reference sample "
+                          f"(more than max_diff = {max_diff} s)")
+    return k
+
+
+def pose_nees(t: np.ndarray, R: np.ndarray, p: np.ndarray, cov: np.ndarray, ref_t: np.ndarray,
+              ref_R: np.ndarray, ref_p: np.ndarray, max_diff: float = 0.01) -> NeesResult:
+    """NEES of estimated poses against a reference in the same world frame (no alignment).
+
+    Args:
+        t: (F,) estimate times [s]; ``R`` (F, 3, 3) ``R_WB``, ``p`` (F, 3) ``p_WB`` [m].
+        cov: (F, 6, 6) covariance of the right-perturbation error ``[dtheta, dp]``
+            (``R_true = R Exp(dtheta)``, ``p_true = p + dp``; ``CONVENTIONS.md``).
+        ref_t, ref_R, ref_p: the reference (e.g. a simulation's ground truth), matched to each
+            frame by :func:`nearest_index`.
+
+    The rotation error ``Log(R_ref^T R)`` is moved to world axes (``R_ref e``, covariance
+    ``R_ref S R_ref^T``) for the tilt/yaw split.
+    """
+    k = nearest_index(ref_t, t, max_diff)
+    Rr = np.asarray(ref_R)[k]
+    e = np.column_stack([np.array([Log(a.T @ b) for a, b in zip(Rr, R, strict=True)]).reshape(-1, 3),
+                         np.asarray(p) - np.asarray(ref_p)[k]])
+    T = np.zeros((len(e), 6, 6))
+    T[:, :3, :3] = Rr
+    T[:, 3:, 3:] = np.eye(3)
+    e_w = np.einsum("nij,nj->ni", T, e)
+    S_w = T @ np.asarray(cov) @ T.transpose(0, 2, 1)
+
+    def block(sl: slice) -> np.ndarray:
+        d = e_w[:, sl]
+        return np.einsum("ni,ni->n", d, np.linalg.solve(S_w[:, sl, sl], d[..., None])[..., 0])
+
+    return NeesResult(block(slice(0, 6)), block(slice(0, 2)), block(slice(2, 3)), block(slice(3, 6)), k)

@@ -11,7 +11,7 @@ from vinkit.datasets import groundtruth_to_tum
 from vinkit.estimation.vio.config import VioConfig
 from vinkit.estimation.vio.estimator import NavState
 from vinkit.estimation.vio.pipeline import VioInput, run_vio
-from vinkit.eval import associate, ate
+from vinkit.eval import associate, ate, pose_nees
 from vinkit.geometry import Log
 from vinkit.sensors import EUROC_IMU_NOISE
 from vinkit.sim import SimConfig, simulate_dataset
@@ -62,11 +62,7 @@ def test_pose_covariance_is_consistent_nees(sim):
     gt = data.ground_truth
     s0 = NavState(gt.R[0], gt.p[0], gt.v[0], gt.bg[0], gt.ba[0])
     res = run_vio(inp, VioConfig(covariance=True), init="given", initial_state=s0)
-    nees = []
-    for i in range(1, len(res.t)):
-        k = int(np.argmin(np.abs(gt.t - res.t[i])))
-        e = np.r_[Log(gt.R[k].T @ res.R[i]), res.p[i] - gt.p[k]]
-        nees.append(e @ np.linalg.solve(res.cov[i], e))
+    nees = pose_nees(res.t[1:], res.R[1:], res.p[1:], res.cov[1:], gt.t, gt.R, gt.p).nees
     assert 2.0 < np.mean(nees) < 20.0
 
 
