@@ -8,6 +8,7 @@ import pytest
 from vinkit.datasets.types import ImuData
 from vinkit.errors import DegenerateProblemError
 from vinkit.estimation.vio.initialization import gravity_aligned_rotation, static_initialization
+from vinkit.eval import nearest_index
 from vinkit.geometry import Exp, Log
 
 
@@ -92,7 +93,7 @@ def test_chi_square_of_closed_form_solutions_matches_the_bearing_noise(v1_featur
     for t0 in (0.0, 4.0, 5.0, 6.0, 9.0, 10.0):
         win = track_window(d.tracks, d.trajectory.t_origin_ns, t0, 1.0, 8, 40)
         res = solver.solve(d.imu.t, d.imu.gyro, d.imu.accel, win.t_images, win.xy)
-        v_true = np.linalg.norm(gt.v[np.searchsorted(gt.t, win.t_images[0])])
+        v_true = np.linalg.norm(gt.v[nearest_index(gt.t, win.t_images[:1])[0]])
         tests[t0] = test = res.chi_square(sigma)
         assert test.dof == 2 * 8 * 40 - (5 + 3 * 40 + 3)
         if test.passes():
@@ -114,5 +115,5 @@ def test_dynamic_initialization_skips_a_window_that_fails_its_chi_square(v1_feat
     assert blind.t == pytest.approx(0.0, abs=0.06)
     assert np.linalg.norm(blind.state.v) > 3.0  # the wrong solution, taken without the test
     assert gated.t > 0.9 and "chi-square" in gated.attempts[0]
-    v_true = d.ground_truth.v[np.searchsorted(d.ground_truth.t, gated.t)]
+    v_true = d.ground_truth.v[nearest_index(d.ground_truth.t, np.array([gated.t]))[0]]
     assert abs(np.linalg.norm(gated.state.v) - np.linalg.norm(v_true)) < 0.2
