@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vinkit.datasets import PoseTrajectory, write_tum
+from vinkit.datasets import PoseTrajectory, read_pose_covariance, write_pose_covariance, write_tum
 from vinkit.errors import VinkitError
 from vinkit.eval import align, associate, ate, nearest_index, pose_nees, rpe_segments
 from vinkit.geometry import Exp
@@ -240,3 +240,42 @@ def test_pose_nees_matches_chi_square_and_splits_world_tilt_from_yaw():
     # error then falls on directions the covariance calls tight.
     wrong = pose_nees(t, R_est, p_est, np.broadcast_to(S_w, (n, 6, 6)), t, R_ref, p_ref)
     assert wrong.nees.mean() > 50
+
+
+def test_eval_nees_of_an_estimate_in_another_world_frame(tmp_path: Path, capsys):
+    """Poses drawn about the truth with known covariances, then moved by a yaw and a translation (a
+    VIO's own world frame): after the position+yaw alignment their NEES is chi-square(6)'s 6,
+    because the position covariance is rotated with the alignment."""
+    import json
+
+    from vinkit.cli.main import main
+
+    n = 2000
+    gen = np.random.default_rng(5)
+    gt = _traj(n)
+    A = gen.normal(size=(n, 6, 6)) * [1e-2, 1e-2, 1e-2, 3e-2, 3e-2, 3e-2]
+    cov = A @ A.transpose(0, 2, 1) + np.eye(6) * 1e-6
+    e = np.einsum("nij,nj->ni", np.linalg.cholesky(cov), gen.standard_normal((n, 6)))
+    # R_true = R Exp(dtheta), p_true = p + dp  =>  R = R_true Exp(-dtheta), p = p_true - dp.
+    R = np.stack([Rg @ Exp(-d) for Rg, d in zip(gt.R, e[:, :3], strict=True)])
+    est = _transformed(PoseTrajectory(gt.t, gt.p - e[:, 3:], R), Exp([0, 0, 1.1]), np.array([2.0, -1.0, 0.3]))
+    # In the estimate's world, the position error rotates with it: S_pp -> R_w^T S_pp R_w.
+    T = np.zeros((6, 6))
+    T[:3, :3], T[3:, 3:] = np.eye(3), Exp([0, 0, 1.1]).T
+    write_tum(tmp_path / "gt.txt", gt)
+    write_tum(tmp_path / "est.txt", est)
+    write_pose_covariance(tmp_path / "cov.txt", est.t, T @ cov @ T.T)
+    t_back, cov_back = read_pose_covariance(tmp_path / "cov.txt")
+    assert np.allclose(cov_back, T @ cov @ T.T, rtol=1e-8) and np.allclose(t_back, est.t)
+    args = ["eval", str(tmp_path / "est.txt"), str(tmp_path / "gt.txt"), "--covariance", str(tmp_path / "cov.txt")]
+    assert main([*args, "--json"]) == 0
+    nees = json.loads(capsys.readouterr().out)["nees"]
+    assert nees["n"] == n and abs(nees["mean"] - 6) < 0.3 and abs(nees["pos"] - 3) < 0.2
+    assert abs(nees["tilt"] - 2) < 0.15 and 0.93 < nees["in_band_95"] < 0.97
+    assert main([*args, "--align", "none", "--json"]) == 0  # the frames then differ by 1.1 rad and 2 m
+    assert json.loads(capsys.readouterr().out)["nees"]["mean"] > 1e3
+    assert main(args) == 0 and "NEES (posyaw)  mean" in capsys.readouterr().out
+    lines = (tmp_path / "cov.txt").read_text().splitlines()
+    (tmp_path / "bad.txt").write_text("\n".join(lines[:3] + [lines[3].replace(lines[3].split()[1], "-1.0", 1)]))
+    assert main([*args[:3], "--covariance", str(tmp_path / "bad.txt")]) == 2
+    assert "bad.txt:4: covariance is not symmetric positive definite" in capsys.readouterr().err

@@ -27,6 +27,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", help="write a PNG figure here")
     p.add_argument("--plot-view", choices=["xy", "xz", "yz", "3d"], default="xy",
                    help="projection of the trajectory plot (default xy)")
+    p.add_argument("--covariance", metavar="FILE",
+                   help="the estimate's pose covariances (`vinkit run --covariance`): also print the NEES of "
+                        "the poses (6 DoF, and split into world tilt / yaw / position) after the alignment; one "
+                        "estimate only. An alignment fitted to the estimate absorbs its yaw and position error, "
+                        "so their NEES is then low: use --align none for a run started at the ground truth")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
 
@@ -63,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
 
     from vinkit.cli._common import emit_json
     from vinkit.datasets import read_tum
+    from vinkit.errors import VinkitError
     from vinkit.eval import associate, ate, path_length, rpe_segments
 
     deltas = _deltas(args.rpe_deltas)
@@ -80,6 +86,10 @@ def run(args: argparse.Namespace) -> int:
         pairs.append((est, gt))
         results.append(result)
     out = runs[0] if len(runs) == 1 else {"runs": runs}
+    if args.covariance:
+        if len(runs) > 1:
+            raise VinkitError("--covariance goes with one estimate, got several")
+        out["nees"] = _nees(args.covariance, *pairs[0], results[0], args.max_diff)
     if args.plot:
         from vinkit.eval.plot import plot_ate
 
@@ -101,4 +111,30 @@ def run(args: argparse.Namespace) -> int:
                 print(f"RPE {length:>3} m    {e['trans_mean_m']:.4f} m  {e['rot_mean_deg']:.3f} deg  (n={e['n']})")
             else:
                 print(f"RPE {length:>3} m    none: {e['note']}")
+    if "nees" in out:
+        n = out["nees"]
+        print(f"NEES ({n['alignment']})  mean {n['mean']:.2f} (6 DoF; median {n['median']:.2f}), tilt {n['tilt']:.2f} "
+              f"(2), yaw {n['yaw']:.2f} (1), position {n['pos']:.2f} (3); {100 * n['in_band_95']:.1f} % of "
+              f"{n['n']} poses in the 95 % band")
     return 0
+
+
+def _nees(path: str, est, gt, result, max_diff: float) -> dict:
+    """NEES of the associated poses ``est`` against ``gt`` after ``result``'s alignment
+    (:func:`vinkit.eval.pose_nees`): the aligned position is ``s R p + t``, so its covariance is
+    ``s^2 R S_pp R^T`` (the right-perturbation rotation error is unchanged by a world rotation)."""
+    import numpy as np
+
+    from vinkit.datasets import read_pose_covariance
+    from vinkit.eval import nearest_index, pose_nees
+
+    t_cov, cov = read_pose_covariance(path)
+    cov = cov[nearest_index(t_cov, est.t, min(max_diff, 1e-6))]
+    T = np.zeros((6, 6))
+    T[:3, :3], T[3:, 3:] = np.eye(3), result.scale * result.R if result.alignment == "sim3" else result.R
+    cov = T @ cov @ T.T
+    R_al = np.einsum("ij,njk->nik", result.R, est.R)
+    n = pose_nees(est.t, R_al, result.p_aligned, cov, gt.t, gt.R, gt.p, max_diff)
+    return {"alignment": result.alignment, "n": len(n.nees), "mean": float(n.nees.mean()),
+            "median": float(np.median(n.nees)), "tilt": float(n.tilt.mean()), "yaw": float(n.yaw.mean()),
+            "pos": float(n.pos.mean()), "in_band_95": n.in_band()}

@@ -56,6 +56,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "--out, OUT_STEM.camchain.yaml); timeshift_cam_imu is the input's shift plus t_d")
     add_recording_arguments(p)
     p.add_argument("--timing", help="write per-frame timing CSV here")
+    p.add_argument("--covariance", metavar="FILE",
+                   help="also write each pose's 6x6 marginal covariance ([dtheta, dp], one line per pose of --out; "
+                        "costs one more elimination per frame): the input of `vinkit eval --covariance`")
     p.add_argument("--rerun", metavar="FILE.rrd",
                    help="also write a Rerun recording of the poses and landmarks (needs vinkit[viz])")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -87,6 +90,8 @@ def _config(args: argparse.Namespace):
         ("accel_bias", args.accel_bias), ("calibrate", args.calibrate), ("calib_passes", args.calib_passes)) if value is not None}
     if args.rerun:
         given["record_landmarks"] = True
+    if args.covariance:
+        given["covariance"] = True
     return VioConfig.from_yaml(args.config, **given) if args.config else VioConfig(**given)
 
 
@@ -121,12 +126,15 @@ def run(args: argparse.Namespace) -> int:
 
     from vinkit.cli._common import finish_run, write_timing_csv
     from vinkit.cli._inputs import recording_options
-    from vinkit.datasets import write_tum
+    from vinkit.datasets import write_pose_covariance, write_tum
     from vinkit.errors import VinkitError
     from vinkit.estimation.vio.pipeline import TIMING_KEYS, load_input, run_vio
 
     if args.direct:
         from vinkit.cli._direct import run_direct_command
+
+        if args.covariance:
+            raise VinkitError("--covariance is written by the sliding-window VIO only, not with --direct")
 
         return run_direct_command(args)
     if args.rerun:  # fail before the run, not after it
@@ -150,8 +158,12 @@ def run(args: argparse.Namespace) -> int:
     bar.close()
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    write_tum(out, res.trajectory())
+    traj = res.trajectory()
+    write_tum(out, traj)
     summary = res.summary()
+    if args.covariance:
+        write_pose_covariance(args.covariance, traj.t, res.cov)
+        summary["covariance"] = args.covariance
     summary.update({"out": str(out), "model": cfg.model, "cameras": len(inp.calibs), "config": cfg.to_dict()})
     if args.timing:
         write_timing_csv(args.timing, res.t_ns, res.timing, TIMING_KEYS)

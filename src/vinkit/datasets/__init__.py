@@ -26,7 +26,13 @@ from vinkit.datasets.features import (
 )
 from vinkit.datasets.shared import shared_dir
 from vinkit.datasets.tracks_csv import TracksRecording, load_tracks_csv
-from vinkit.datasets.tum import groundtruth_to_tum, read_tum, write_tum
+from vinkit.datasets.tum import (
+    groundtruth_to_tum,
+    read_pose_covariance,
+    read_tum,
+    write_pose_covariance,
+    write_tum,
+)
 from vinkit.datasets.types import (
     FeatureTracks,
     GroundTruth,
@@ -55,6 +61,7 @@ __all__ = [
     "read_imu_yaml",
     "read_landmarks_csv",
     "read_sensor_yaml",
+    "read_pose_covariance",
     "read_tum",
     "s_to_ns",
     "shared_dir",
@@ -64,5 +71,6 @@ __all__ = [
     "write_imu_csv",
     "write_imu_yaml",
     "write_landmarks_csv",
+    "write_pose_covariance",
     "write_tum",
 ]

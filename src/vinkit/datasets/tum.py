@@ -47,3 +47,31 @@ def groundtruth_to_tum(gt: GroundTruth) -> PoseTrajectory:
     """EuRoC ground truth as a TUM trajectory with absolute-second timestamps."""
     t_abs = gt.t_origin_ns * 1e-9 + gt.t
     return PoseTrajectory(t_abs, gt.p.copy(), gt.R.copy())
+
+
+_COV_WHAT = "timestamp [s], the 36 entries of the 6x6 pose covariance (row-major; [dtheta, dp], rad and m)"
+
+
+def write_pose_covariance(path: str | Path, t: np.ndarray, cov: np.ndarray) -> None:
+    """Write per-pose 6x6 covariances next to a TUM trajectory: one line per pose, its absolute
+    time [s] then the 36 entries row-major, error state ``[dtheta, dp]`` (right perturbation
+    ``R_true = R Exp(dtheta)``, ``p_true = p + dp``; rad, m; ``CONVENTIONS.md``)."""
+    cov = np.asarray(cov, float)
+    if cov.shape != (len(t), 6, 6):
+        raise VinkitError(f"expected ({len(t)}, 6, 6) covariances, got {cov.shape}", source=path)
+    with Path(path).open("w") as fh:
+        fh.write("# timestamp c00 c01 ... c55 (6x6 covariance of [dtheta, dp], row-major)\n")
+        for ti, C in zip(t, cov, strict=True):
+            fh.write(f"{ti:.9f} " + " ".join(f"{c:.9e}" for c in C.ravel()) + "\n")
+
+
+def read_pose_covariance(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read :func:`write_pose_covariance`'s file: times (N,) [s] and covariances (N, 6, 6); errors
+    name the file and line (wrong column count, a matrix that is not symmetric positive definite)."""
+    table = read_numeric_table(path, 37, _COV_WHAT, delimiter=None)
+    table.check_increasing("timestamp")
+    cov = table.values.reshape(-1, 6, 6)
+    for i, C in enumerate(cov):
+        if not np.allclose(C, C.T, rtol=1e-6, atol=1e-15) or np.linalg.eigvalsh(0.5 * (C + C.T))[0] <= 0:
+            raise VinkitError("covariance is not symmetric positive definite", path, int(table.lines[i]))
+    return table.first.astype(float), cov

@@ -10,7 +10,7 @@ import pytest
 from vio_simdata import rig
 
 from vinkit.cli.main import main
-from vinkit.datasets import read_tum
+from vinkit.datasets import read_pose_covariance, read_tum
 from vinkit.datasets.types import ImuData
 from vinkit.errors import VinkitError
 from vinkit.estimation.vio.config import VioConfig
@@ -47,6 +47,21 @@ def test_run_writes_a_tum_trajectory_of_every_frame(sim_dir: Path, tmp_path: Pat
     split = summary["time_split_s"]
     assert split["initialization"] == pytest.approx(rows[0, 1], abs=1e-5)
     assert sum(split.values()) == pytest.approx(summary["wall_s"], rel=1e-9)
+
+
+def test_run_writes_pose_covariances_that_eval_reads(sim_dir: Path, tmp_path: Path, capsys):
+    out, cov = tmp_path / "traj.txt", tmp_path / "cov.txt"
+    assert main(["run", str(sim_dir), "--out", str(out), "--covariance", str(cov), "--quiet", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["covariance"] == str(cov)
+    traj = read_tum(out)
+    t_cov, P = read_pose_covariance(cov)  # refuses a matrix that is not SPD
+    assert np.allclose(t_cov, traj.t) and P.shape == (len(traj), 6, 6)
+    gt = sim_dir / "mav0" / "state_groundtruth_estimate0" / "data.csv"
+    assert main(["eval", str(out), str(gt), "--covariance", str(cov), "--json"]) == 0
+    nees = json.loads(capsys.readouterr().out)["nees"]
+    assert nees["n"] == len(traj) and np.isfinite([nees["mean"], nees["tilt"], nees["yaw"], nees["pos"]]).all()
+    assert main(["run", str(sim_dir), "--out", str(out), "--direct", "--covariance", str(cov)]) == 2
+    assert "--covariance is written by the sliding-window VIO only" in capsys.readouterr().err
 
 
 def test_run_writes_a_rerun_recording_of_every_frame(sim_dir: Path, tmp_path: Path, capsys):
