@@ -78,8 +78,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="vinkit_commit_bench_") as tmp:
         tmp = Path(tmp)
         ref_tree = tmp / "ref"
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(ref_tree), args.ref],
-                       check=True)
+        made = subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(ref_tree), args.ref],
+                              capture_output=True, text=True)
+        if made.returncode != 0:
+            raise SystemExit(f"--ref {args.ref}: cannot check it out in {ROOT} ({made.stderr.strip()}); "
+                             "a full clone of the repository is needed")
         try:
             rec = _simulate(tmp / "rec", args.duration, args.features, args.seed)
             short = _simulate(tmp / "warm", 5.0, args.features, args.seed)
