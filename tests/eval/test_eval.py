@@ -240,6 +240,8 @@ def test_pose_nees_matches_chi_square_and_splits_world_tilt_from_yaw():
     # error then falls on directions the covariance calls tight.
     wrong = pose_nees(t, R_est, p_est, np.broadcast_to(S_w, (n, 6, 6)), t, R_ref, p_ref)
     assert wrong.nees.mean() > 50
+    with pytest.raises(VinkitError, match=r"cov must have shape \(4000, 6, 6\)"):
+        pose_nees(t, R_est, p_est, cov[:10], t, R_ref, p_ref)
 
 
 def test_eval_nees_of_an_estimate_in_another_world_frame(tmp_path: Path, capsys):

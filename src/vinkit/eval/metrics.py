@@ -211,6 +211,10 @@ def pose_nees(t: np.ndarray, R: np.ndarray, p: np.ndarray, cov: np.ndarray, ref_
     The rotation error ``Log(R_ref^T R)`` is moved to world axes (``R_ref e``, covariance
     ``R_ref S R_ref^T``) for the tilt/yaw split.
     """
+    n = len(t)
+    for name, a, shape in (("R", R, (n, 3, 3)), ("p", p, (n, 3)), ("cov", cov, (n, 6, 6))):
+        if np.shape(a) != shape:
+            raise VinkitError(f"pose_nees: {name} must have shape {shape} (one per time of t), got {np.shape(a)}")
     k = nearest_index(ref_t, t, max_diff)
     Rr = np.asarray(ref_R)[k]
     e = np.column_stack([np.array([Log(a.T @ b) for a, b in zip(Rr, R, strict=True)]).reshape(-1, 3),
