@@ -35,9 +35,10 @@ def test_file_and_folder_mixed_up_are_named(euroc_start: Path, tmp_path: Path, c
 @pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux /proc (unwritable even for root)")
 @pytest.mark.parametrize("argv", [["convert", "{start}", "--out", "/proc/vinkit_gt.txt"],
                                   ["simulate", "--duration", "1", "--out", "/proc/vinkit_sim"],
-                                  ["run", "{start}", "--out", "/proc/vinkit_t.txt"]])
-def test_unwritable_outputs_are_refused_before_the_work(euroc_start: Path, capsys, argv):
-    assert main([a.format(start=euroc_start) for a in argv]) == 2
+                                  ["run", "{start}", "--out", "/proc/vinkit_t.txt"],
+                                  ["run", "{start}", "--out", "{tmp}/t.txt", "--covariance", "/proc/vinkit_c.txt"]])
+def test_unwritable_outputs_are_refused_before_the_work(euroc_start: Path, tmp_path: Path, capsys, argv):
+    assert main([a.format(start=euroc_start, tmp=tmp_path) for a in argv]) == 2
     assert "cannot write in /proc" in capsys.readouterr().err
 
 

@@ -30,8 +30,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--covariance", metavar="FILE",
                    help="the estimate's pose covariances (`vinkit run --covariance`): also print the NEES of "
                         "the poses (6 DoF, and split into world tilt / yaw / position) after the alignment; one "
-                        "estimate only. An alignment fitted to the estimate absorbs its yaw and position error, "
-                        "so their NEES is then low: use --align none for a run started at the ground truth")
+                        "estimate only. A run's covariance is relative to its own start, a fitted alignment is "
+                        "not: after one, the yaw and position NEES do not measure consistency (a run with its own "
+                        "start can show hundreds). Use --align none on a run started at the ground truth")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=run)
 
@@ -115,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
         n = out["nees"]
         print(f"NEES ({n['alignment']})  mean {n['mean']:.2f} (6 DoF; median {n['median']:.2f}), tilt {n['tilt']:.2f} "
               f"(2), yaw {n['yaw']:.2f} (1), position {n['pos']:.2f} (3); {100 * n['in_band_95']:.1f} % of "
-              f"{n['n']} poses in the 95 % band")
+              f"{n['n']} poses in the 95 % band" + (f" ({n['note']})" if "note" in n else ""))
     return 0
 
 
@@ -126,15 +127,21 @@ def _nees(path: str, est, gt, result, max_diff: float) -> dict:
     import numpy as np
 
     from vinkit.datasets import read_pose_covariance
+    from vinkit.errors import VinkitError
     from vinkit.eval import nearest_index, pose_nees
 
     t_cov, cov = read_pose_covariance(path)
-    cov = cov[nearest_index(t_cov, est.t, min(max_diff, 1e-6))]
+    try:
+        cov = cov[nearest_index(t_cov, est.t, min(max_diff, 1e-6))]
+    except VinkitError as exc:
+        raise VinkitError(f"no covariance for every matched pose of the estimate: {exc}", source=path) from None
     T = np.zeros((6, 6))
     T[:3, :3], T[3:, 3:] = np.eye(3), result.scale * result.R if result.alignment == "sim3" else result.R
     cov = T @ cov @ T.T
     R_al = np.einsum("ij,njk->nik", result.R, est.R)
     n = pose_nees(est.t, R_al, result.p_aligned, cov, gt.t, gt.R, gt.p, max_diff)
-    return {"alignment": result.alignment, "n": len(n.nees), "mean": float(n.nees.mean()),
+    note = ({} if result.alignment == "none" else
+            {"note": "after a fitted alignment the yaw and position NEES are not a consistency measure"})
+    return {"alignment": result.alignment, **note, "n": len(n.nees), "mean": float(n.nees.mean()),
             "median": float(np.median(n.nees)), "tilt": float(n.tilt.mean()), "yaw": float(n.yaw.mean()),
             "pos": float(n.pos.mean()), "in_band_95": n.in_band()}

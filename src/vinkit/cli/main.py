@@ -48,6 +48,8 @@ def _threads_option(parser: argparse.ArgumentParser, default) -> None:
 
 #: Options that name an output file, and the (command, option) pairs that name an output folder.
 _FILE_OUTPUTS = ("out", "plot", "timing", "rerun", "landmarks_out", "calib_out", "calib_plot")
+#: (command, option) pairs that name an output file of that command only (an input elsewhere).
+_COMMAND_FILE_OUTPUTS = {("run", "covariance")}
 _DIR_OUTPUTS = {("simulate", "out"), ("demo", "out_dir"), ("track", "png"), ("render", "out")}
 #: Options that name a folder for some inputs only: (command, option) -> test on the arguments.
 _DIR_OUTPUTS_IF = {("convert", "out"): lambda args: _is_bag(args.source)}  # a bag converts into a folder
@@ -62,7 +64,8 @@ def _is_bag(path: str) -> bool:
 def _prepare_outputs(args: argparse.Namespace) -> None:
     """Check every output path before any work starts (a file where a folder is expected or the
     other way round, a place that cannot be written) and create the missing folders."""
-    names = {(args.command, a) for a in _FILE_OUTPUTS} | {d for d in _DIR_OUTPUTS if d[0] == args.command}
+    names = ({(args.command, a) for a in _FILE_OUTPUTS}
+             | {d for d in _DIR_OUTPUTS | _COMMAND_FILE_OUTPUTS if d[0] == args.command})
     for command, attr in sorted(names):
         value = getattr(args, attr, None)
         if not value:
