@@ -98,8 +98,10 @@ def main() -> None:
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(ref_tree)], check=False)
     mean = {n: sum(r["ms_per_frame"] for r in runs if r["tree"] == n) / order.count(n) for n in ("ref", "head")}
-    pairs = [runs[i + 1]["ms_per_frame"] / runs[i]["ms_per_frame"] if runs[i]["tree"] == "ref"
-             else runs[i]["ms_per_frame"] / runs[i + 1]["ms_per_frame"] for i in range(0, len(runs) - 1, 2)]
+    pairs = []
+    for a, b in zip(runs[::2], runs[1::2], strict=True):  # each adjacent pair holds one run of each tree
+        ms = {a["tree"]: a["ms_per_frame"], b["tree"]: b["ms_per_frame"]}
+        pairs.append(ms["head"] / ms["ref"])
     ratio = mean["head"] / mean["ref"]
     print(f"{args.ref}: {mean['ref']:.2f} ms/frame, HEAD: {mean['head']:.2f} ms/frame, ratio {ratio:.2f} "
           f"(pairs {', '.join(f'{p:.2f}' for p in pairs)}; issue 19 asks <= 1.5)")
